@@ -1,0 +1,510 @@
+"""Configuration: one frozen dataclass per part of the simulation, and strict YAML loading.
+
+Every value is in SI units (m, s, rad). Each dataclass checks its own values in
+``__post_init__``; :func:`make_config` builds an :class:`EnvConfig` from nested mappings
+(a YAML file, env keyword arguments, or both) and rejects unknown keys by name, so a
+misspelt option never passes silently.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, TypeVar
+
+import yaml
+
+__all__ = [
+    "ConfigError",
+    "EnvConfig",
+    "GridConfig",
+    "OdometryConfig",
+    "RewardConfig",
+    "RobotConfig",
+    "SonarConfig",
+    "WorldConfig",
+    "load_yaml",
+    "make_config",
+]
+
+
+class ConfigError(ValueError):
+    """A configuration key is unknown or a value is impossible."""
+
+
+def _check(ok: bool, key: str, value: object, valid: str) -> None:
+    if not ok:
+        raise ConfigError(f"{key}={value!r} is invalid: must be {valid}")
+
+
+def _finite_positive(key: str, value: float) -> None:
+    _check(math.isfinite(value) and value > 0, key, value, "a finite number > 0")
+
+
+def _finite_nonneg(key: str, value: float) -> None:
+    _check(math.isfinite(value) and value >= 0, key, value, "a finite number >= 0")
+
+
+def _probability(key: str, value: float, lo: float = 0.0, hi: float = 1.0) -> None:
+    _check(math.isfinite(value) and lo <= value <= hi, key, value, f"in [{lo}, {hi}]")
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """The differential-drive robot (defaults: a Khepera-like 55 mm disc).
+
+    Attributes:
+        radius: Body radius (m).
+        wheel_radius: Nominal wheel radius (m).
+        axle_length: Nominal distance between the wheels (m).
+        max_speed: Ground speed of a wheel at action 1.0 (m/s); a typical Khepera controller
+            speed, well below the robot's 1 m/s maximum.
+        mass: Body mass (kg).
+        control_dt: Simulated seconds per env step.
+        physics_substeps: Pymunk steps per env step.
+    """
+
+    @property
+    def contact_skin(self) -> float:
+        """Collision margin around the body: the largest travel in one physics substep (m)."""
+        return self.max_speed * self.control_dt / self.physics_substeps + 1e-4
+
+    radius: float = 0.0275
+    wheel_radius: float = 0.0075
+    axle_length: float = 0.052
+    max_speed: float = 0.08
+    mass: float = 0.08
+    control_dt: float = 0.1
+    physics_substeps: int = 4
+
+    def __post_init__(self) -> None:
+        for name in ("radius", "wheel_radius", "axle_length", "max_speed", "mass", "control_dt"):
+            _finite_positive(f"robot.{name}", getattr(self, name))
+        _check(
+            self.axle_length <= 2 * self.radius,
+            "robot.axle_length",
+            self.axle_length,
+            f"<= the body diameter 2 * robot.radius = {2 * self.radius}",
+        )
+        _check(
+            isinstance(self.physics_substeps, int) and 1 <= self.physics_substeps <= 100,
+            "robot.physics_substeps",
+            self.physics_substeps,
+            "an integer in [1, 100]",
+        )
+        # Keep one physics step's travel well under the body radius so contacts resolve.
+        step_travel = self.max_speed * self.control_dt / self.physics_substeps
+        _check(
+            step_travel < 0.5 * self.radius,
+            "robot.max_speed",
+            self.max_speed,
+            f"such that max_speed * control_dt / physics_substeps < radius / 2 "
+            f"(now {step_travel:.4f} m per physics step; raise physics_substeps)",
+        )
+
+
+@dataclass(frozen=True)
+class SonarConfig:
+    """The sonar ring.
+
+    Attributes:
+        n_beams: Number of sonars, evenly spaced around the body, the first facing forward.
+        max_range: Range of a sonar measured from the body surface (m); beyond it, no echo.
+        noise_std: Standard deviation of the Gaussian range noise (m).
+        dropout_prob: Probability that a reading is lost (reported as no echo).
+        cone_angle: Full opening angle of each beam (rad); 0 casts one ray per beam.
+        rays_per_beam: Rays cast across the cone when ``cone_angle > 0``; the beam reports
+            the nearest echo.
+    """
+
+    n_beams: int = 24
+    max_range: float = 0.15
+    noise_std: float = 0.002
+    dropout_prob: float = 0.0
+    cone_angle: float = 0.0
+    rays_per_beam: int = 3
+
+    def __post_init__(self) -> None:
+        _check(
+            isinstance(self.n_beams, int) and 1 <= self.n_beams <= 360,
+            "sonar.n_beams",
+            self.n_beams,
+            "an integer in [1, 360]",
+        )
+        _finite_positive("sonar.max_range", self.max_range)
+        _finite_nonneg("sonar.noise_std", self.noise_std)
+        _probability("sonar.dropout_prob", self.dropout_prob, 0.0, 1.0)
+        _check(
+            math.isfinite(self.cone_angle) and 0 <= self.cone_angle < math.pi,
+            "sonar.cone_angle",
+            self.cone_angle,
+            "in [0, pi) rad",
+        )
+        _check(
+            isinstance(self.rays_per_beam, int) and 1 <= self.rays_per_beam <= 32,
+            "sonar.rays_per_beam",
+            self.rays_per_beam,
+            "an integer in [1, 32]",
+        )
+
+
+@dataclass(frozen=True)
+class OdometryConfig:
+    """Wheel encoders and the errors of the paper's Table 2.
+
+    The physics moves the robot with the *actual* wheels; dead reckoning uses the *nominal*
+    ones, so the two diverge as on a real robot.
+
+    Attributes:
+        encoder_resolution: Encoder tick (rad of wheel rotation); 0 means exact encoders.
+        wheel_scale: Actual mean wheel diameter / nominal (systematic scale error).
+        wheel_diameter_ratio: Borenstein's E_d = D_right / D_left (systematic).
+        wheelbase_ratio: Borenstein's E_b = actual axle / nominal axle (systematic).
+        slip_std: Relative Gaussian slip of each wheel's travel per control step
+            (non-systematic).
+    """
+
+    encoder_resolution: float = 0.0314
+    wheel_scale: float = 0.95
+    wheel_diameter_ratio: float = 1.002
+    wheelbase_ratio: float = 1.03
+    slip_std: float = 0.05
+
+    def __post_init__(self) -> None:
+        _finite_nonneg("odometry.encoder_resolution", self.encoder_resolution)
+        for name in ("wheel_scale", "wheel_diameter_ratio", "wheelbase_ratio"):
+            value = getattr(self, name)
+            _check(
+                math.isfinite(value) and 0.5 <= value <= 1.5,
+                f"odometry.{name}",
+                value,
+                "in [0.5, 1.5] (1.0 = no error)",
+            )
+        _check(
+            math.isfinite(self.slip_std) and 0 <= self.slip_std <= 0.5,
+            "odometry.slip_std",
+            self.slip_std,
+            "in [0, 0.5]",
+        )
+
+    @classmethod
+    def ideal(cls) -> OdometryConfig:
+        """Perfect odometry: exact encoders, no systematic or non-systematic error."""
+        return cls(
+            encoder_resolution=0.0,
+            wheel_scale=1.0,
+            wheel_diameter_ratio=1.0,
+            wheelbase_ratio=1.0,
+            slip_std=0.0,
+        )
+
+
+@dataclass(frozen=True)
+class GridConfig:
+    """The occupancy grid and the paper's inverse sensor model.
+
+    Attributes:
+        resolution: Cell side (m).
+        margin: Extra belief grid around the world's bounds (m), room for odometry drift.
+        prior: Prior occupancy probability p(occ) of eq. (1).
+        eps: The paper's epsilon: p = eps before the echo, 1 - eps at the echo.
+        tail_length: Distance behind the echo over which p falls linearly to 0.5 (m).
+        beam_half_angle: Half-angle of the beam's sideways broadening (rad).
+        beam_max_half_width: Cap of the broadening (m); the paper: at most the robot's size.
+        clamp_min: Lower log-odds clamp, or None for no clamping.
+        clamp_max: Upper log-odds clamp, or None for no clamping.
+        gamma: The decay factor of section 6 (1 = no decay), applied every step.
+    """
+
+    resolution: float = 0.01
+    margin: float = 0.25
+    prior: float = 0.5
+    eps: float = 0.25
+    tail_length: float = 0.02
+    beam_half_angle: float = math.pi / 24
+    beam_max_half_width: float = 0.0275
+    clamp_min: float | None = -4.0
+    clamp_max: float | None = 4.0
+    gamma: float = 1.0
+
+    def __post_init__(self) -> None:
+        _finite_positive("grid.resolution", self.resolution)
+        _finite_nonneg("grid.margin", self.margin)
+        _check(
+            math.isfinite(self.prior) and 0 < self.prior < 1, "grid.prior", self.prior, "in (0, 1)"
+        )
+        _check(math.isfinite(self.eps) and 0 < self.eps < 0.5, "grid.eps", self.eps, "in (0, 0.5)")
+        _finite_nonneg("grid.tail_length", self.tail_length)
+        _check(
+            math.isfinite(self.beam_half_angle) and 0 <= self.beam_half_angle < math.pi / 2,
+            "grid.beam_half_angle",
+            self.beam_half_angle,
+            "in [0, pi/2) rad",
+        )
+        _finite_nonneg("grid.beam_max_half_width", self.beam_max_half_width)
+        _probability("grid.gamma", self.gamma, 0.0, 1.0)
+        if self.clamp_min is not None:
+            _check(
+                math.isfinite(self.clamp_min) and self.clamp_min < 0,
+                "grid.clamp_min",
+                self.clamp_min,
+                "a finite log-odds < 0, or null",
+            )
+        if self.clamp_max is not None:
+            _check(
+                math.isfinite(self.clamp_max) and self.clamp_max > 0,
+                "grid.clamp_max",
+                self.clamp_max,
+                "a finite log-odds > 0, or null",
+            )
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Weights of the named reward terms (each reported in ``info["rewards"]``).
+
+    Attributes:
+        explore: Weight of newly explored cells, scaled so a whole world sums to about 1.
+        collision: Reward per new contact with an obstacle (usually <= 0).
+        time: Reward per env step (usually <= 0).
+    """
+
+    explore: float = 1.0
+    collision: float = -0.01
+    time: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("explore", "collision", "time"):
+            value = getattr(self, name)
+            _check(math.isfinite(value), f"reward.{name}", value, "a finite number")
+
+
+GENERATOR_KINDS = ("maze", "rooms", "mixed")
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """Which world to load, or how to generate one.
+
+    Attributes:
+        name: A built-in world name, a path to a ROS map YAML, or ``"random"`` for a new
+            procedural layout at every seeded reset.
+        start_pose: ``[x, y, theta]`` or None to use the world's own start, else one drawn
+            collision-free from the env's RNG.
+        random_start: Draw the start pose from the env's RNG even if the world has one.
+        kind: Generator kind for ``"random"``: maze, rooms or mixed.
+        size: Side of a generated square world (m).
+        corridor_width: Corridor / door width of a generated world (m).
+        clutter: Amount of furniture and extra openings of a generated world, in [0, 1].
+    """
+
+    name: str = "maze"
+    start_pose: tuple[float, float, float] | None = None
+    random_start: bool = False
+    kind: str = "mixed"
+    size: float = 1.0
+    corridor_width: float = 0.15
+    clutter: float = 0.3
+
+    def __post_init__(self) -> None:
+        _check(
+            isinstance(self.name, (str, os.PathLike)) and str(self.name) != "",
+            "world.name",
+            self.name,
+            "a built-in world name, 'random' or a path to a ROS map YAML",
+        )
+        if self.start_pose is not None:
+            pose = tuple(float(v) for v in self.start_pose)
+            _check(
+                len(pose) == 3 and all(math.isfinite(v) for v in pose),
+                "world.start_pose",
+                self.start_pose,
+                "[x, y, theta] of finite numbers, or null",
+            )
+            object.__setattr__(self, "start_pose", pose)
+        _check(self.kind in GENERATOR_KINDS, "world.kind", self.kind, f"one of {GENERATOR_KINDS}")
+        _finite_positive("world.size", self.size)
+        _finite_positive("world.corridor_width", self.corridor_width)
+        _probability("world.clutter", self.clutter)
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Everything that defines an env instance.
+
+    Attributes:
+        world: World selection or generation.
+        robot: Robot body, wheels and control rate.
+        sonar: Sonar ring.
+        odometry: Encoders and odometry errors.
+        grid: Occupancy grid and inverse sensor model.
+        reward: Reward term weights.
+        coverage_target: Episode terminates when coverage reaches this fraction.
+        observe_map: Add the whole belief grid as observation key ``map``.
+        observe_local_map: Add an egocentric crop as observation key ``local_map``.
+        local_map_size: Side of the ``local_map`` crop in cells (>= 36 for SB3's CNN).
+        map_obs_size: Side of the ``map`` observation (the belief grid resampled to it).
+    """
+
+    world: WorldConfig = field(default_factory=WorldConfig)
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    sonar: SonarConfig = field(default_factory=SonarConfig)
+    odometry: OdometryConfig = field(default_factory=OdometryConfig)
+    grid: GridConfig = field(default_factory=GridConfig)
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    coverage_target: float = 0.99
+    observe_map: bool = False
+    observe_local_map: bool = False
+    local_map_size: int = 64
+    map_obs_size: int = 64
+
+    def __post_init__(self) -> None:
+        _check(
+            math.isfinite(self.coverage_target) and 0 < self.coverage_target <= 1,
+            "coverage_target",
+            self.coverage_target,
+            "in (0, 1]",
+        )
+        for name in ("local_map_size", "map_obs_size"):
+            value = getattr(self, name)
+            _check(
+                isinstance(value, int) and 36 <= value <= 512,
+                name,
+                value,
+                "an integer in [36, 512] (SB3's CNN needs at least 36 x 36)",
+            )
+        _check(
+            self.grid.beam_max_half_width <= 2 * self.robot.radius,
+            "grid.beam_max_half_width",
+            self.grid.beam_max_half_width,
+            f"<= the robot's width {2 * self.robot.radius} (the paper's bound)",
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """The configuration as plain nested dicts (YAML-ready)."""
+        return dataclasses.asdict(self)
+
+
+_T = TypeVar("_T")
+_SECTIONS: dict[str, type] = {
+    "world": WorldConfig,
+    "robot": RobotConfig,
+    "sonar": SonarConfig,
+    "odometry": OdometryConfig,
+    "grid": GridConfig,
+    "reward": RewardConfig,
+}
+
+
+def _coerce(key: str, value: Any, default: Any) -> Any:
+    """Convert YAML scalars to the field's type (int to float; list to tuple)."""
+    if isinstance(default, bool):
+        _check(isinstance(value, bool), key, value, "true or false")
+        return value
+    if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if isinstance(value, list):
+        return tuple(value)
+    return value
+
+
+def _build(cls: type[_T], prefix: str, values: Mapping[str, Any], base: _T | None = None) -> _T:
+    if not isinstance(values, Mapping):
+        raise ConfigError(f"{prefix or 'config'} must be a mapping, got {type(values).__name__}")
+    names = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    unknown = sorted(set(values) - set(names))
+    if unknown:
+        key = f"{prefix}.{unknown[0]}" if prefix else str(unknown[0])
+        section = f" in {prefix}" if prefix else ""
+        raise ConfigError(
+            f"unknown config key {key}; valid keys{section}: {', '.join(sorted(names))}"
+        )
+    current = base if base is not None else cls()
+    kwargs: dict[str, Any] = {}
+    for name, value in values.items():
+        key = f"{prefix}.{name}" if prefix else name
+        default = getattr(current, name)
+        if dataclasses.is_dataclass(default) and not isinstance(default, type):
+            kwargs[name] = _build(type(default), key, value, default)
+        else:
+            kwargs[name] = _coerce(key, value, default)
+    try:
+        return dataclasses.replace(current, **kwargs)  # type: ignore[type-var]
+    except TypeError as exc:  # a value of the wrong type deep in a check
+        raise ConfigError(f"{prefix or 'config'}: {exc}") from exc
+
+
+def load_yaml(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Read a YAML config file into a dict, with the file named in every error."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = yaml.safe_load(fh)
+    except FileNotFoundError:
+        raise ConfigError(f"config file {os.fspath(path)!r} does not exist") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"config file {os.fspath(path)!r} is not valid YAML: {exc}") from exc
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"config file {os.fspath(path)!r} must hold a mapping at the top level")
+    return data
+
+
+def _merge(base: dict[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
+    merged = dict(base)
+    for key, value in override.items():
+        if isinstance(value, Mapping) and isinstance(merged.get(key), Mapping):
+            merged[key] = _merge(dict(merged[key]), value)
+        else:
+            merged[key] = value
+    return merged
+
+
+def make_config(
+    config: EnvConfig | Mapping[str, Any] | str | os.PathLike[str] | None = None,
+    *,
+    default_world: str | None = None,
+    **overrides: Any,
+) -> EnvConfig:
+    """Build an :class:`EnvConfig` from a config object, mapping or YAML path plus overrides.
+
+    Overrides use the same nested layout (``sonar={"noise_std": 0.0}``); a section may also be
+    given as a ready dataclass (``odometry=OdometryConfig.ideal()``) and ``world`` as a
+    plain name (``world="office"``).
+
+    ``default_world`` is the world name used unless the config or overrides name one (the
+    registered ids use it, so ``world={"size": 1.5}`` keeps the id's world).
+
+    Raises:
+        ConfigError: on an unknown key or an impossible value, naming the key.
+    """
+    if isinstance(config, EnvConfig):
+        base = config
+    elif default_world is not None:
+        base = EnvConfig(world=WorldConfig(name=default_world))
+    else:
+        base = EnvConfig()
+    values: dict[str, Any] = {}
+    if isinstance(config, (str, os.PathLike)):
+        values = load_yaml(config)
+    elif isinstance(config, Mapping):
+        values = dict(config)
+    elif config is not None and not isinstance(config, EnvConfig):
+        raise ConfigError(
+            f"config must be an EnvConfig, a mapping or a YAML path, got {type(config).__name__}"
+        )
+    plain: dict[str, Any] = {}
+    for key, value in overrides.items():
+        if key == "world" and isinstance(value, (str, os.PathLike)):
+            value = {"name": os.fspath(value)}
+        if isinstance(value, tuple(_SECTIONS.values())):
+            base = dataclasses.replace(base, **{key: value})  # type: ignore[arg-type]
+            continue
+        plain[key] = value
+    if isinstance(values.get("world"), (str, os.PathLike)):
+        values["world"] = {"name": os.fspath(values["world"])}
+    values = _merge(values, plain)
+    return _build(EnvConfig, "", values, base)

@@ -1,0 +1,335 @@
+"""The Gymnasium environment: composes world, physics, wheels, sonar, odometry and the grid."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from occgrid_env.config import EnvConfig, make_config
+from occgrid_env.mapping import BeamModel, OccupancyGrid
+from occgrid_env.metrics import GroundTruth
+from occgrid_env.observations import GlobalMapObservation, LocalMapObservation
+from occgrid_env.odometry import DeadReckoning
+from occgrid_env.physics import PhysicsWorld
+from occgrid_env.robot import DifferentialDrive
+from occgrid_env.sonar import SonarRing
+from occgrid_env.worlds import World, generate_world, load_world
+
+__all__ = ["OccGridEnv"]
+
+
+def _border(
+    bounds: tuple[float, float, float, float], thickness: float = 0.05
+) -> list[tuple[float, float, float, float]]:
+    """Walls just outside a map, so a map without a closed border cannot be driven off."""
+    xmin, ymin, xmax, ymax = bounds
+    t = thickness
+    return [
+        (xmin - t, ymin - t, xmax + t, ymin),
+        (xmin - t, ymax, xmax + t, ymax + t),
+        (xmin - t, ymin, xmin, ymax),
+        (xmax, ymin, xmax + t, ymax),
+    ]
+
+
+class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
+    """Exploration with a Khepera-like robot that maps with sonar and dead reckoning.
+
+    ## Description
+    A 55 mm differential-drive disc with 24 sonars (15 cm range) and noisy wheel odometry
+    explores a 2-D world simulated with Pymunk. The env builds the paper's occupancy grid
+    (inverse sensor model, Bayes rule eq. (1), decay gamma) from the *estimated* pose, as a
+    real robot must, and rewards newly explored cells. The grid is at ``env.unwrapped.grid``.
+
+    ## Action Space
+    ``Box(-1, 1, (2,), float32)``: left and right wheel speeds as fractions of
+    ``robot.max_speed``. NaN or infinite actions raise ``ValueError``; finite values outside
+    [-1, 1] are clipped.
+
+    ## Observation Space
+    A ``Dict``:
+
+    | key | shape | dtype | meaning |
+    |-----|-------|-------|---------|
+    | ``sonar`` | (n_beams,) | float32 | range per beam from the body (m); max_range: no echo |
+    | ``odometry`` | (6,) | float32 | estimated x, y, theta and its last increment dx, dy, dth |
+    | ``map`` | (3, S, S) | uint8 | if ``observe_map``: occupancy, explored, robot |
+    | ``local_map`` | (2, L, L) | uint8 | if ``observe_local_map``: egocentric, heading up |
+
+    ## Rewards
+    Named terms, weighted by the ``reward`` config and reported in ``info["rewards"]``:
+    ``explore`` (newly explored belief cells divided by the number of reachable free cells,
+    so a whole world sums to about 1), ``collision`` (per new contact), ``time`` (per step).
+
+    ## Starting State
+    The world's start pose, ``world.start_pose`` if given, else (or with
+    ``world.random_start``) a collision-free pose drawn from the env's RNG. The estimate
+    starts at the true start pose.
+
+    ## Episode End
+    Terminated when ``info["coverage"]`` reaches ``coverage_target``; truncated by the
+    registration's ``max_episode_steps``.
+
+    ## Info
+    ``true_pose``, ``estimated_pose``, ``coverage`` (of the reachable free space, from the
+    grid the true pose would have built), ``coverage_belief`` (the same, from the belief
+    grid), ``new_cells``, ``collisions``, ``in_contact``, ``sim_time`` (s), ``rewards``.
+
+    ## Arguments
+    ``config``: an :class:`EnvConfig`, a mapping or a YAML path; ``default_world``: the
+    world used unless the config names one (set by each registered id); ``render_mode``:
+    ``"rgb_array"`` or ``"human"``; any other keyword overrides a config section
+    (``world="office"``, ``sonar={"noise_std": 0.0}``, ``coverage_target=0.9``). Unknown
+    keys raise :class:`~occgrid_env.config.ConfigError`.
+
+    ## Example
+    >>> import gymnasium as gym, occgrid_env
+    >>> env = gym.make("OccGrid-Tiny-v0")
+    >>> obs, info = env.reset(seed=0)
+    >>> obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+
+    ## Version History
+    * v0: initial release.
+    """
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
+
+    def __init__(
+        self,
+        config: EnvConfig | Mapping[str, Any] | str | os.PathLike[str] | None = None,
+        render_mode: str | None = None,
+        default_world: str | None = None,
+        **overrides: Any,
+    ) -> None:
+        self.config = make_config(config, default_world=default_world, **overrides)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode={render_mode!r} is invalid: must be one of "
+                f"{self.metadata['render_modes']} or None"
+            )
+        self.render_mode = render_mode
+        cfg = self.config
+        self._random_worlds = str(cfg.world.name) == "random"
+        self._fixed_world: World | None = None
+        if not self._random_worlds:
+            self._fixed_world = load_world(cfg.world.name)
+            self._fixed_world.validate_start(cfg.robot.radius)
+
+        self.sonar = SonarRing(cfg.sonar, cfg.robot.radius)
+        self.drive = DifferentialDrive(cfg.robot, cfg.odometry)
+        self.odometry = DeadReckoning(cfg.robot.wheel_radius, cfg.robot.axle_length)
+        self.beam_model = BeamModel(
+            self.sonar.angles, cfg.robot.radius, cfg.sonar.max_range, cfg.grid
+        )
+        self._local_map = LocalMapObservation(cfg.local_map_size)
+        self._global_map = GlobalMapObservation(cfg.map_obs_size)
+
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+        obs_spaces: dict[str, spaces.Space[Any]] = {
+            "sonar": spaces.Box(0.0, cfg.sonar.max_range, (cfg.sonar.n_beams,), np.float32),
+            "odometry": spaces.Box(-np.inf, np.inf, (6,), np.float32),
+        }
+        if cfg.observe_map:
+            obs_spaces["map"] = self._global_map.space()
+        if cfg.observe_local_map:
+            obs_spaces["local_map"] = self._local_map.space()
+        self.observation_space = spaces.Dict(obs_spaces)  # type: ignore[assignment]
+
+        # Set by reset().
+        self.world: World
+        self.physics: PhysicsWorld
+        self.grid: OccupancyGrid
+        self.true_pose_explored: OccupancyGrid
+        self.truth: GroundTruth
+        self._truth_key: tuple[Any, ...] | None = None
+        self.last_ranges = np.zeros(cfg.sonar.n_beams, dtype=np.float32)
+        self.true_trajectory: list[tuple[float, float]] = []
+        self.estimated_trajectory: list[tuple[float, float]] = []
+        self.sim_time = 0.0
+        self.collisions = 0
+        self._renderer: Any = None
+
+    # ------------------------------------------------------------------ reset
+
+    def _choose_world(self) -> World:
+        if self._fixed_world is not None:
+            return self._fixed_world
+        w = self.config.world
+        return generate_world(
+            self.np_random,
+            kind=w.kind,
+            size=w.size,
+            corridor_width=w.corridor_width,
+            clutter=w.clutter,
+        )
+
+    def _choose_start(self, world: World) -> tuple[float, float, float]:
+        w, radius = self.config.world, self.config.robot.radius
+        if w.start_pose is not None:
+            if not world.is_pose_free(w.start_pose[0], w.start_pose[1], radius):
+                raise ValueError(
+                    f"world.start_pose={list(w.start_pose)} is not collision-free in world "
+                    f"{world.name!r} for a robot of radius {radius} m"
+                )
+            return w.start_pose
+        if world.start_pose is not None and not w.random_start:
+            return world.start_pose
+        # A little clearance keeps the first step from starting in contact.
+        return world.sample_free_pose(self.np_random, radius, clearance=0.005)
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Start a new episode: rebuild the physics, zero the grid, take the first scan.
+
+        Args:
+            seed: Seeds the env's RNG (world generation, start pose, noise).
+            options: ``{"start_pose": [x, y, theta]}`` overrides the start for this episode.
+        """
+        super().reset(seed=seed)
+        cfg = self.config
+        world = self._choose_world()
+        if options and "start_pose" in options:
+            start = tuple(float(v) for v in options["start_pose"])
+            if len(start) != 3 or not world.is_pose_free(start[0], start[1], cfg.robot.radius):
+                raise ValueError(
+                    f"options['start_pose']={options['start_pose']!r} must be a collision-free "
+                    f"[x, y, theta] in world {world.name!r}"
+                )
+            start_pose: tuple[float, float, float] = (start[0], start[1], start[2])
+        else:
+            start_pose = self._choose_start(world)
+        self.world = world
+
+        # A fresh space every episode: pymunk caches contact impulses across steps.
+        self.physics = PhysicsWorld(
+            world.rectangles(),
+            cfg.robot.radius,
+            cfg.robot.mass,
+            start_pose,
+            contact_skin=cfg.robot.contact_skin,
+        )
+        self.drive.reset()
+        self.odometry.reset(start_pose)
+        bounds = world.bounds
+        self.grid = OccupancyGrid.covering(bounds, cfg.grid)
+        self.true_pose_explored = OccupancyGrid.covering(bounds, cfg.grid)
+        key = (world, start_pose[:2])
+        if self._truth_key is None or self._truth_key[0] is not world or self._truth_key != key:
+            self.truth = GroundTruth(world, self.grid, cfg.robot.radius, start_pose[:2])
+            self._truth_key = key
+        self._explore_scale = 1.0 / self.truth.n_reachable
+
+        self.sim_time = 0.0
+        self.collisions = 0
+        self.physics.contact_begins = 0
+        self.true_trajectory = [start_pose[:2]]
+        self.estimated_trajectory = [start_pose[:2]]
+        new_cells = self._sense()
+        info = self._info(new_cells, {"explore": 0.0, "collision": 0.0, "time": 0.0})
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(), info
+
+    # ------------------------------------------------------------------- step
+
+    def _sense(self) -> int:
+        """One sonar scan into the belief grid (estimated pose) and the true-pose mask."""
+        rng = self.np_random
+        ranges = self.sonar.read(self.physics, rng)
+        self.last_ranges = ranges
+        new_cells = self.beam_model.update(self.grid, self.odometry.pose, ranges)
+        flat, _ = self.beam_model.cells(self.true_pose_explored, self.physics.pose, ranges)
+        self.true_pose_explored.mark_explored(flat)
+        return new_cells
+
+    def step(
+        self, action: np.ndarray
+    ) -> tuple[dict[str, np.ndarray], SupportsFloat, bool, bool, dict[str, Any]]:
+        """Drive the wheels for ``robot.control_dt`` seconds, sense, map and score."""
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (2,) or not np.all(np.isfinite(a)):
+            raise ValueError(
+                f"action must be 2 finite wheel speeds in [-1, 1] (left, right), got {action!r}"
+            )
+        a = np.clip(a, -1.0, 1.0)
+        cfg = self.config
+        forward, turn, encoder_increment = self.drive.command(a, self.np_random)
+        contacts_before = self.physics.contact_begins
+        self.physics.step(forward, turn, cfg.robot.control_dt, cfg.robot.physics_substeps)
+        new_contacts = self.physics.contact_begins - contacts_before
+        self.collisions += new_contacts
+        self.odometry.update(encoder_increment)
+        self.sim_time += cfg.robot.control_dt
+        new_cells = self._sense()
+
+        true_pose = self.physics.pose
+        self.true_trajectory.append(true_pose[:2])
+        self.estimated_trajectory.append(
+            (float(self.odometry.pose[0]), float(self.odometry.pose[1]))
+        )
+
+        weights = cfg.reward
+        rewards = {
+            "explore": weights.explore * new_cells * self._explore_scale,
+            "collision": weights.collision * new_contacts,
+            "time": weights.time,
+        }
+        info = self._info(new_cells, rewards)
+        terminated = bool(info["coverage"] >= cfg.coverage_target)
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(), float(sum(rewards.values())), terminated, False, info
+
+    # ---------------------------------------------------------- observe/info
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        pose = self.odometry.pose
+        obs = {
+            "sonar": self.last_ranges,
+            "odometry": np.concatenate([pose, self.odometry.last_increment]).astype(np.float32),
+        }
+        if self.config.observe_map:
+            obs["map"] = self._global_map.observe(self.grid, pose)
+        if self.config.observe_local_map:
+            obs["local_map"] = self._local_map.observe(self.grid, pose)
+        return obs
+
+    def _info(self, new_cells: int, rewards: dict[str, float]) -> dict[str, Any]:
+        true_pose = self.physics.pose
+        return {
+            "true_pose": np.array(true_pose),
+            "estimated_pose": self.odometry.pose.copy(),
+            "coverage": self.truth.coverage(self.true_pose_explored.explored),
+            "coverage_belief": self.truth.coverage(self.grid.explored),
+            "new_cells": new_cells,
+            "collisions": self.collisions,
+            "in_contact": self.physics.in_contact(),
+            "sim_time": self.sim_time,
+            "rewards": rewards,
+        }
+
+    # ----------------------------------------------------------------- render
+
+    def render(self) -> np.ndarray | None:
+        """An RGB frame (``rgb_array``) or a window update (``human``)."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode=...")
+            return None
+        from occgrid_env.render import Renderer
+
+        if self._renderer is None:
+            self._renderer = Renderer(self.render_mode)
+        frame = self._renderer.draw(self)
+        return frame if self.render_mode == "rgb_array" else None
+
+    def close(self) -> None:
+        """Close the window, if any."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

@@ -1,0 +1,273 @@
+"""The occupancy grid: the paper's inverse sensor model, Bayes rule eq. (1) and decay gamma.
+
+:class:`OccupancyGrid` keeps log-odds ``L`` per cell. A reading with inverse-model
+probability ``p = p(occ | s)`` updates a cell by eq. (1) in log-odds form::
+
+    L_T = L_(T-1) + logit(p) - logit(prior),     L_0 = logit(prior)
+
+which is eq. (1) exactly (its product of odds, divided by the prior odds once per reading
+after the first). With the decay factor gamma of section 6, the evidence accumulated so far
+is first shrunk towards the prior every step, ``L <- logit(prior) + gamma * (L - logit(prior))``,
+so older readings weigh less (for a 0.5 prior: ``L_T = gamma * L_(T-1) + logit(p_T)``).
+
+:class:`BeamModel` is the paper's inverse sensor model for a ring of sonars: along a beam
+``p = eps`` before the echo, ``1 - eps`` at the echo and a linear fall back to 0.5 over
+``tail_length`` behind it; the beam is broadened sideways at ``beam_half_angle``, capped at
+``beam_max_half_width`` (the paper: at most the robot's size). A beam with no echo clears
+free space only. Within one scan every cell is updated at most once, with the reading of
+highest occupancy among the beams that touch it (a hit outranks a pass-through, as OctoMap
+does), so the result does not depend on how densely the beam is sampled.
+
+Both classes know nothing of the env and can be used on their own.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Any
+
+import numpy as np
+
+from occgrid_env.config import GridConfig
+
+__all__ = ["BeamModel", "OccupancyGrid", "logit"]
+
+
+def logit(p: float | np.ndarray) -> np.ndarray:
+    """Log-odds ``log(p / (1 - p))``, elementwise."""
+    p = np.asarray(p, dtype=np.float64)
+    return np.log(p / (1.0 - p))
+
+
+class OccupancyGrid:
+    """A 2-D occupancy grid in log-odds, with its explored mask.
+
+    Cell ``(row, col)`` covers ``x in origin_x + [col, col + 1) * resolution`` and
+    ``y in origin_y + [row, row + 1) * resolution``; row 0 is the bottom (ROS convention
+    after the image flip).
+
+    Args:
+        shape: ``(rows, cols)``.
+        resolution: Cell side (m).
+        origin: World ``(x, y)`` of the lower-left corner of cell (0, 0).
+        config: Prior, clamping and decay; the sensor-model fields are used by
+            :class:`BeamModel`.
+    """
+
+    def __init__(
+        self,
+        shape: tuple[int, int],
+        resolution: float,
+        origin: tuple[float, float],
+        config: GridConfig | None = None,
+    ) -> None:
+        rows, cols = int(shape[0]), int(shape[1])
+        if rows < 1 or cols < 1:
+            raise ValueError(f"grid shape must be positive, got {shape}")
+        if not (math.isfinite(resolution) and resolution > 0):
+            raise ValueError(f"grid resolution must be a finite number > 0 m, got {resolution}")
+        self.config = config or GridConfig(resolution=resolution)
+        self.shape = (rows, cols)
+        self.resolution = float(resolution)
+        self.origin = (float(origin[0]), float(origin[1]))
+        self.prior_log_odds = float(logit(self.config.prior))
+        self.log_odds = np.full(self.shape, self.prior_log_odds, dtype=np.float32)
+        self.explored = np.zeros(self.shape, dtype=bool)
+        self.n_explored = 0
+        # Scratch for the per-scan maximum; -inf everywhere between scans.
+        self._scan_max = np.full(rows * cols, -np.inf, dtype=np.float32)
+
+    @classmethod
+    def covering(
+        cls, bounds: tuple[float, float, float, float], config: GridConfig
+    ) -> OccupancyGrid:
+        """A grid over ``(xmin, ymin, xmax, ymax)`` plus ``config.margin`` on every side."""
+        res, margin = config.resolution, config.margin
+        xmin, ymin = bounds[0] - margin, bounds[1] - margin
+        cols = int(math.ceil((bounds[2] + margin - xmin) / res - 1e-9))
+        rows = int(math.ceil((bounds[3] + margin - ymin) / res - 1e-9))
+        return cls((rows, cols), res, (xmin, ymin), config)
+
+    def reset(self) -> None:
+        """Back to the prior everywhere, nothing explored."""
+        self.log_odds.fill(self.prior_log_odds)
+        self.explored.fill(False)
+        self.n_explored = 0
+
+    @property
+    def probabilities(self) -> np.ndarray:
+        """Occupancy probability per cell, float32 ``(rows, cols)``."""
+        # 1 / (1 + exp(-L)) through tanh: cheaper than exp and never overflows.
+        return (0.5 + 0.5 * np.tanh(0.5 * self.log_odds)).astype(np.float32)
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """``(xmin, ymin, xmax, ymax)`` covered by the grid (m)."""
+        x0, y0 = self.origin
+        return x0, y0, x0 + self.shape[1] * self.resolution, y0 + self.shape[0] * self.resolution
+
+    def world_to_cell(self, x: float, y: float) -> tuple[int, int]:
+        """``(row, col)`` of the cell containing a world point (may be out of range)."""
+        return (
+            int(math.floor((y - self.origin[1]) / self.resolution)),
+            int(math.floor((x - self.origin[0]) / self.resolution)),
+        )
+
+    def cell_to_world(self, row: int, col: int) -> tuple[float, float]:
+        """World ``(x, y)`` of a cell's centre."""
+        return (
+            self.origin[0] + (col + 0.5) * self.resolution,
+            self.origin[1] + (row + 0.5) * self.resolution,
+        )
+
+    def flat_cells(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Flat cell indices of world points and the mask of those inside the grid."""
+        col = np.floor((x - self.origin[0]) * (1.0 / self.resolution)).astype(np.intp)
+        row = np.floor((y - self.origin[1]) * (1.0 / self.resolution)).astype(np.intp)
+        inside = (col >= 0) & (col < self.shape[1]) & (row >= 0) & (row < self.shape[0])
+        return row * self.shape[1] + col, inside
+
+    def decay(self) -> None:
+        """Shrink all evidence towards the prior by gamma (section 6); a no-op for gamma 1."""
+        gamma = self.config.gamma
+        if gamma < 1.0:
+            l0 = self.prior_log_odds
+            self.log_odds -= l0
+            self.log_odds *= gamma
+            self.log_odds += l0
+
+    def integrate(self, cells: np.ndarray, readings: np.ndarray) -> int:
+        """Fuse one scan by eq. (1): each listed cell once, with its highest reading.
+
+        Args:
+            cells: Flat cell indices (may repeat within the scan).
+            readings: ``logit(p(occ | s))`` for each entry of ``cells``.
+
+        Returns:
+            The number of cells explored for the first time.
+        """
+        if cells.size == 0:
+            return 0
+        scan_max = self._scan_max
+        np.maximum.at(scan_max, cells, readings.astype(np.float32, copy=False))
+        flat_log_odds = self.log_odds.reshape(-1)
+        updated = flat_log_odds[cells] + (scan_max[cells] - self.prior_log_odds)
+        cfg = self.config
+        if cfg.clamp_min is not None or cfg.clamp_max is not None:
+            np.clip(updated, cfg.clamp_min, cfg.clamp_max, out=updated)
+        # Repeated indices write the same value, so every cell changes exactly once.
+        flat_log_odds[cells] = updated
+        scan_max[cells] = -np.inf
+        return self.mark_explored(cells)
+
+    def mark_explored(self, cells: np.ndarray) -> int:
+        """Mark cells as explored; returns how many were not explored before."""
+        self.explored.reshape(-1)[cells] = True
+        before = self.n_explored
+        self.n_explored = int(np.count_nonzero(self.explored))
+        return self.n_explored - before
+
+    def save_ros_map(self, yaml_path: str | os.PathLike[str], **kwargs: Any) -> None:
+        """Write the belief as a ROS map_server map (unexplored cells as unknown)."""
+        from occgrid_env.worlds import save_ros_map
+
+        occupancy = np.where(self.explored, self.probabilities, np.nan)
+        save_ros_map(yaml_path, occupancy, self.resolution, self.origin, **kwargs)
+
+
+class BeamModel:
+    """The paper's inverse sensor model for a ring of range sensors.
+
+    The sample pattern (points along and across every beam, in the robot frame) is built
+    once; each scan only moves it to the pose and looks up the reading of every sample.
+
+    Args:
+        beam_angles: Beam directions relative to the robot heading (rad).
+        sensor_radius: Distance of the sensors from the robot centre (m).
+        max_range: Sensor range from the sensor (m); a reading of ``max_range`` is no echo.
+        config: eps, tail length and beam broadening; ``config.resolution`` sets the
+            sampling pitch.
+    """
+
+    def __init__(
+        self,
+        beam_angles: np.ndarray,
+        sensor_radius: float,
+        max_range: float,
+        config: GridConfig,
+    ) -> None:
+        self.config = config
+        self.max_range = float(max_range)
+        self.n_beams = len(beam_angles)
+        step = config.resolution
+        reach = max_range + config.tail_length
+        self.along = np.arange(0.0, reach + 1e-9, step)  # (K,) distance from the sensor
+        n_along = self.along.size
+        half_width = np.minimum(
+            config.beam_max_half_width, self.along * math.tan(config.beam_half_angle)
+        )
+        m_max = int(math.floor(config.beam_max_half_width / step + 1e-9))
+        lateral = np.arange(-m_max, m_max + 1) * step
+        k_idx, m_idx = np.nonzero(np.abs(lateral)[None, :] <= half_width[:, None] + 1e-9)
+        d = self.along[k_idx] + sensor_radius
+        w = lateral[m_idx]
+        angles = np.asarray(beam_angles, dtype=np.float64)
+        ca, sa = np.cos(angles)[:, None], np.sin(angles)[:, None]
+        # Robot-frame coordinates of every (beam, sample), flattened.
+        self._local_x = (d[None, :] * ca - w[None, :] * sa).ravel()
+        self._local_y = (d[None, :] * sa + w[None, :] * ca).ravel()
+        self._table_index = (np.arange(self.n_beams)[:, None] * n_along + k_idx[None, :]).ravel()
+        self.l_free = float(logit(config.eps))
+        self.l_hit = float(logit(1.0 - config.eps))
+
+    def beam_profile(self, ranges: np.ndarray) -> np.ndarray:
+        """``logit(p(occ|s))`` per beam and along-beam sample, NaN where a beam says nothing.
+
+        Args:
+            ranges: One reading per beam (m); ``max_range`` means no echo.
+
+        Returns:
+            Array ``(n_beams, K)`` over the sample distances :attr:`along`.
+        """
+        cfg = self.config
+        half = 0.5 * cfg.resolution
+        r = np.asarray(ranges, dtype=np.float64)[:, None]
+        d = self.along[None, :]
+        echo = r < self.max_range
+        profile = np.full((self.n_beams, self.along.size), np.nan)
+        free = np.where(echo, d < r - half, d <= self.max_range)
+        profile[free] = self.l_free
+        hit = echo & (np.abs(d - r) <= half)
+        profile[hit] = self.l_hit
+        if cfg.tail_length > 0:
+            behind = d - r
+            tail = echo & (behind > half) & (behind < cfg.tail_length)
+            p_tail = (1.0 - cfg.eps) - (0.5 - cfg.eps) * behind / cfg.tail_length
+            profile[tail] = logit(np.clip(p_tail, 1e-6, 1 - 1e-6))[tail]
+        return profile
+
+    def cells(
+        self, grid: OccupancyGrid, pose: tuple[float, float, float] | np.ndarray, ranges: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The grid cells one scan from ``pose`` informs, with their readings.
+
+        Returns:
+            Flat cell indices (repeating where samples share a cell) and ``logit(p)`` for each.
+        """
+        x, y, theta = float(pose[0]), float(pose[1]), float(pose[2])
+        c, s = math.cos(theta), math.sin(theta)
+        values = self.beam_profile(ranges).reshape(-1)[self._table_index]
+        informed = ~np.isnan(values)
+        lx = self._local_x[informed]
+        ly = self._local_y[informed]
+        flat, inside = grid.flat_cells(x + c * lx - s * ly, y + s * lx + c * ly)
+        return flat[inside], values[informed][inside]
+
+    def update(
+        self, grid: OccupancyGrid, pose: tuple[float, float, float] | np.ndarray, ranges: np.ndarray
+    ) -> int:
+        """Integrate one scan into ``grid`` (decay first); returns newly explored cells."""
+        grid.decay()
+        flat, values = self.cells(grid, pose, ranges)
+        return grid.integrate(flat, values)

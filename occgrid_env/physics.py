@@ -1,0 +1,122 @@
+"""The Pymunk world: static walls, the robot's dynamic disc, stepping and ray casts.
+
+Two traps are avoided here (see REFERENCE.md): the robot's velocity is set inside the body's
+``velocity_func`` so the contact solver still sees the wall in the same step (setting
+``body.velocity`` before ``space.step`` tunnels), and every ray is filtered to the wall
+category, which is exactly what the robot's own shape collides with, so rays never hit the
+robot and never miss a wall it would bump into.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+
+import pymunk
+
+__all__ = ["PhysicsWorld"]
+
+ROBOT_CATEGORY = 0b01
+WALL_CATEGORY = 0b10
+_ROBOT_TYPE = 1
+_WALL_TYPE = 2
+
+
+class PhysicsWorld:
+    """A 2-D world of axis-aligned static boxes and one disc-shaped robot.
+
+    Args:
+        rectangles: Obstacles as ``(xmin, ymin, xmax, ymax)`` in metres.
+        robot_radius: Radius of the robot's disc (m).
+        robot_mass: Mass of the robot (kg).
+        pose: Initial ``(x, y, theta)`` of the robot.
+        contact_skin: Extra radius of the collision disc (m). Pymunk detects a contact only
+            once shapes overlap, up to one substep's travel; a skin at least that thick keeps
+            the true disc from ever overlapping a wall.
+    """
+
+    def __init__(
+        self,
+        rectangles: Iterable[tuple[float, float, float, float]],
+        robot_radius: float,
+        robot_mass: float,
+        pose: tuple[float, float, float],
+        contact_skin: float = 0.0,
+    ) -> None:
+        space = pymunk.Space()
+        space.gravity = (0.0, 0.0)
+        space.iterations = 10
+        space.collision_slop = 1e-4  # the default 0.1 is meant for pixel units
+        space.solver_mode = (
+            pymunk.SolverMode.BASELINE
+        )  # explicit so a future default cannot change rollouts
+        wall_filter = pymunk.ShapeFilter(categories=WALL_CATEGORY)
+        static = space.static_body
+        for xmin, ymin, xmax, ymax in rectangles:
+            box = pymunk.Poly(static, [(xmin, ymin), (xmax, ymin), (xmax, ymax), (xmin, ymax)])
+            box.filter = wall_filter
+            box.collision_type = _WALL_TYPE
+            box.friction = 0.3
+            space.add(box)
+
+        # Infinite moment: the heading follows the wheels only, contacts cannot spin the robot.
+        body = pymunk.Body(robot_mass, math.inf)
+        body.position = (pose[0], pose[1])
+        body.angle = pose[2]
+        shape = pymunk.Circle(body, robot_radius + contact_skin)
+        shape.filter = pymunk.ShapeFilter(categories=ROBOT_CATEGORY, mask=WALL_CATEGORY)
+        shape.collision_type = _ROBOT_TYPE
+        shape.friction = 0.3
+        space.add(body, shape)
+
+        self._forward_speed = 0.0
+        self._turn_rate = 0.0
+        body.velocity_func = self._apply_command
+        space.on_collision(_ROBOT_TYPE, _WALL_TYPE, begin=self._on_contact_begin)
+
+        self.space = space
+        self.body = body
+        self.robot_shape = shape
+        self.ray_filter = pymunk.ShapeFilter(mask=WALL_CATEGORY)
+        self.contact_begins = 0
+
+    def _apply_command(
+        self, body: pymunk.Body, gravity: tuple[float, float], damping: float, dt: float
+    ) -> None:
+        # Move along the chord of the arc the wheels drive during dt, so that (free of
+        # contacts) the position after each step is the closed-form arc, not an Euler step.
+        half_turn = 0.5 * self._turn_rate * dt
+        chord = math.sin(half_turn) / half_turn if abs(half_turn) > 1e-9 else 1.0
+        heading = body.angle + half_turn
+        speed = self._forward_speed * chord
+        body.velocity = (speed * math.cos(heading), speed * math.sin(heading))
+        body.angular_velocity = self._turn_rate
+
+    def _on_contact_begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        self.contact_begins += 1
+
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        """The true ``(x, y, theta)`` of the robot, theta wrapped to [-pi, pi)."""
+        x, y = self.body.position
+        theta = (self.body.angle + math.pi) % (2 * math.pi) - math.pi
+        return float(x), float(y), theta
+
+    def in_contact(self) -> bool:
+        """Whether the robot touches a wall now."""
+        found: list[bool] = []
+        self.body.each_arbiter(lambda arbiter: found.append(True))
+        return bool(found)
+
+    def step(self, forward_speed: float, turn_rate: float, duration: float, substeps: int) -> None:
+        """Drive the body at a forward speed (m/s) and turn rate (rad/s) for ``duration`` s."""
+        self._forward_speed = forward_speed
+        self._turn_rate = turn_rate
+        dt = duration / substeps
+        for _ in range(substeps):
+            self.space.step(dt)
+
+    def cast(self, start: tuple[float, float], end: tuple[float, float]) -> float | None:
+        """Fraction of the segment start -> end at which it first hits a wall, or None."""
+        hit = self.space.segment_query_first(start, end, 0.0, self.ray_filter)
+        return None if hit is None else hit.alpha

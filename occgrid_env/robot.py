@@ -1,0 +1,97 @@
+"""Differential drive: wheel commands, the actual (imperfect) wheels and their encoders.
+
+The commanded wheel speeds turn the motors; the encoders count motor rotation (quantised);
+the ground moves by what the *actual* wheels roll, which differs from the nominal geometry by
+the systematic errors of the paper's Table 2 (unequal wheel diameters, wheelbase error, a
+scale error of both wheels) and by random slip (non-systematic). Dead reckoning from the
+encoder counts with the nominal geometry lives in :mod:`occgrid_env.odometry`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from occgrid_env.config import OdometryConfig, RobotConfig
+
+__all__ = ["DifferentialDrive"]
+
+
+class DifferentialDrive:
+    """The wheels of the robot, with the actual geometry hidden from the estimator.
+
+    Args:
+        robot: Nominal geometry and speed limit.
+        errors: Encoder resolution and odometry error model.
+    """
+
+    def __init__(self, robot: RobotConfig, errors: OdometryConfig) -> None:
+        self.robot = robot
+        self.errors = errors
+        # Borenstein: E_d = D_R / D_L with the mean diameter scaled by wheel_scale.
+        mean_radius = robot.wheel_radius * errors.wheel_scale
+        e_d = errors.wheel_diameter_ratio
+        self.actual_left_radius = 2.0 * mean_radius / (1.0 + e_d)
+        self.actual_right_radius = e_d * self.actual_left_radius
+        self.actual_axle = robot.axle_length * errors.wheelbase_ratio
+        self.motor_angle = np.zeros(2)  # left, right (rad), exact
+        self.encoder_ticks = np.zeros(2, dtype=np.int64)
+        self._previous_rate = np.zeros(2)
+
+    def reset(self) -> None:
+        """Zero the motor angles and encoder counts; the wheels stand still."""
+        self.motor_angle[:] = 0.0
+        self.encoder_ticks[:] = 0
+        self._previous_rate[:] = 0.0
+
+    def command(
+        self, action: np.ndarray, rng: np.random.Generator
+    ) -> tuple[float, float, np.ndarray]:
+        """Turn the wheels for one control step.
+
+        Args:
+            action: Wheel speeds (left, right) as fractions of the maximum, in [-1, 1].
+            rng: Source of the wheel slip.
+
+        Returns:
+            The body's forward speed (m/s), turn rate (rad/s) over the step, and the encoder
+            increments (left, right) in rad of wheel rotation (quantised).
+        """
+        robot, errors = self.robot, self.errors
+        dt = robot.control_dt
+        motor_rate = np.asarray(action, dtype=np.float64) * (robot.max_speed / robot.wheel_radius)
+        # Pymunk applies a new velocity from the second physics substep on (velocities are
+        # solved after positions are integrated), so the motors turn at the previous rate
+        # for one substep: the actuation latency the encoders see too.
+        latency = dt / robot.physics_substeps
+        rotation = self._previous_rate * latency + motor_rate * (dt - latency)
+        self._previous_rate = motor_rate
+        self.motor_angle += rotation
+
+        if errors.encoder_resolution > 0:
+            ticks = np.floor(self.motor_angle / errors.encoder_resolution).astype(np.int64)
+            increment = (ticks - self.encoder_ticks) * errors.encoder_resolution
+            self.encoder_ticks = ticks
+        else:
+            increment = rotation.copy()
+
+        travel_left = motor_rate[0] * dt * self.actual_left_radius
+        travel_right = motor_rate[1] * dt * self.actual_right_radius
+        if errors.slip_std > 0:
+            slip = rng.normal(0.0, errors.slip_std, size=2)
+            travel_left *= 1.0 + slip[0]
+            travel_right *= 1.0 + slip[1]
+        forward_speed = 0.5 * (travel_left + travel_right) / dt
+        turn_rate = (travel_right - travel_left) / (self.actual_axle * dt)
+        return forward_speed, turn_rate, increment
+
+    @property
+    def max_turn_rate(self) -> float:
+        """Nominal turn rate when spinning in place at full speed (rad/s)."""
+        return 2.0 * self.robot.max_speed / self.robot.axle_length
+
+
+def wrap_angle(angle: float) -> float:
+    """Wrap an angle to [-pi, pi)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi

@@ -1,0 +1,65 @@
+"""The sonar ring: ray casts from the body surface plus the noise model."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from occgrid_env.config import SonarConfig
+from occgrid_env.physics import PhysicsWorld
+
+__all__ = ["SonarRing"]
+
+
+class SonarRing:
+    """Sonars evenly spaced around a disc, the first facing forward.
+
+    Ranges are measured from the body surface along each beam. A reading at ``max_range``
+    means no echo: nothing within range, or a dropout.
+
+    Args:
+        config: Beam count, range, noise and cone.
+        body_radius: Radius at which the sensors sit (m).
+    """
+
+    def __init__(self, config: SonarConfig, body_radius: float) -> None:
+        self.config = config
+        self.body_radius = body_radius
+        self.angles = np.arange(config.n_beams) * (2.0 * math.pi / config.n_beams)
+        if config.cone_angle > 0 and config.rays_per_beam > 1:
+            spread = np.linspace(-0.5, 0.5, config.rays_per_beam) * config.cone_angle
+        else:
+            spread = np.zeros(1)
+        # Every ray as (beam index, angle offset from the robot heading).
+        self._ray_beam = np.repeat(np.arange(config.n_beams), spread.size)
+        self._ray_angle = (self.angles[:, None] + spread[None, :]).ravel()
+
+    def true_ranges(self, physics: PhysicsWorld) -> np.ndarray:
+        """Noise-free range per beam (m), ``max_range`` where nothing is within range."""
+        x, y, theta = physics.pose
+        r0 = self.body_radius
+        r1 = self.body_radius + self.config.max_range
+        cast = physics.cast
+        ranges = np.full(self.config.n_beams, self.config.max_range)
+        for beam, offset in zip(self._ray_beam.tolist(), self._ray_angle.tolist(), strict=True):
+            c = math.cos(theta + offset)
+            s = math.sin(theta + offset)
+            alpha = cast((x + r0 * c, y + r0 * s), (x + r1 * c, y + r1 * s))
+            if alpha is not None:
+                distance = alpha * self.config.max_range
+                if distance < ranges[beam]:
+                    ranges[beam] = distance
+        return ranges
+
+    def read(self, physics: PhysicsWorld, rng: np.random.Generator) -> np.ndarray:
+        """One scan with noise and dropouts, as float32 metres in [0, max_range]."""
+        cfg = self.config
+        ranges = self.true_ranges(physics)
+        echo = ranges < cfg.max_range
+        if cfg.noise_std > 0:
+            ranges = ranges + rng.normal(0.0, cfg.noise_std, size=ranges.shape) * echo
+        if cfg.dropout_prob > 0:
+            echo &= rng.random(ranges.shape) >= cfg.dropout_prob
+        ranges = np.where(echo, np.clip(ranges, 0.0, cfg.max_range), cfg.max_range)
+        return ranges.astype(np.float32)

@@ -1,0 +1,142 @@
+"""The occupancy grid against the paper's model, eq. (1) and the decay of section 6."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from occgrid_env.config import GridConfig
+from occgrid_env.mapping import BeamModel, OccupancyGrid, logit
+
+
+def narrow_config(**kwargs: float | None) -> GridConfig:
+    base: dict = dict(
+        resolution=0.01,
+        eps=0.2,
+        tail_length=0.02,
+        beam_half_angle=0.0,
+        beam_max_half_width=0.0,
+        clamp_min=None,
+        clamp_max=None,
+        prior=0.5,
+    )
+    base.update(kwargs)
+    return GridConfig(**base)
+
+
+def one_beam(config: GridConfig) -> tuple[OccupancyGrid, BeamModel, tuple[float, float, float]]:
+    grid = OccupancyGrid((5, 20), 0.01, (0.0, 0.0), config)
+    model = BeamModel(np.array([0.0]), 0.0, 0.10, config)
+    return grid, model, (0.005, 0.025, 0.0)  # sensor at the centre of cell (2, 0), facing +x
+
+
+def test_one_beam_matches_the_paper_cell_by_cell() -> None:
+    config = narrow_config()
+    grid, model, pose = one_beam(config)
+    new = model.update(grid, pose, np.array([0.05]))
+    expected = np.zeros((5, 20))
+    expected[2, 0:5] = math.log(0.2 / 0.8)  # eps before the echo
+    expected[2, 5] = math.log(0.8 / 0.2)  # 1 - eps at the echo
+    p_tail = 0.8 - (0.8 - 0.5) * 0.5  # halfway down the 2 cm linear fall to 0.5
+    expected[2, 6] = math.log(p_tail / (1 - p_tail))
+    np.testing.assert_allclose(grid.log_odds, expected, atol=1e-6)
+    assert new == 7
+    assert grid.explored.sum() == 7 and grid.explored[2, :7].all()
+
+
+def test_no_echo_clears_free_space_only() -> None:
+    grid, model, pose = one_beam(narrow_config())
+    model.update(grid, pose, np.array([0.10]))  # max_range: no echo
+    assert np.all(grid.log_odds[2, :11] < 0)
+    assert np.all(grid.log_odds[2, 11:] == 0)
+    assert not np.any(grid.log_odds > 0)
+
+
+def eq1(readings: list[float], prior: float) -> float:
+    """Eq. (1) of the paper written out with odds, as printed."""
+    odds = readings[0] / (1 - readings[0])
+    for p in readings[1:]:
+        odds *= p / (1 - p) * (1 - prior) / prior
+    return 1 - 1 / (1 + odds)
+
+
+@pytest.mark.parametrize("prior", [0.5, 0.3, 0.7])
+def test_readings_combine_as_eq1(prior: float) -> None:
+    config = narrow_config(prior=prior)
+    grid, model, pose = one_beam(config)
+    ranges = [0.05, 0.03, 0.06]  # cell (2, 5): hit, then behind the echo (tail), then free
+    for r in ranges:
+        model.update(grid, pose, np.array([r]))
+    p_tail_1 = 0.8 - 0.3 * (0.02 / 0.02)  # cell 5 behind an echo at 3 cm: 2 cm -> not informed
+    assert p_tail_1 == pytest.approx(0.5)
+    # Cell 5 saw: hit (0.8); nothing (beyond the tail) for r = 0.03; free (0.2) for r = 0.06.
+    assert grid.probabilities[2, 5] == pytest.approx(eq1([0.8, 0.2], prior), abs=1e-5)
+    # Cell 2 saw free three times.
+    assert grid.probabilities[2, 2] == pytest.approx(eq1([0.2, 0.2, 0.2], prior), abs=1e-5)
+    # Cell 4 saw free, tail (1 cm behind the echo at 3 cm: 0.65) and free.
+    assert grid.probabilities[2, 4] == pytest.approx(eq1([0.2, 0.65, 0.2], prior), abs=1e-5)
+    # Cells never reached keep the prior.
+    assert grid.probabilities[2, 15] == pytest.approx(prior, abs=1e-6)
+
+
+def test_gamma_decays_unobserved_cells_towards_the_prior() -> None:
+    for prior in (0.5, 0.3):
+        config = narrow_config(gamma=0.9, prior=prior)
+        grid, model, pose = one_beam(config)
+        model.update(grid, pose, np.array([0.05]))
+        l0 = float(logit(prior))
+        hit = float(grid.log_odds[2, 5])
+        assert hit == pytest.approx(math.log(4.0), abs=1e-6)
+        away = (0.005, 0.025, math.pi)  # now the beam points off the grid: cell 5 unobserved
+        for _ in range(10):
+            model.update(grid, away, np.array([0.05]))
+        assert grid.log_odds[2, 5] == pytest.approx(l0 + 0.9**10 * (hit - l0), abs=1e-5)
+
+
+def test_gamma_weights_recent_readings_more() -> None:
+    """Section 6 for a 0.5 prior: L_T = gamma * L_(T-1) + l_T."""
+    grid, model, pose = one_beam(narrow_config(gamma=0.5))
+    model.update(grid, pose, np.array([0.05]))  # cell 5 hit
+    model.update(grid, pose, np.array([0.08]))  # cell 5 free
+    assert grid.log_odds[2, 5] == pytest.approx(0.5 * math.log(4) + math.log(0.25), abs=1e-6)
+
+
+def test_clamping_bounds_the_log_odds() -> None:
+    grid, model, pose = one_beam(narrow_config(clamp_min=-2.0, clamp_max=3.5))
+    for _ in range(20):
+        model.update(grid, pose, np.array([0.05]))
+    assert grid.log_odds[2, 5] == pytest.approx(3.5)
+    assert grid.log_odds[2, 1] == pytest.approx(-2.0)
+
+
+def test_each_cell_updated_once_per_scan_with_the_hit_winning() -> None:
+    """Two beams through the same cells: a hit outranks a pass-through, no double count."""
+    config = narrow_config()
+    grid = OccupancyGrid((5, 20), 0.01, (0.0, 0.0), config)
+    model = BeamModel(np.array([0.0, 0.0]), 0.0, 0.10, config)
+    model.update(grid, (0.005, 0.025, 0.0), np.array([0.05, 0.08]))
+    assert grid.log_odds[2, 2] == pytest.approx(math.log(0.25))  # once, not twice
+    assert grid.log_odds[2, 5] == pytest.approx(math.log(4.0))  # hit wins over free
+
+
+def test_broadened_beam_widens_with_distance_up_to_the_cap() -> None:
+    config = GridConfig(resolution=0.01, beam_half_angle=math.radians(20), beam_max_half_width=0.02)
+    grid = OccupancyGrid((41, 41), 0.01, (-0.205, -0.205), config)
+    model = BeamModel(np.array([0.0]), 0.0, 0.15, config)
+    model.update(grid, (0.0, 0.0, 0.0), np.array([0.15]))
+    touched_rows = grid.explored.any(axis=1)
+    # Cap of 2 cm on each side: 5 rows (centre +- 2 cells), no more.
+    assert touched_rows.sum() == 5
+    near = grid.explored[:, 20 + 1]  # 1 cm ahead: tan(20 deg) * 1 cm < 1 cell: 1 row
+    assert near.sum() == 1
+
+
+def test_grid_geometry_round_trip() -> None:
+    grid = OccupancyGrid.covering((0.0, 0.0, 1.0, 0.5), GridConfig(resolution=0.01, margin=0.1))
+    assert grid.shape == (70, 120)
+    assert grid.origin == pytest.approx((-0.1, -0.1))
+    row, col = grid.world_to_cell(0.333, 0.2)
+    x, y = grid.cell_to_world(row, col)
+    assert abs(x - 0.333) <= 0.005 and abs(y - 0.2) <= 0.005
