@@ -1,0 +1,335 @@
+"""Benchmark outputs: ``results.json``, ``results.csv``, ``summary.md`` and the figures.
+
+Everything here is regenerated from the per-run files in ``OUT/runs/`` (one ``.json`` record and
+one ``.npz`` of final maps and trajectories per run), so a partial or resumed sweep reports
+exactly the runs it has.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.bench_runs import COVERAGE_LEVELS, RECORD_KEYS, slug
+
+__all__ = [
+    "plot_coverage",
+    "plot_coverage_grid",
+    "plot_maps",
+    "plot_trajectories",
+    "summary_markdown",
+    "write_report",
+    "write_results",
+]
+
+#: Columns of the summary tables: (record key, header, scale, decimals).
+_SUMMARY_COLUMNS: tuple[tuple[str, str, float, int], ...] = (
+    ("coverage_final", "coverage", 100.0, 1),
+    *((f"t{level}_s", f"t{level} (min)", 1.0 / 60.0, 1) for level in COVERAGE_LEVELS),
+    ("auc", "AUC", 1.0, 3),
+    ("path_length_m", "path (m)", 1.0, 1),
+    ("rotations", "rotations", 1.0, 1),
+    ("collisions", "collisions", 1.0, 1),
+    ("map_iou_occupied", "IoU occ", 1.0, 2),
+    ("map_iou_free", "IoU free", 1.0, 2),
+    ("pose_error_m", "pose err (m)", 1.0, 3),
+    ("heading_error_max_deg", "max heading err (deg)", 1.0, 1),
+    ("decision_ms_mean", "decision (ms)", 1.0, 2),
+)
+
+
+def _ordered(values: Sequence[str]) -> list[str]:
+    """Distinct values in first-seen order."""
+    return list(dict.fromkeys(values))
+
+
+def write_results(out: Path, records: Sequence[dict[str, Any]]) -> None:
+    """Write ``results.json`` (all records, with coverage curves) and ``results.csv`` (scalars)."""
+    _atomic_text(out / "results.json", json.dumps(list(records), indent=1) + "\n")
+    lines: list[list[Any]] = [list(RECORD_KEYS)]
+    for record in records:
+        lines.append(["" if record.get(key) is None else record.get(key) for key in RECORD_KEYS])
+    tmp = out / "results.csv.tmp"
+    with open(tmp, "w", newline="", encoding="utf-8") as fh:
+        csv.writer(fh).writerows(lines)
+    os.replace(tmp, out / "results.csv")
+
+
+def _atomic_text(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def _cell(values: list[float | None], scale: float, decimals: int) -> str:
+    """``mean ± std`` over the runs that have a value, with ``(k/n)`` when some have none."""
+    present = [float(v) * scale for v in values if v is not None]
+    if not present:
+        return "—"
+    mean = float(np.mean(present))
+    text = f"{mean:.{decimals}f}"
+    if len(present) > 1:
+        text += f" ± {float(np.std(present, ddof=1)):.{decimals}f}"
+    if len(present) < len(values):
+        text += f" ({len(present)}/{len(values)})"
+    return text
+
+
+def summary_markdown(records: Sequence[dict[str, Any]], title: str = "Benchmark") -> str:
+    """One Markdown table per world: mean ± sample standard deviation over seeds per explorer.
+
+    Times to a coverage level are averaged over the runs that reached it; ``(k/n)`` says how
+    many did, ``—`` that none did.
+    """
+    lines = [f"# {title}", ""]
+    if not records:
+        return "\n".join([*lines, "No finished runs.", ""])
+    budget = sorted({r["max_sim_time_s"] for r in records})
+    lines.append(
+        f"Simulated time limit {', '.join(f'{b:g}' for b in budget)} s; episodes end at "
+        f"{records[0]['coverage_target'] * 100:g} % coverage of the reachable free space. "
+        "Cells: mean ± standard deviation over seeds; (k/n): runs that reached the level; "
+        "coverage in %; AUC: mean coverage over the time limit; decision: wall-clock ms of "
+        "the explorer per step (the only wall-clock figure)."
+    )
+    lines.append("")
+    for world in _ordered([r["world"] for r in records]):
+        runs = [r for r in records if r["world"] == world]
+        seeds = sorted({r["seed"] for r in runs})
+        lines.append(f"## {world} ({len(seeds)} seeds)")
+        lines.append("")
+        header = ["explorer", *(col[1] for col in _SUMMARY_COLUMNS)]
+        lines.append("| " + " | ".join(header) + " |")
+        lines.append("|" + "|".join(["---"] + ["---:"] * len(_SUMMARY_COLUMNS)) + "|")
+        for explorer in _ordered([r["explorer"] for r in runs]):
+            mine = [r for r in runs if r["explorer"] == explorer]
+            cells = [
+                _cell([r.get(key) for r in mine], scale, decimals)
+                for key, _, scale, decimals in _SUMMARY_COLUMNS
+            ]
+            lines.append("| " + " | ".join([f"`{explorer}`", *cells]) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------- plots
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _curve(record: dict[str, Any], times: np.ndarray) -> np.ndarray:
+    """The run's coverage at ``times`` (s), held at its final value after the episode ended."""
+    curve = record["coverage_curve"]
+    values = np.asarray(curve["coverage"], dtype=np.float64)
+    index = np.minimum((times / curve["dt_s"]).round().astype(int), values.size - 1)
+    held = values[index]
+    held[times > record["sim_time_s"]] = record["coverage_final"]
+    return held
+
+
+def _coverage_axes(ax: Any, records: Sequence[dict[str, Any]], world: str) -> None:
+    runs = [r for r in records if r["world"] == world]
+    budget = max(r["max_sim_time_s"] for r in runs)
+    dt = min(r["coverage_curve"]["dt_s"] for r in runs)
+    times = np.arange(0.0, budget + 1e-9, dt)
+    for explorer in _ordered([r["explorer"] for r in runs]):
+        curves = np.stack([_curve(r, times) for r in runs if r["explorer"] == explorer]) * 100
+        minutes = times / 60.0
+        (line,) = ax.plot(minutes, curves.mean(axis=0), label=f"{explorer} (n={len(curves)})")
+        if len(curves) > 1:
+            ax.fill_between(
+                minutes, curves.min(axis=0), curves.max(axis=0), color=line.get_color(), alpha=0.2
+            )
+    ax.set_title(world)
+    ax.set_xlabel("simulated time (min)")
+    ax.set_ylabel("coverage of reachable free space (%)")
+    ax.set_ylim(0, 100)
+    ax.set_xlim(0, budget / 60.0)
+    ax.grid(alpha=0.3)
+
+
+def plot_coverage(records: Sequence[dict[str, Any]], world: str, path: Path) -> None:
+    """Coverage over simulated time in one world: mean line per explorer, band = min..max."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    _coverage_axes(ax, records, world)
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_coverage_grid(records: Sequence[dict[str, Any]], path: Path) -> None:
+    """All worlds' coverage curves side by side (the README figure)."""
+    plt = _pyplot()
+    worlds = _ordered([r["world"] for r in records])
+    cols = min(3, len(worlds))
+    rows = math.ceil(len(worlds) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.6 * rows), squeeze=False)
+    for ax, world in zip(axes.flat, worlds, strict=False):
+        _coverage_axes(ax, records, world)
+    for ax in list(axes.flat)[len(worlds) :]:
+        ax.axis("off")
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    fig.legend(
+        handles,
+        [label.split(" (n=")[0] for label in labels],
+        loc="lower center",
+        ncol=min(6, len(labels)),
+        fontsize=9,
+        frameon=False,
+    )
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _extent(arrays: dict[str, np.ndarray]) -> tuple[float, float, float, float]:
+    ox, oy = (float(v) for v in arrays["grid_origin"])
+    res = float(arrays["grid_resolution"])
+    rows, cols = arrays["belief"].shape
+    return (ox, ox + cols * res, oy, oy + rows * res)
+
+
+def _truth_image(arrays: dict[str, np.ndarray]) -> np.ndarray:
+    """Grey image of the true map: black obstacles, white reachable, grey the rest."""
+    image = np.full(arrays["true_occupied"].shape, 0.75)
+    image[arrays["true_reachable"]] = 1.0
+    image[arrays["true_occupied"]] = 0.0
+    return image
+
+
+def _belief_image(arrays: dict[str, np.ndarray]) -> np.ndarray:
+    """Grey image of the belief: 1 - p(occ) where explored, mid-grey where unknown."""
+    image = 1.0 - arrays["belief"].astype(np.float64) / 255.0
+    image[~arrays["explored"].astype(bool)] = 0.75
+    return image
+
+
+def plot_maps(
+    world: str, runs: Sequence[tuple[dict[str, Any], dict[str, np.ndarray]]], path: Path
+) -> None:
+    """The true map beside the final belief grid of each explorer (one run each)."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(runs) + 1, figsize=(3.0 * (len(runs) + 1), 3.3))
+    truth = runs[0][1]
+    axes[0].imshow(
+        _truth_image(truth), cmap="gray", vmin=0, vmax=1, origin="lower", extent=_extent(truth)
+    )
+    axes[0].set_title(f"{world}: true map", fontsize=9)
+    for ax, (record, arrays) in zip(axes[1:], runs, strict=True):
+        ax.imshow(
+            _belief_image(arrays),
+            cmap="gray",
+            vmin=0,
+            vmax=1,
+            origin="lower",
+            extent=_extent(arrays),
+        )
+        ax.set_title(
+            f"{record['explorer']} (seed {record['seed']})\ncoverage "
+            f"{100 * record['coverage_final']:.0f} %, IoU {record['map_iou']:.2f}",
+            fontsize=8,
+        )
+    for ax in axes:
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def plot_trajectories(
+    world: str, runs: Sequence[tuple[dict[str, Any], dict[str, np.ndarray]]], path: Path
+) -> None:
+    """True (from the simulator) vs estimated (dead reckoning) path of each explorer."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(runs), figsize=(3.4 * len(runs), 3.6), squeeze=False)
+    for ax, (record, arrays) in zip(axes[0], runs, strict=True):
+        ax.imshow(
+            _truth_image(arrays),
+            cmap="gray",
+            vmin=0,
+            vmax=1,
+            origin="lower",
+            extent=_extent(arrays),
+            alpha=0.6,
+        )
+        true = arrays["true_trajectory"]
+        est = arrays["estimated_trajectory"]
+        ax.plot(true[:, 0], true[:, 1], lw=0.8, color="tab:blue", label="true")
+        ax.plot(est[:, 0], est[:, 1], lw=0.8, color="tab:red", label="estimated")
+        ax.plot(true[0, 0], true[0, 1], "ko", ms=3)
+        ax.set_title(
+            f"{record['explorer']} (seed {record['seed']})\npose error "
+            f"{100 * record['pose_error_m']:.1f} cm after {record['path_length_m']:.1f} m",
+            fontsize=8,
+        )
+        ax.set_aspect("equal")
+        ax.set_xticks([])
+        ax.set_yticks([])
+    axes[0][0].legend(fontsize=7, loc="upper right")
+    fig.suptitle(f"{world}: true vs estimated trajectory", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def write_report(
+    out: Path,
+    records: Sequence[dict[str, Any]],
+    arrays: Sequence[dict[str, np.ndarray] | None],
+    *,
+    plots: bool = True,
+    title: str = "Benchmark",
+) -> list[Path]:
+    """Write every output of a sweep into ``out`` and return the paths written.
+
+    Args:
+        out: The sweep's output folder.
+        records: One record per finished run, in sweep order.
+        arrays: The matching run arrays (None where a run's ``.npz`` is missing).
+        plots: Also draw the PNGs.
+        title: Heading of ``summary.md``.
+    """
+    write_results(out, records)
+    _atomic_text(out / "summary.md", summary_markdown(records, title))
+    written = [out / "results.json", out / "results.csv", out / "summary.md"]
+    if not plots or not records:
+        return written
+    path = out / "coverage.png"
+    plot_coverage_grid(records, path)
+    written.append(path)
+    for world in _ordered([r["world"] for r in records]):
+        name = slug(world)
+        path = out / f"coverage_{name}.png"
+        plot_coverage(records, world, path)
+        written.append(path)
+        # One run per explorer for the pictures: the lowest seed with arrays.
+        chosen: dict[str, tuple[dict[str, Any], dict[str, np.ndarray]]] = {}
+        for record, data in zip(records, arrays, strict=True):
+            if record["world"] == world and data is not None:
+                best = chosen.get(record["explorer"])
+                if best is None or record["seed"] < best[0]["seed"]:
+                    chosen[record["explorer"]] = (record, data)
+        if chosen:
+            picked = list(chosen.values())
+            for kind, draw in (("maps", plot_maps), ("trajectories", plot_trajectories)):
+                path = out / f"{kind}_{name}.png"
+                draw(world, picked, path)
+                written.append(path)
+    return written

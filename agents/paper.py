@@ -1,0 +1,174 @@
+"""The paper's results table, reproduced: ``python -m agents.paper`` (or ``occgrid-bench --paper``).
+
+Runs the paper's explorer, value iteration over the belief grid, in its published form
+(``value_iteration@preset=paper``) and in this project's default form (``value_iteration``) on
+the three test worlds of the paper (open 1 m x 1 m, maze and office 1.5 m x 1.5 m), 5 seeds
+each, and prints
+
+* our simulated time to full exploration beside the paper's 8, 22 and 20 minutes (section 6).
+  "Full" is ``t99_s``, the first time 99 % of the reachable free space is explored (the paper
+  does not define it; it stopped when nothing unexplored was left in reach);
+* our odometry error beside Fig. 9: the largest heading error of a run (the paper: it
+  alternates and reaches about 3 degrees) and the final position error as a share of the route
+  travelled (the paper: it approaches about 10 %).
+
+The sweep's usual outputs (``results.json``, ``summary.md``, PNGs) go to ``--out`` as well,
+with ``paper_table.md`` holding the two tables; finished runs are skipped on a rerun.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.bench import BACKENDS, run_sweep
+from agents.bench_runs import BenchSpecError
+
+__all__ = ["PAPER_EXPLORERS", "PAPER_MINUTES", "PAPER_WORLDS", "main", "paper_tables"]
+
+#: The paper's full-exploration times (min), section 6.
+PAPER_MINUTES: dict[str, float] = {"open": 8.0, "maze": 22.0, "office": 20.0}
+PAPER_WORLDS: tuple[str, ...] = tuple(PAPER_MINUTES)
+#: Fig. 9: heading error "reaches 3 degrees"; position error "approaches 10 % of the route".
+PAPER_HEADING_ERROR_DEG = 3.0
+PAPER_POSITION_ERROR_PCT = 10.0
+PAPER_EXPLORERS: tuple[str, ...] = ("value_iteration@preset=paper", "value_iteration")
+DEFAULT_SEEDS = 5
+#: Twice the paper's longest time, so a slower-than-published run still finishes.
+DEFAULT_MAX_SIM_TIME_S = 2400.0
+DEFAULT_OUT = "out/paper"
+
+
+def _mean_std(values: list[float]) -> str:
+    if not values:
+        return "—"
+    text = f"{np.mean(values):.1f}"
+    if len(values) > 1:
+        text += f" ± {np.std(values, ddof=1):.1f}"
+    return text
+
+
+def _time_cell(runs: list[dict[str, Any]], key: str) -> str:
+    reached = [r[key] / 60.0 for r in runs if r.get(key) is not None]
+    if not runs:
+        return "—"
+    if not reached:
+        budget = max(r["max_sim_time_s"] for r in runs) / 60.0
+        best = max(r["coverage_final"] for r in runs) * 100
+        return f"not reached in {budget:g} min (0/{len(runs)}; best {best:.0f} %)"
+    return f"{_mean_std(reached)} ({len(reached)}/{len(runs)})"
+
+
+def paper_tables(records: Sequence[dict[str, Any]], explorers: Sequence[str]) -> str:
+    """The two Markdown tables: exploration times and odometry errors, ours beside the paper's."""
+    lines = [
+        "## Time to full exploration (simulated minutes; ours: t99, mean ± sd over seeds, "
+        "(k/n) runs that got there)",
+        "",
+        "| world | paper | " + " | ".join(f"`{e}`" for e in explorers) + " |",
+        "|---|---:|" + "---:|" * len(explorers),
+    ]
+    worlds = list(dict.fromkeys(r["world"] for r in records))
+    for world in worlds:
+        paper = PAPER_MINUTES.get(world)
+        cells = [
+            _time_cell([r for r in records if r["world"] == world and r["explorer"] == e], "t99_s")
+            for e in explorers
+        ]
+        lines.append(
+            f"| {world} | {'—' if paper is None else f'{paper:g}'} | " + " | ".join(cells) + " |"
+        )
+    lines += [
+        "",
+        "## Odometry error (Fig. 9; ours: mean ± sd over all runs of the explorer)",
+        "",
+        "| figure | paper | " + " | ".join(f"`{e}`" for e in explorers) + " |",
+        "|---|---:|" + "---:|" * len(explorers),
+    ]
+    rows = (
+        (
+            "largest heading error (deg)",
+            "heading_error_max_deg",
+            f"about {PAPER_HEADING_ERROR_DEG:g}",
+        ),
+        (
+            "final position error (% of route)",
+            "position_error_pct_route",
+            f"about {PAPER_POSITION_ERROR_PCT:g}",
+        ),
+        ("final position error (cm)", "pose_error_m", "—"),
+        ("route travelled (m)", "path_length_m", "—"),
+    )
+    for label, key, paper_value in rows:
+        scale = 100.0 if key == "pose_error_m" else 1.0
+        cells = [
+            _mean_std(
+                [scale * r[key] for r in records if r["explorer"] == e and r.get(key) is not None]
+            )
+            for e in explorers
+        ]
+        lines.append(f"| {label} | {paper_value} | " + " | ".join(cells) + " |")
+    lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``python -m agents.paper``; returns the exit status."""
+    parser = argparse.ArgumentParser(
+        prog="python -m agents.paper",
+        description="Reproduce the paper's exploration times and odometry errors.",
+    )
+    parser.add_argument("--seeds", type=int, default=DEFAULT_SEEDS)
+    parser.add_argument(
+        "--max-sim-time", type=float, default=DEFAULT_MAX_SIM_TIME_S, metavar="SECONDS"
+    )
+    parser.add_argument("--out", default=DEFAULT_OUT)
+    parser.add_argument("--jobs", type=int, default=1)
+    parser.add_argument("--backend", choices=BACKENDS, default="local")
+    parser.add_argument(
+        "--explorers",
+        default=",".join(PAPER_EXPLORERS),
+        help="comma-separated explorer specs (default: %(default)s)",
+    )
+    parser.add_argument("--worlds", default=",".join(PAPER_WORLDS))
+    parser.add_argument("--quiet", action="store_true")
+    args = parser.parse_args(argv)
+    explorers = [e.strip() for e in args.explorers.split(",") if e.strip()]
+    try:
+        result = run_sweep(
+            explorers,
+            [w.strip() for w in args.worlds.split(",") if w.strip()],
+            seeds=args.seeds,
+            max_sim_time_s=args.max_sim_time,
+            out=args.out,
+            jobs=args.jobs,
+            backend=args.backend,
+            progress=not args.quiet,
+            title="The paper's setting",
+        )
+    except BenchSpecError as exc:
+        print(f"agents.paper: error: {exc}", file=sys.stderr)
+        return 2
+    tables = paper_tables(result.records, explorers)
+    header = (
+        f"# The paper's table, reproduced\n\n`python -m agents.paper --seeds {args.seeds} "
+        f"--max-sim-time {args.max_sim_time:g}`: {len(result.records)} runs.\n\n"
+    )
+    (Path(args.out) / "paper_table.md").write_text(header + tables, encoding="utf-8")
+    print(header + tables)
+    if not args.quiet:
+        print(
+            f"{len(result.ran)} runs done, {len(result.skipped)} already finished, "
+            f"{len(result.failed)} failed; {result.wall_s:.0f} s wall clock; outputs in "
+            f"{args.out}/"
+        )
+    return 1 if result.failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
