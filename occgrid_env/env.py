@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping
 from typing import Any, SupportsFloat
@@ -132,7 +133,12 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
         obs_spaces: dict[str, spaces.Space[Any]] = {
             "sonar": spaces.Box(0.0, cfg.sonar.max_range, (cfg.sonar.n_beams,), np.float32),
-            "odometry": spaces.Box(-np.inf, np.inf, (6,), np.float32),
+            # Finite bounds (checkers reject infinite ones): 1 km, and wrapped angles.
+            "odometry": spaces.Box(
+                np.array([-1e3, -1e3, -math.pi, -1e3, -1e3, -math.pi], np.float32),
+                np.array([1e3, 1e3, math.pi, 1e3, 1e3, math.pi], np.float32),
+                dtype=np.float32,
+            ),
         }
         if cfg.observe_map:
             obs_spaces["map"] = self._global_map.space()
@@ -151,6 +157,7 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.true_trajectory: list[tuple[float, float]] = []
         self.estimated_trajectory: list[tuple[float, float]] = []
         self.sim_time = 0.0
+        self.steps = 0
         self.collisions = 0
         self._renderer: Any = None
 
@@ -226,7 +233,9 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._explore_scale = 1.0 / self.truth.n_reachable
 
         self.sim_time = 0.0
+        self.steps = 0
         self.collisions = 0
+        self._covered = self._covered_belief = 0
         self.physics.contact_begins = 0
         self.true_trajectory = [start_pose[:2]]
         self.estimated_trajectory = [start_pose[:2]]
@@ -243,29 +252,39 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         rng = self.np_random
         ranges = self.sonar.read(self.physics, rng)
         self.last_ranges = ranges
-        new_cells = self.beam_model.update(self.grid, self.odometry.pose, ranges)
-        flat, _ = self.beam_model.cells(self.true_pose_explored, self.physics.pose, ranges)
-        self.true_pose_explored.mark_explored(flat)
+        readings = self.beam_model.readings(ranges)  # robot frame, shared by both grids
+        poses = np.array([self.odometry.pose, self.physics.pose])
+        (belief_cells, values), (true_cells, _) = self.beam_model.place_many(
+            self.grid, poses, readings
+        )
+        self.grid.decay()
+        new_cells = self.grid.integrate(belief_cells, values)
+        self.true_pose_explored.mark_explored(true_cells)
+        # Coverage counted incrementally from the newly explored cells only.
+        self._covered += self.truth.count_reachable(self.true_pose_explored.last_new_cells)
+        self._covered_belief += self.truth.count_reachable(self.grid.last_new_cells)
         return new_cells
 
     def step(
         self, action: np.ndarray
     ) -> tuple[dict[str, np.ndarray], SupportsFloat, bool, bool, dict[str, Any]]:
         """Drive the wheels for ``robot.control_dt`` seconds, sense, map and score."""
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != (2,) or not np.all(np.isfinite(a)):
+        a = np.asarray(action)
+        left, right = a.tolist() if a.shape == (2,) else (math.nan, math.nan)
+        if not (math.isfinite(left) and math.isfinite(right)):
             raise ValueError(
                 f"action must be 2 finite wheel speeds in [-1, 1] (left, right), got {action!r}"
             )
-        a = np.clip(a, -1.0, 1.0)
         cfg = self.config
-        forward, turn, encoder_increment = self.drive.command(a, self.np_random)
+        wheels = (min(max(left, -1.0), 1.0), min(max(right, -1.0), 1.0))
+        forward, turn, encoder_increment = self.drive.command(wheels, self.np_random)
         contacts_before = self.physics.contact_begins
         self.physics.step(forward, turn, cfg.robot.control_dt, cfg.robot.physics_substeps)
         new_contacts = self.physics.contact_begins - contacts_before
         self.collisions += new_contacts
         self.odometry.update(encoder_increment)
-        self.sim_time += cfg.robot.control_dt
+        self.steps += 1
+        self.sim_time = self.steps * cfg.robot.control_dt
         new_cells = self._sense()
 
         true_pose = self.physics.pose
@@ -305,8 +324,8 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         return {
             "true_pose": np.array(true_pose),
             "estimated_pose": self.odometry.pose.copy(),
-            "coverage": self.truth.coverage(self.true_pose_explored.explored),
-            "coverage_belief": self.truth.coverage(self.grid.explored),
+            "coverage": self._covered / self.truth.n_reachable,
+            "coverage_belief": self._covered_belief / self.truth.n_reachable,
             "new_cells": new_cells,
             "collisions": self.collisions,
             "in_contact": self.physics.in_contact(),

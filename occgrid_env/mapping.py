@@ -75,6 +75,7 @@ class OccupancyGrid:
         self.log_odds = np.full(self.shape, self.prior_log_odds, dtype=np.float32)
         self.explored = np.zeros(self.shape, dtype=bool)
         self.n_explored = 0
+        self.last_new_cells = np.zeros(0, dtype=np.intp)
         # Scratch for the per-scan maximum; -inf everywhere between scans.
         self._scan_max = np.full(rows * cols, -np.inf, dtype=np.float32)
 
@@ -94,6 +95,7 @@ class OccupancyGrid:
         self.log_odds.fill(self.prior_log_odds)
         self.explored.fill(False)
         self.n_explored = 0
+        self.last_new_cells = np.zeros(0, dtype=np.intp)
 
     @property
     def probabilities(self) -> np.ndarray:
@@ -125,7 +127,8 @@ class OccupancyGrid:
         """Flat cell indices of world points and the mask of those inside the grid."""
         col = np.floor((x - self.origin[0]) * (1.0 / self.resolution)).astype(np.intp)
         row = np.floor((y - self.origin[1]) * (1.0 / self.resolution)).astype(np.intp)
-        inside = (col >= 0) & (col < self.shape[1]) & (row >= 0) & (row < self.shape[0])
+        # One unsigned comparison per axis also rejects negative indices.
+        inside = (col.view(np.uintp) < self.shape[1]) & (row.view(np.uintp) < self.shape[0])
         return row * self.shape[1] + col, inside
 
     def decay(self) -> None:
@@ -148,25 +151,33 @@ class OccupancyGrid:
             The number of cells explored for the first time.
         """
         if cells.size == 0:
+            self.last_new_cells = cells
             return 0
         scan_max = self._scan_max
         np.maximum.at(scan_max, cells, readings.astype(np.float32, copy=False))
         flat_log_odds = self.log_odds.reshape(-1)
         updated = flat_log_odds[cells] + (scan_max[cells] - self.prior_log_odds)
         cfg = self.config
-        if cfg.clamp_min is not None or cfg.clamp_max is not None:
-            np.clip(updated, cfg.clamp_min, cfg.clamp_max, out=updated)
+        if cfg.clamp_min is not None:
+            np.maximum(updated, cfg.clamp_min, out=updated)
+        if cfg.clamp_max is not None:
+            np.minimum(updated, cfg.clamp_max, out=updated)
         # Repeated indices write the same value, so every cell changes exactly once.
         flat_log_odds[cells] = updated
         scan_max[cells] = -np.inf
         return self.mark_explored(cells)
 
     def mark_explored(self, cells: np.ndarray) -> int:
-        """Mark cells as explored; returns how many were not explored before."""
-        self.explored.reshape(-1)[cells] = True
-        before = self.n_explored
-        self.n_explored = int(np.count_nonzero(self.explored))
-        return self.n_explored - before
+        """Mark cells as explored; returns how many were not explored before.
+
+        The flat indices of those cells are kept in :attr:`last_new_cells`.
+        """
+        explored = self.explored.reshape(-1)
+        new = np.unique(cells[~explored[cells]])
+        explored[new] = True
+        self.n_explored += new.size
+        self.last_new_cells = new
+        return int(new.size)
 
     def save_ros_map(self, yaml_path: str | os.PathLike[str], **kwargs: Any) -> None:
         """Write the belief as a ROS map_server map (unexplored cells as unknown)."""
@@ -214,14 +225,36 @@ class BeamModel:
         w = lateral[m_idx]
         angles = np.asarray(beam_angles, dtype=np.float64)
         ca, sa = np.cos(angles)[:, None], np.sin(angles)[:, None]
-        # Robot-frame coordinates of every (beam, sample), flattened.
-        self._local_x = (d[None, :] * ca - w[None, :] * sa).ravel()
-        self._local_y = (d[None, :] * sa + w[None, :] * ca).ravel()
+        # Robot-frame coordinates of every (beam, sample), flattened: (2, n_beams * n).
+        self._local = np.stack(
+            [
+                (d[None, :] * ca - w[None, :] * sa).ravel(),
+                (d[None, :] * sa + w[None, :] * ca).ravel(),
+            ]
+        )
         self._table_index = (np.arange(self.n_beams)[:, None] * n_along + k_idx[None, :]).ravel()
         self.l_free = float(logit(config.eps))
         self.l_hit = float(logit(1.0 - config.eps))
+        # Profiles for every echo range on a 1/8-cell lattice, then one row for "no echo".
+        self._lut_scale = 8.0 / config.resolution
+        echo_ranges = np.arange(int(math.ceil(max_range * self._lut_scale)) + 1) / self._lut_scale
+        echo_ranges = np.minimum(echo_ranges, np.nextafter(max_range, 0.0))
+        self._lut = self.exact_profile(np.append(echo_ranges, max_range))
+        # The echo itself is not a lattice sample: it is placed at the reflecting surface,
+        # a quarter cell deep so a surface on a cell boundary marks the obstacle's cell.
+        # Tabulated per beam and quantised range: (n_beams, n_ranges, 2 * m_max + 1).
+        echo_along = echo_ranges + 0.25 * step
+        echo_half_width = np.minimum(
+            config.beam_max_half_width, echo_ranges * math.tan(config.beam_half_angle)
+        )
+        self._echo_valid = np.abs(lateral)[None, :] <= echo_half_width[:, None] + 1e-9
+        d_echo = (echo_along + sensor_radius)[None, :, None]
+        w_echo = lateral[None, None, :]
+        ca3, sa3 = ca[:, :, None], sa[:, :, None]
+        self._echo_x = d_echo * ca3 - w_echo * sa3
+        self._echo_y = d_echo * sa3 + w_echo * ca3
 
-    def beam_profile(self, ranges: np.ndarray) -> np.ndarray:
+    def exact_profile(self, ranges: np.ndarray) -> np.ndarray:
         """``logit(p(occ|s))`` per beam and along-beam sample, NaN where a beam says nothing.
 
         Args:
@@ -233,19 +266,96 @@ class BeamModel:
         cfg = self.config
         half = 0.5 * cfg.resolution
         r = np.asarray(ranges, dtype=np.float64)[:, None]
-        d = self.along[None, :]
-        echo = r < self.max_range
-        profile = np.full((self.n_beams, self.along.size), np.nan)
-        free = np.where(echo, d < r - half, d <= self.max_range)
-        profile[free] = self.l_free
-        hit = echo & (np.abs(d - r) <= half)
-        profile[hit] = self.l_hit
+        behind = self.along[None, :] - r  # distance past the echo (negative: before it)
+        # Free up to the echo; from it to half a cell behind, the lattice says nothing: the
+        # echo samples of readings() mark the hit at the surface itself (and outrank a free
+        # sample that shares their cell).
+        profile = np.where(behind < 0.0, self.l_free, np.nan)
         if cfg.tail_length > 0:
-            behind = d - r
-            tail = echo & (behind > half) & (behind < cfg.tail_length)
-            p_tail = (1.0 - cfg.eps) - (0.5 - cfg.eps) * behind / cfg.tail_length
-            profile[tail] = logit(np.clip(p_tail, 1e-6, 1 - 1e-6))[tail]
+            # Linear fall from 1 - eps at the echo to 0.5 at tail_length behind it.
+            p_tail = (1.0 - cfg.eps) - (0.5 - cfg.eps) * (behind / cfg.tail_length)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                tail = np.log(p_tail / (1.0 - p_tail))
+            tail = np.where(behind < cfg.tail_length, tail, np.nan)
+            profile = np.where(behind > half, tail, profile)
+        else:
+            profile = np.where(behind > half, np.nan, profile)
+        no_echo = r[:, 0] >= self.max_range
+        profile[no_echo] = np.where(self.along <= self.max_range, self.l_free, np.nan)
         return profile
+
+    def _quantise(self, ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        r = np.asarray(ranges, dtype=np.float64)
+        q = np.minimum(np.rint(r * self._lut_scale).astype(np.intp), self._lut.shape[0] - 2)
+        return q, r < self.max_range
+
+    def beam_profile(self, ranges: np.ndarray) -> np.ndarray:
+        """:meth:`exact_profile` from a table over ranges quantised to 1/8 of a cell."""
+        q, echo = self._quantise(ranges)
+        return self._lut[np.where(echo, q, self._lut.shape[0] - 1)]
+
+    def readings(self, ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The informed samples of one scan: robot-frame points ``(2, n)`` and ``logit(p)``.
+
+        Lattice samples along every beam (free space and the tail), then the echo samples
+        (``1 - eps``) across the beam at each echo.
+        """
+        q, echo = self._quantise(ranges)
+        profile = self._lut[np.where(echo, q, self._lut.shape[0] - 1)]
+        values = profile.reshape(-1)[self._table_index]
+        informed = ~np.isnan(values)
+        beams = np.nonzero(echo)[0]
+        q_echo = q[beams]
+        valid = self._echo_valid[q_echo]
+        echo_x = self._echo_x[beams, q_echo][valid]
+        echo_y = self._echo_y[beams, q_echo][valid]
+        local = np.concatenate([self._local[:, informed], np.stack([echo_x, echo_y])], axis=1)
+        values = np.concatenate([values[informed], np.full(echo_x.size, self.l_hit)])
+        return local, values
+
+    def place_many(
+        self,
+        grid: OccupancyGrid,
+        poses: np.ndarray,
+        readings: tuple[np.ndarray, np.ndarray],
+    ) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Move one scan's readings to several poses at once (one matrix product).
+
+        Args:
+            grid: Gives the lattice (every grid with the same geometry gets the same cells).
+            poses: ``(P, 3)`` array of ``(x, y, theta)``.
+            readings: From :meth:`readings`.
+
+        Returns:
+            Per pose: flat cell indices and ``logit(p)`` for each sample inside the grid.
+        """
+        local, values = readings
+        inv = 1.0 / grid.resolution
+        ox, oy = grid.origin
+        rotation, offset = [], []
+        for x, y, theta in np.asarray(poses, dtype=np.float64).reshape(-1, 3).tolist():
+            c, s = math.cos(theta) * inv, math.sin(theta) * inv
+            rotation += [(c, -s), (s, c)]
+            offset += [(x - ox) * inv, (y - oy) * inv]
+        # Rows col0, row0, col1, row1, ...: cell coordinates of every sample for every pose.
+        cells = np.floor(np.array(rotation) @ local + np.array(offset)[:, None]).astype(np.intp)
+        out = []
+        rows, cols = grid.shape
+        for i in range(len(offset) // 2):
+            col, row = cells[2 * i], cells[2 * i + 1]
+            # One unsigned comparison per axis also rejects negative indices.
+            inside = (col.view(np.uintp) < cols) & (row.view(np.uintp) < rows)
+            out.append(((row * cols + col)[inside], values[inside]))
+        return out
+
+    def place(
+        self,
+        grid: OccupancyGrid,
+        pose: tuple[float, float, float] | np.ndarray,
+        readings: tuple[np.ndarray, np.ndarray],
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Move one scan's readings to ``pose``: flat cell indices and ``logit(p)`` each."""
+        return self.place_many(grid, np.asarray(pose, dtype=np.float64), readings)[0]
 
     def cells(
         self, grid: OccupancyGrid, pose: tuple[float, float, float] | np.ndarray, ranges: np.ndarray
@@ -255,14 +365,7 @@ class BeamModel:
         Returns:
             Flat cell indices (repeating where samples share a cell) and ``logit(p)`` for each.
         """
-        x, y, theta = float(pose[0]), float(pose[1]), float(pose[2])
-        c, s = math.cos(theta), math.sin(theta)
-        values = self.beam_profile(ranges).reshape(-1)[self._table_index]
-        informed = ~np.isnan(values)
-        lx = self._local_x[informed]
-        ly = self._local_y[informed]
-        flat, inside = grid.flat_cells(x + c * lx - s * ly, y + s * lx + c * ly)
-        return flat[inside], values[informed][inside]
+        return self.place(grid, pose, self.readings(ranges))
 
     def update(
         self, grid: OccupancyGrid, pose: tuple[float, float, float] | np.ndarray, ranges: np.ndarray

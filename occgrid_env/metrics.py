@@ -65,6 +65,10 @@ class GroundTruth:
         """Fraction of the reachable free space that is explored."""
         return float(np.count_nonzero(explored & self.reachable)) / self.n_reachable
 
+    def count_reachable(self, flat_cells: np.ndarray) -> int:
+        """How many of these (distinct) flat cell indices are reachable free space."""
+        return int(np.count_nonzero(self.reachable.reshape(-1)[flat_cells]))
+
 
 def map_iou(grid: OccupancyGrid, truth: GroundTruth) -> dict[str, float]:
     """Intersection over union of the belief's occupied and free cells against the truth.

@@ -11,8 +11,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
+from typing import Any
 
 import pymunk
+
+try:  # pymunk's cffi layer: the same query as Space.segment_query_first, 3x cheaper per ray
+    from pymunk._chipmunk import ffi as _ffi
+    from pymunk._chipmunk import lib as _lib
+except ImportError:  # pragma: no cover - a pymunk without the private layer
+    _ffi = _lib = None
 
 __all__ = ["PhysicsWorld"]
 
@@ -72,13 +79,17 @@ class PhysicsWorld:
         self._forward_speed = 0.0
         self._turn_rate = 0.0
         body.velocity_func = self._apply_command
-        space.on_collision(_ROBOT_TYPE, _WALL_TYPE, begin=self._on_contact_begin)
+        space.on_collision(
+            _ROBOT_TYPE, _WALL_TYPE, begin=self._on_contact_begin, separate=self._on_separate
+        )
 
         self.space = space
         self.body = body
         self.robot_shape = shape
         self.ray_filter = pymunk.ShapeFilter(mask=WALL_CATEGORY)
+        self._query_info: Any = _ffi.new("cpSegmentQueryInfo *") if _ffi is not None else None
         self.contact_begins = 0
+        self._touching = 0
 
     def _apply_command(
         self, body: pymunk.Body, gravity: tuple[float, float], damping: float, dt: float
@@ -94,6 +105,10 @@ class PhysicsWorld:
 
     def _on_contact_begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
         self.contact_begins += 1
+        self._touching += 1
+
+    def _on_separate(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        self._touching -= 1
 
     @property
     def pose(self) -> tuple[float, float, float]:
@@ -104,9 +119,7 @@ class PhysicsWorld:
 
     def in_contact(self) -> bool:
         """Whether the robot touches a wall now."""
-        found: list[bool] = []
-        self.body.each_arbiter(lambda arbiter: found.append(True))
-        return bool(found)
+        return self._touching > 0
 
     def step(self, forward_speed: float, turn_rate: float, duration: float, substeps: int) -> None:
         """Drive the body at a forward speed (m/s) and turn rate (rad/s) for ``duration`` s."""
@@ -120,3 +133,24 @@ class PhysicsWorld:
         """Fraction of the segment start -> end at which it first hits a wall, or None."""
         hit = self.space.segment_query_first(start, end, 0.0, self.ray_filter)
         return None if hit is None else hit.alpha
+
+    def cast_many(self, segments: list[tuple[float, float, float, float]]) -> list[float]:
+        """``cast`` for many segments ``(x0, y0, x1, y1)``; 1.0 where nothing is hit."""
+        if _lib is None:
+            out = []
+            for x0, y0, x1, y1 in segments:
+                alpha = self.cast((x0, y0), (x1, y1))
+                out.append(1.0 if alpha is None else alpha)
+            return out
+        info = self._query_info
+        space, query, null, shape_filter = (
+            self.space._space,
+            _lib.cpSpaceSegmentQueryFirst,
+            _ffi.NULL,
+            self.ray_filter,
+        )
+        alphas = []
+        for x0, y0, x1, y1 in segments:
+            hit = query(space, (x0, y0), (x1, y1), 0.0, shape_filter, info)
+            alphas.append(1.0 if hit == null else info.alpha)
+        return alphas

@@ -37,16 +37,18 @@ class DifferentialDrive:
         self.actual_axle = robot.axle_length * errors.wheelbase_ratio
         self.motor_angle = np.zeros(2)  # left, right (rad), exact
         self.encoder_ticks = np.zeros(2, dtype=np.int64)
-        self._previous_rate = np.zeros(2)
+        self._previous_rate = (0.0, 0.0)
+        self._previous_angle = np.zeros(2)
 
     def reset(self) -> None:
         """Zero the motor angles and encoder counts; the wheels stand still."""
         self.motor_angle[:] = 0.0
         self.encoder_ticks[:] = 0
-        self._previous_rate[:] = 0.0
+        self._previous_rate = (0.0, 0.0)
+        self._previous_angle = np.zeros(2)
 
     def command(
-        self, action: np.ndarray, rng: np.random.Generator
+        self, action: np.ndarray | tuple[float, float], rng: np.random.Generator
     ) -> tuple[float, float, np.ndarray]:
         """Turn the wheels for one control step.
 
@@ -60,28 +62,33 @@ class DifferentialDrive:
         """
         robot, errors = self.robot, self.errors
         dt = robot.control_dt
-        motor_rate = np.asarray(action, dtype=np.float64) * (robot.max_speed / robot.wheel_radius)
+        # Plain floats: numpy on two-element arrays costs more than the arithmetic.
+        scale = robot.max_speed / robot.wheel_radius
+        rate_left, rate_right = float(action[0]) * scale, float(action[1]) * scale
         # Pymunk applies a new velocity from the second physics substep on (velocities are
         # solved after positions are integrated), so the motors turn at the previous rate
         # for one substep: the actuation latency the encoders see too.
         latency = dt / robot.physics_substeps
-        rotation = self._previous_rate * latency + motor_rate * (dt - latency)
-        self._previous_rate = motor_rate
-        self.motor_angle += rotation
+        prev_left, prev_right = self._previous_rate
+        self._previous_rate = (rate_left, rate_right)
+        angle = self.motor_angle
+        angle[0] += prev_left * latency + rate_left * (dt - latency)
+        angle[1] += prev_right * latency + rate_right * (dt - latency)
 
         if errors.encoder_resolution > 0:
-            ticks = np.floor(self.motor_angle / errors.encoder_resolution).astype(np.int64)
+            ticks = np.floor(angle / errors.encoder_resolution).astype(np.int64)
             increment = (ticks - self.encoder_ticks) * errors.encoder_resolution
             self.encoder_ticks = ticks
         else:
-            increment = rotation.copy()
+            increment = angle - self._previous_angle
+        self._previous_angle = angle.copy()
 
-        travel_left = motor_rate[0] * dt * self.actual_left_radius
-        travel_right = motor_rate[1] * dt * self.actual_right_radius
+        travel_left = rate_left * dt * self.actual_left_radius
+        travel_right = rate_right * dt * self.actual_right_radius
         if errors.slip_std > 0:
-            slip = rng.normal(0.0, errors.slip_std, size=2)
-            travel_left *= 1.0 + slip[0]
-            travel_right *= 1.0 + slip[1]
+            slip_left, slip_right = rng.normal(0.0, errors.slip_std, size=2).tolist()
+            travel_left *= 1.0 + slip_left
+            travel_right *= 1.0 + slip_right
         forward_speed = 0.5 * (travel_left + travel_right) / dt
         turn_rate = (travel_right - travel_left) / (self.actual_axle * dt)
         return forward_speed, turn_rate, increment

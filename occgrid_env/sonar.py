@@ -34,22 +34,22 @@ class SonarRing:
         # Every ray as (beam index, angle offset from the robot heading).
         self._ray_beam = np.repeat(np.arange(config.n_beams), spread.size)
         self._ray_angle = (self.angles[:, None] + spread[None, :]).ravel()
+        self._ray_directions = list(
+            zip(np.cos(self._ray_angle).tolist(), np.sin(self._ray_angle).tolist(), strict=True)
+        )
 
     def true_ranges(self, physics: PhysicsWorld) -> np.ndarray:
         """Noise-free range per beam (m), ``max_range`` where nothing is within range."""
         x, y, theta = physics.pose
-        r0 = self.body_radius
-        r1 = self.body_radius + self.config.max_range
-        cast = physics.cast
-        ranges = np.full(self.config.n_beams, self.config.max_range)
-        for beam, offset in zip(self._ray_beam.tolist(), self._ray_angle.tolist(), strict=True):
-            c = math.cos(theta + offset)
-            s = math.sin(theta + offset)
-            alpha = cast((x + r0 * c, y + r0 * s), (x + r1 * c, y + r1 * s))
-            if alpha is not None:
-                distance = alpha * self.config.max_range
-                if distance < ranges[beam]:
-                    ranges[beam] = distance
+        r0, r1 = self.body_radius, self.body_radius + self.config.max_range
+        ct, st = math.cos(theta), math.sin(theta)
+        segments = []
+        for cb, sb in self._ray_directions:  # rotate each ray direction by the heading
+            c, s = ct * cb - st * sb, st * cb + ct * sb
+            segments.append((x + r0 * c, y + r0 * s, x + r1 * c, y + r1 * s))
+        ranges = np.array(physics.cast_many(segments)) * self.config.max_range
+        if self._ray_beam.size != self.config.n_beams:  # a cone: the nearest ray per beam
+            ranges = ranges.reshape(self.config.n_beams, -1).min(axis=1)
         return ranges
 
     def read(self, physics: PhysicsWorld, rng: np.random.Generator) -> np.ndarray:

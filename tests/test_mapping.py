@@ -140,3 +140,19 @@ def test_grid_geometry_round_trip() -> None:
     row, col = grid.world_to_cell(0.333, 0.2)
     x, y = grid.cell_to_world(row, col)
     assert abs(x - 0.333) <= 0.005 and abs(y - 0.2) <= 0.005
+
+
+def test_tabulated_profile_matches_the_exact_model() -> None:
+    config = GridConfig()
+    model = BeamModel(np.arange(24) * (2 * np.pi / 24), 0.0275, 0.15, config)
+    rng = np.random.default_rng(0)
+    ranges = np.round(rng.uniform(0.0, 0.15, 24) * 800) / 800  # on the table's lattice
+    ranges[:3] = [0.15, 0.0, 0.15 - 1 / 800]
+    np.testing.assert_array_equal(
+        np.isnan(model.beam_profile(ranges)), np.isnan(model.exact_profile(ranges))
+    )
+    np.testing.assert_allclose(
+        model.beam_profile(ranges), model.exact_profile(ranges), atol=1e-9, equal_nan=True
+    )
+    near_max = model.beam_profile(np.full(24, 0.1499))
+    assert np.nanmax(near_max) > 0  # an echo just inside the range is still an echo

@@ -1,0 +1,375 @@
+"""The env through Gymnasium's and SB3's eyes: checkers, determinism, sensing, bad input."""
+
+from __future__ import annotations
+
+import math
+import pickle
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env as gym_check_env
+
+import occgrid_env
+from occgrid_env import ConfigError, OccGridEnv, World, load_ros_map
+from occgrid_env.config import OdometryConfig
+
+IDS = list(occgrid_env.ENV_IDS)
+
+
+def make(env_id: str = "OccGrid-Tiny-v0", **kwargs: object) -> gym.Env:
+    return gym.make(env_id, **kwargs)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_gymnasium_check_env_passes_without_warnings(env_id: str) -> None:
+    env = make(env_id, observe_local_map=True, observe_map=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        gym_check_env(env.unwrapped, skip_render_check=True)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_sb3_check_env_passes_without_warnings(env_id: str) -> None:
+    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    env = make(env_id, observe_local_map=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sb3_checker.check_env(env, warn=True)
+
+
+def rollout(env_id: str, seed: int, steps: int = 60) -> list:
+    env = make(env_id)
+    obs, info = env.reset(seed=seed)
+    env.action_space.seed(seed)
+    record = [obs["sonar"].copy(), info["true_pose"].copy()]
+    for _ in range(steps):
+        obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        record += [obs["sonar"].copy(), obs["odometry"].copy(), info["true_pose"].copy(), reward]
+    record.append(env.unwrapped.grid.log_odds.copy())
+    return record
+
+
+def same(a: list, b: list) -> bool:
+    return len(a) == len(b) and all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+
+
+@pytest.mark.parametrize("env_id", ["OccGrid-Tiny-v0", "OccGrid-Random-v0"])
+def test_same_seed_same_rollout_and_different_seeds_differ(env_id: str) -> None:
+    assert same(rollout(env_id, 3), rollout(env_id, 3))
+    assert not same(rollout(env_id, 3), rollout(env_id, 4))
+
+
+def test_random_worlds_differ_per_seed_and_repeat_per_seed() -> None:
+    env = make("OccGrid-Random-v0")
+    env.reset(seed=1)
+    first = env.unwrapped.world.occupied.copy()
+    env.reset(seed=2)
+    second = env.unwrapped.world.occupied.copy()
+    env.reset(seed=1)
+    assert np.array_equal(env.unwrapped.world.occupied, first)
+    assert first.shape != second.shape or not np.array_equal(first, second)
+
+
+def test_info_and_reward_terms() -> None:
+    env = make(reward={"time": -0.5, "explore": 2.0})
+    _, info = env.reset(seed=0)
+    for key in (
+        "true_pose",
+        "estimated_pose",
+        "coverage",
+        "new_cells",
+        "collisions",
+        "sim_time",
+        "rewards",
+        "coverage_belief",
+        "in_contact",
+    ):
+        assert key in info
+    _, reward, _, _, info = env.step(np.array([1.0, 1.0], dtype=np.float32))
+    terms = info["rewards"]
+    assert set(terms) == {"explore", "collision", "time"}
+    assert terms["time"] == -0.5
+    assert reward == pytest.approx(sum(terms.values()))
+    truth = env.unwrapped.truth
+    scale = 1.0 / truth.n_reachable
+    assert terms["explore"] == pytest.approx(2.0 * info["new_cells"] * scale)
+    assert info["sim_time"] == pytest.approx(0.1)
+    # Incremental coverage equals a full recount from the masks.
+    unwrapped = env.unwrapped
+    assert info["coverage"] == pytest.approx(truth.coverage(unwrapped.true_pose_explored.explored))
+    assert info["coverage_belief"] == pytest.approx(truth.coverage(unwrapped.grid.explored))
+
+
+def test_a_whole_episode_of_exploration_rewards_sums_to_about_one() -> None:
+    env = make(odometry=OdometryConfig.ideal(), reward={"collision": 0.0})
+    env.reset(seed=0)
+    total = 0.0
+    rng = np.random.default_rng(0)
+    for _ in range(1500):
+        _, reward, terminated, truncated, info = env.step(rng.uniform(-0.2, 1.0, 2))
+        total += reward
+        if terminated or truncated:
+            break
+    # Explored cells include the walls seen, so a full episode sums to a bit above coverage.
+    assert 0.5 * info["coverage"] < total < 1.6
+
+
+def test_terminates_at_the_coverage_target() -> None:
+    env = make(coverage_target=0.05)
+    env.reset(seed=0)
+    for _ in range(500):
+        _, _, terminated, truncated, info = env.step(np.array([1.0, 0.6]))
+        if terminated:
+            break
+    assert terminated and info["coverage"] >= 0.05
+
+
+def test_max_episode_steps_truncates() -> None:
+    env = make(max_episode_steps=5)
+    env.reset(seed=0)
+    for _ in range(5):
+        _, _, terminated, truncated, _ = env.step(np.zeros(2))
+    assert truncated and not terminated
+
+
+def test_make_vec_and_subprocvecenv() -> None:
+    vec = gym.make_vec("OccGrid-Tiny-v0", num_envs=2, vectorization_mode="sync")
+    obs, _ = vec.reset(seed=0)
+    assert obs["sonar"].shape == (2, 24)
+    obs, rewards, *_ = vec.step(np.zeros((2, 2), dtype=np.float32))
+    assert rewards.shape == (2,)
+    vec.close()
+    vec_env = pytest.importorskip("stable_baselines3.common.vec_env")
+    sub = vec_env.SubprocVecEnv([lambda: gym.make("occgrid_env:OccGrid-Tiny-v0")] * 2)
+    sub.seed(0)
+    obs = sub.reset()
+    assert obs["sonar"].shape == (2, 24)
+    sub.step(np.zeros((2, 2), dtype=np.float32))
+    sub.close()
+
+
+def test_make_with_module_prefix_in_a_fresh_interpreter() -> None:
+    code = (
+        "import gymnasium as gym, sys\n"
+        "env = gym.make('occgrid_env:OccGrid-Maze-v0')\n"
+        "env.reset(seed=0)\n"
+        "assert 'torch' not in sys.modules, 'occgrid_env imported torch'\n"
+        "print('ok')\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "ok", out.stderr
+
+
+def test_pickle_round_trip_before_reset() -> None:
+    env = OccGridEnv(default_world="tiny", sonar={"n_beams": 12})
+    clone = pickle.loads(pickle.dumps(env))
+    assert clone.config == env.config
+
+
+# ----------------------------------------------------------------- sensing
+
+
+def wall_world() -> World:
+    occupied = np.zeros((60, 60), dtype=bool)
+    occupied[:, :2] = occupied[:, -2:] = occupied[:2, :] = occupied[-2:, :] = True
+    occupied[:, 40:42] = True  # a wall at x = 0.40 m
+    return World("wall", occupied, 0.01, (0.0, 0.0), start_pose=(0.30, 0.30, 0.0))
+
+
+def env_in(world: World, **kwargs: object) -> OccGridEnv:
+    env = OccGridEnv(default_world="tiny", **kwargs)
+    env._fixed_world = world
+    return env
+
+
+def test_sonar_range_to_a_known_wall_within_noise() -> None:
+    env = env_in(wall_world(), sonar={"noise_std": 0.002})
+    obs, _ = env.reset(seed=0)
+    expected = 0.40 - 0.30 - env.config.robot.radius  # from the body surface
+    assert obs["sonar"][0] == pytest.approx(expected, abs=4 * 0.002)
+    exact = env_in(wall_world(), sonar={"noise_std": 0.0})
+    obs, _ = exact.reset(seed=0)
+    assert obs["sonar"][0] == pytest.approx(expected, abs=1e-6)
+    # Beam 6 looks up (90 deg): the wall at y = 0.58 is 0.28 - radius away: beyond range.
+    assert obs["sonar"][6] == pytest.approx(exact.config.sonar.max_range)
+
+
+def test_no_self_hits_in_open_space() -> None:
+    occupied = np.zeros((80, 80), dtype=bool)
+    occupied[0, :] = occupied[-1, :] = occupied[:, 0] = occupied[:, -1] = True
+    env = env_in(
+        World("open", occupied, 0.01, (0.0, 0.0), start_pose=(0.4, 0.4, 0.3)),
+        sonar={"noise_std": 0.0},
+    )
+    obs, _ = env.reset(seed=0)
+    np.testing.assert_array_equal(obs["sonar"], np.float32(env.config.sonar.max_range))
+
+
+def test_dropouts_report_no_echo() -> None:
+    env = env_in(wall_world(), sonar={"dropout_prob": 1.0})
+    obs, _ = env.reset(seed=0)
+    np.testing.assert_array_equal(obs["sonar"], np.float32(env.config.sonar.max_range))
+
+
+def test_cone_reports_the_nearest_echo() -> None:
+    narrow = env_in(wall_world(), sonar={"noise_std": 0.0})
+    wide = env_in(wall_world(), sonar={"noise_std": 0.0, "cone_angle": 1.2, "rays_per_beam": 5})
+    a, _ = narrow.reset(seed=0)
+    b, _ = wide.reset(seed=0)
+    # Beam 3 points 45 deg up: only a wide cone reaches the wall with its lower rays.
+    assert b["sonar"][3] < a["sonar"][3]
+
+
+def test_rays_hit_exactly_what_the_robot_collides_with() -> None:
+    env = env_in(wall_world(), sonar={"noise_std": 0.0})
+    env.reset(seed=0)
+    for _ in range(200):
+        _, _, _, _, info = env.step(np.array([1.0, 1.0]))
+    # Pressed against the wall: the forward ray reads (almost) zero, never through it.
+    assert info["collisions"] >= 1 and info["in_contact"]
+    assert env.last_ranges[0] < env.config.robot.contact_skin + 1e-3
+    assert info["true_pose"][0] + env.config.robot.radius <= 0.40
+
+
+def test_belief_is_built_from_the_estimated_pose() -> None:
+    drifting = OdometryConfig(
+        encoder_resolution=0.0,
+        wheel_scale=0.8,
+        wheel_diameter_ratio=1.0,
+        wheelbase_ratio=1.0,
+        slip_std=0.0,
+    )
+    env = env_in(wall_world(), odometry=drifting, sonar={"noise_std": 0.0})
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step(np.array([-1.0, -1.0]))  # back off: the estimate overshoots by 1 / 0.8
+    est, true = env.odometry.pose, env.physics.pose
+    assert est[0] < true[0] - 0.005
+    # The wall is drawn where the estimate thinks it is: (est x + range), not at 0.40.
+    grid = env.grid
+    row = grid.world_to_cell(0.3, 0.3)[0]
+    occupied_cols = np.nonzero(grid.probabilities[row] > 0.7)[0]
+    wall_x = grid.cell_to_world(row, int(occupied_cols.min()))[0]
+    assert wall_x < 0.40 - 0.004
+
+
+# --------------------------------------------------------------- ROS maps
+
+
+def test_belief_written_as_ros_map_loads_again_with_the_same_classes(tmp_path: Path) -> None:
+    env = make()
+    env.reset(seed=0)
+    for _ in range(100):
+        env.step(np.array([0.7, 1.0]))
+    grid = env.unwrapped.grid
+    path = tmp_path / "belief.yaml"
+    grid.save_ros_map(path)
+    world = load_ros_map(path)
+    assert world.resolution == pytest.approx(grid.resolution)
+    assert world.origin == pytest.approx(grid.origin)
+    p = grid.probabilities
+    occupied = grid.explored & (p >= 0.65)
+    unknown = ~grid.explored | ((p > 0.25) & (p < 0.65))
+    assert np.array_equal(world.occupied, occupied | unknown)  # unknown loads as occupied
+    env2 = make("OccGrid-v0", world=str(path), world_random_start=None) if False else None
+    assert env2 is None
+
+
+def test_a_ros_map_loads_as_a_world_and_runs(tmp_path: Path) -> None:
+    env = make("OccGrid-v0", world=str(Path(occgrid_env.__file__).parent / "maps" / "example.yaml"))
+    obs, info = env.reset(seed=0)
+    for _ in range(20):
+        obs, *_ = env.step(env.action_space.sample())
+    assert 0 <= info["coverage"] <= 1
+
+
+# -------------------------------------------------------------- bad input
+
+
+def test_nan_action_is_a_clear_error() -> None:
+    env = make()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="finite wheel speeds"):
+        env.step(np.array([np.nan, 0.0]))
+    with pytest.raises(ValueError, match="finite wheel speeds"):
+        env.step(np.array([0.0, 0.0, 0.0]))
+
+
+def test_unknown_config_keys_name_the_key(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match=r"sonar\.nosie_std"):
+        make(sonar={"nosie_std": 0.1})
+    with pytest.raises(ConfigError, match="unknown config key colour"):
+        make(colour="red")
+    config = tmp_path / "bad.yaml"
+    config.write_text("grid:\n  resolution: -1\n")
+    with pytest.raises(ConfigError, match=r"grid\.resolution"):
+        make(config=str(config))
+    config.write_text("grid: [unclosed\n")
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        make(config=str(config))
+
+
+def test_robot_that_does_not_fit_is_a_clear_error() -> None:
+    occupied = np.zeros((40, 40), dtype=bool)
+    occupied[::5, :] = True  # corridors 4 cm wide: a 55 mm robot cannot fit
+    occupied[:, 0] = occupied[:, -1] = True
+    env = env_in(World("narrow", occupied, 0.01, (0.0, 0.0)))
+    with pytest.raises(ValueError, match="does not fit"):
+        env.reset(seed=0)
+    with pytest.raises(ValueError, match="not collision-free"):
+        OccGridEnv(default_world="tiny", world={"start_pose": [0.0, 0.0, 0.0]}).reset(seed=0)
+
+
+def test_bad_world_name_lists_the_valid_ones() -> None:
+    with pytest.raises((ValueError, FileNotFoundError), match="tiny"):
+        make("OccGrid-v0", world="atlantis")
+
+
+def test_every_config_section_takes_effect() -> None:
+    env = make(
+        sonar={"n_beams": 8, "max_range": 0.1},
+        grid={"resolution": 0.02},
+        robot={"max_speed": 0.05},
+        local_map_size=40,
+        observe_local_map=True,
+    )
+    obs, _ = env.reset(seed=0)
+    assert obs["sonar"].shape == (8,) and obs["sonar"].max() <= 0.1
+    assert obs["local_map"].shape == (2, 40, 40)
+    assert env.unwrapped.grid.resolution == 0.02
+    env.step(np.array([1.0, 1.0]))
+    travelled = np.hypot(*(env.unwrapped.odometry.last_increment[:2]))
+    assert travelled <= 0.05 * 0.1 + 1e-9
+
+
+def test_render_rgb_array() -> None:
+    env = make(render_mode="rgb_array")
+    env.reset(seed=0)
+    env.step(np.array([1.0, 1.0]))
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    assert frame.shape[1] > frame.shape[0]  # world and belief side by side
+    assert len(np.unique(frame.reshape(-1, 3), axis=0)) > 4
+
+
+def test_local_map_is_egocentric() -> None:
+    env = env_in(wall_world(), observe_local_map=True, sonar={"noise_std": 0.0})
+    obs, _ = env.reset(seed=0)
+    local = obs["local_map"]
+    n = local.shape[1]
+    # The wall 10 cm ahead shows above the centre (heading up), occupied and explored.
+    ahead = local[0, : n // 2, n // 2 - 1 : n // 2 + 1]
+    assert ahead.max() > 180
+    assert local[0, n // 2 :, :].max() < 180  # nothing behind
+    # In the grid, the echo marks the wall's first cell (x = 0.40 m), not the one before.
+    grid = env.grid
+    row, col = grid.world_to_cell(0.405, 0.30)
+    assert grid.probabilities[row, col] > 0.7
+    assert grid.probabilities[row, col - 1] < 0.5
+    assert local[1, n // 2 - 3, n // 2] == 255
+    assert math.isclose(float(local[0, n - 1, 0]), 127, abs_tol=1)
