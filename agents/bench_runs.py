@@ -392,7 +392,7 @@ def _make_env(
     env_kwargs: dict[str, Any],
 ) -> gym.Env[Any, Any]:
     world = spec.resolve(seed)
-    if world is None:
+    if world is None or (spec.kind == "yaml" and Path(spec.name).is_file()):
         world_cfg: dict[str, Any] = {"name": spec.name}
     else:
         world_cfg = {"name": str(_materialise(world, map_dir)), "start_pose": world.start_pose}
