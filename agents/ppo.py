@@ -1,0 +1,201 @@
+"""The PPO explorer: a stable-baselines3 policy behind the explorer interface.
+
+A model trained by ``occgrid-train`` (or rl-zoo3) is a ``.zip`` plus the VecNormalize
+statistics it was trained with. :class:`PPOExplorer` loads both, keeps only the observation
+keys the policy was trained on, normalises them exactly as VecNormalize did during training
+and acts deterministically by default::
+
+    explorer = agents.make_explorer("ppo", env)                      # the shipped policy
+    explorer = agents.make_explorer("ppo", env, path="runs/x/best_model.zip")
+
+This module is the only place in ``agents`` (with ``agents.train``) that imports torch and
+stable-baselines3; ``import agents`` and ``import occgrid_env`` stay torch-free.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3 import PPO
+from stable_baselines3.common.vec_env import VecNormalize
+
+from agents.base import Explorer
+
+__all__ = [
+    "DEFAULT_POLICY",
+    "PPOExplorer",
+    "load_policy",
+    "load_vecnormalize",
+    "vecnormalize_path_for",
+]
+
+POLICY_DIR = Path(__file__).resolve().parent / "policies"
+DEFAULT_POLICY = POLICY_DIR / "ppo_random.zip"
+"""The shipped policy, trained on procedural ``OccGrid-Random-v0`` layouts."""
+
+
+def vecnormalize_path_for(model_path: str | os.PathLike[str]) -> Path | None:
+    """The VecNormalize statistics saved beside a model, or None if there are none.
+
+    Looks for ``<stem>_vecnormalize.pkl`` (what ``occgrid-train`` writes), then
+    ``vecnormalize.pkl`` in the same folder (what rl-zoo3 writes, also one level down in
+    ``<env id>/``).
+    """
+    path = Path(model_path)
+    candidates = [
+        path.with_name(f"{path.stem}_vecnormalize.pkl"),
+        path.with_name("vecnormalize.pkl"),
+        path.with_suffix("") / "vecnormalize.pkl",
+    ]
+    for candidate in candidates:
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def load_policy(path: str | os.PathLike[str], device: str = "cpu") -> PPO:
+    """Load a PPO model for inference (no env attached).
+
+    Raises:
+        FileNotFoundError: if ``path`` does not exist.
+        ValueError: if ``path`` is not a stable-baselines3 model file.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"PPO model file {str(path)!r} does not exist")
+    try:
+        return PPO.load(path, device=device)
+    except (zipfile.BadZipFile, KeyError, EOFError, pickle.UnpicklingError, RuntimeError) as exc:
+        raise ValueError(
+            f"PPO model file {str(path)!r} is not a stable-baselines3 PPO .zip: {exc}"
+        ) from exc
+
+
+def load_vecnormalize(path: str | os.PathLike[str]) -> VecNormalize:
+    """Load VecNormalize statistics for normalising single observations (no venv attached).
+
+    Raises:
+        FileNotFoundError: if ``path`` does not exist.
+        ValueError: if ``path`` does not hold pickled VecNormalize statistics.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"VecNormalize statistics file {str(path)!r} does not exist")
+    try:
+        with open(path, "rb") as fh:
+            stats = pickle.load(fh)
+    except (pickle.UnpicklingError, EOFError, AttributeError, ImportError) as exc:
+        raise ValueError(
+            f"VecNormalize statistics file {str(path)!r} is not a pickled VecNormalize: {exc}"
+        ) from exc
+    if not isinstance(stats, VecNormalize):
+        raise ValueError(
+            f"VecNormalize statistics file {str(path)!r} holds a {type(stats).__name__}, "
+            "not a VecNormalize"
+        )
+    stats.training = False
+    stats.norm_reward = False
+    return stats
+
+
+class PPOExplorer(Explorer):
+    """An explorer driven by a trained stable-baselines3 PPO policy.
+
+    Args:
+        env: The env the explorer acts in; it must expose every observation key the policy
+            was trained on (e.g. build it with ``observe_local_map=True``).
+        path: The model ``.zip``; None loads the shipped policy
+            (``agents/policies/ppo_random.zip``).
+        vecnormalize_path: The VecNormalize statistics; None looks beside the model (see
+            :func:`vecnormalize_path_for`); False means the model was trained without
+            VecNormalize.
+        deterministic: Act with the mean action (True, the default) or sample from the policy.
+        device: Torch device for inference.
+
+    Raises:
+        FileNotFoundError: if the model or its statistics are missing, naming the path.
+        ValueError: if a file is malformed or the env lacks an observation key the policy needs.
+    """
+
+    name = "ppo"
+
+    def __init__(
+        self,
+        env: gym.Env[Any, Any],
+        path: str | os.PathLike[str] | None = None,
+        vecnormalize_path: str | os.PathLike[str] | bool | None = None,
+        deterministic: bool = True,
+        device: str = "cpu",
+    ) -> None:
+        super().__init__(env)
+        self.path = Path(path) if path is not None else DEFAULT_POLICY
+        self.model = load_policy(self.path, device=device)
+        self.deterministic = deterministic
+
+        self.vecnormalize: VecNormalize | None = None
+        if vecnormalize_path is None or vecnormalize_path is True:
+            found = vecnormalize_path_for(self.path)
+            if found is None:
+                raise FileNotFoundError(
+                    f"no VecNormalize statistics beside PPO model {str(self.path)!r} (looked for "
+                    f"{self.path.stem}_vecnormalize.pkl and vecnormalize.pkl); pass "
+                    "vecnormalize_path=PATH, or vecnormalize_path=False for a model trained "
+                    "without VecNormalize"
+                )
+            self.vecnormalize = load_vecnormalize(found)
+        elif vecnormalize_path is not False:
+            self.vecnormalize = load_vecnormalize(vecnormalize_path)
+
+        policy_space = self.model.observation_space
+        if not isinstance(policy_space, spaces.Dict):
+            raise ValueError(
+                f"PPO model {str(self.path)!r} was trained on a {type(policy_space).__name__} "
+                "observation; the PPO explorer needs a Dict policy (MultiInputPolicy)"
+            )
+        self.observation_keys: tuple[str, ...] = tuple(policy_space.spaces)
+        env_space = env.observation_space
+        assert isinstance(env_space, spaces.Dict)
+        for key, space in policy_space.spaces.items():
+            if key not in env_space.spaces:
+                hint = {"local_map": "observe_local_map=True", "map": "observe_map=True"}
+                how = f" (build the env with {hint[key]})" if key in hint else ""
+                raise ValueError(
+                    f"PPO model {str(self.path)!r} needs observation key {key!r}, which the env "
+                    f"does not provide{how}; env keys: {', '.join(env_space.spaces)}"
+                )
+            if env_space.spaces[key].shape != space.shape:
+                raise ValueError(
+                    f"PPO model {str(self.path)!r} needs observation {key!r} of shape "
+                    f"{space.shape}, the env gives {env_space.spaces[key].shape}"
+                )
+
+    def reset(self, seed: int | None = None) -> None:
+        """Start a new episode; seeds torch's sampling when acting stochastically."""
+        super().reset(seed)
+        if seed is not None and not self.deterministic:
+            th.manual_seed(seed)
+
+    def policy_observation(self, observation: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """The observation as the policy saw it in training: its keys only, normalised."""
+        obs = {key: np.asarray(observation[key]) for key in self.observation_keys}
+        if self.vecnormalize is not None:
+            normalised = self.vecnormalize.normalize_obs(obs)
+            assert isinstance(normalised, dict)
+            obs = normalised
+        return obs
+
+    def act(self, observation: dict[str, np.ndarray]) -> np.ndarray:
+        """The policy's wheel speeds (left, right) in [-1, 1] for this observation."""
+        action, _ = self.model.predict(
+            self.policy_observation(observation),  # type: ignore[arg-type]
+            deterministic=self.deterministic,
+        )
+        return np.clip(np.asarray(action, dtype=np.float32).reshape(2), -1.0, 1.0)

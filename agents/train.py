@@ -1,0 +1,936 @@
+"""Train a PPO explorer: ``occgrid-train CONFIG`` or ``python -m agents.train CONFIG``.
+
+Read top to bottom, the script is:
+
+1. :class:`TrainConfig`, the one documented set of options, loaded from a YAML in
+   ``configs/`` (unknown keys are rejected by name before anything is built or written);
+2. :func:`make_vec_env`: ``n_envs`` copies of the env, each filtered to the observation keys
+   and wrapped in a Monitor, in a SubprocVecEnv (more than one core) or a DummyVecEnv, under
+   VecNormalize on the vector keys only (the map images go raw to the CNN);
+3. the callbacks: TensorBoard scalars read from the env's infos (coverage, new cells,
+   collisions, episode length), checkpoints (model + VecNormalize) every
+   ``checkpoint_freq`` steps, the best model by periodic evaluation;
+4. :func:`train`: a fresh ``MultiInputPolicy`` PPO, or the last checkpoint in ``out_dir``
+   (with ``--resume``, or automatically when checkpoints exist) continued with
+   ``reset_num_timesteps=False`` so the step count and schedules carry on, then ``learn``.
+
+Reward shaping and the world generator's parameters are env keyword arguments, so they live
+in the YAML's ``env_kwargs`` (and, per curriculum stage, in ``curriculum``), never in code.
+
+Example::
+
+    occgrid-train configs/ppo_tiny.yaml --out runs/tiny
+    occgrid-train configs/ppo_random.yaml --set total_timesteps=2000000   # resumes if run before
+    tensorboard --logdir runs/ppo_random/tb
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import os
+import re
+import signal
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+import yaml
+from gymnasium import spaces
+from gymnasium.wrappers import FilterObservation
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.preprocessing import is_image_space
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
+
+import occgrid_env  # noqa: F401  (registers the env ids)
+from agents.ppo import load_vecnormalize
+from occgrid_env.config import ConfigError, load_yaml
+
+__all__ = [
+    "CurriculumStage",
+    "NormalizeConfig",
+    "PPOConfig",
+    "TrainConfig",
+    "latest_checkpoint",
+    "load_train_config",
+    "main",
+    "EnvFactory",
+    "make_vec_env",
+    "train",
+]
+
+# ----------------------------------------------------------------------------- options
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """PPO hyperparameters (see stable_baselines3.PPO) and the policy network's size.
+
+    Attributes:
+        learning_rate: Adam step size.
+        lr_schedule: ``"constant"`` or ``"linear"`` (decays to 0 at ``total_timesteps``).
+        n_steps: Steps per env per rollout (the rollout has ``n_steps * n_envs`` steps).
+        batch_size: Minibatch size; must divide ``n_steps * n_envs``.
+        n_epochs: Passes over each rollout.
+        gamma: Discount factor.
+        gae_lambda: GAE lambda.
+        clip_range: PPO clip range.
+        ent_coef: Entropy bonus weight.
+        vf_coef: Value loss weight.
+        max_grad_norm: Gradient clipping norm.
+        target_kl: Stop an update's epochs early above this KL, or None.
+        log_std_init: Initial log standard deviation of the Gaussian wheel-speed policy.
+        cnn_output_dim: Features from the NatureCNN on each map key.
+        net_arch: Hidden layers of the policy and value heads (separate, same sizes).
+    """
+
+    learning_rate: float = 3e-4
+    lr_schedule: str = "constant"
+    n_steps: int = 512
+    batch_size: int = 256
+    n_epochs: int = 4
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    ent_coef: float = 0.0
+    vf_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    target_kl: float | None = None
+    log_std_init: float = 0.0
+    cnn_output_dim: int = 128
+    net_arch: tuple[int, ...] = (64, 64)
+
+
+@dataclass(frozen=True)
+class NormalizeConfig:
+    """VecNormalize options; observations are normalised on the vector keys only.
+
+    Attributes:
+        norm_obs: Normalise the vector observation keys (sonar, odometry).
+        norm_reward: Scale rewards by the running std of the discounted return.
+        clip_obs: Clip normalised observations to +- this.
+        clip_reward: Clip scaled rewards to +- this.
+    """
+
+    norm_obs: bool = True
+    norm_reward: bool = True
+    clip_obs: float = 10.0
+    clip_reward: float = 10.0
+
+
+@dataclass(frozen=True)
+class CurriculumStage:
+    """One curriculum stage: env keyword arguments used until a step count.
+
+    Attributes:
+        until_timesteps: The stage lasts while ``num_timesteps`` is below this.
+        env_kwargs: Merged (nested) over the config's ``env_kwargs`` for this stage.
+    """
+
+    until_timesteps: int
+    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything that defines a training run (the YAML's top-level keys).
+
+    Attributes:
+        env_id: A registered env id (``OccGrid-Random-v0``, ...).
+        env_kwargs: Keyword arguments of ``gymnasium.make``: reward weights (``reward``), the
+            world generator (``world``), sensors, ``observe_local_map``... (see OccGridEnv).
+        max_episode_steps: Episode length in training, or None for the registered one.
+        observation_keys: The observation keys the policy sees; at least one map key
+            (``local_map`` or ``map``), which goes to the CNN.
+        n_envs: Parallel envs.
+        vec_env: ``"subproc"``, ``"dummy"``, or ``"auto"`` (subproc when there is more than
+            one env and more than one core).
+        ppo: PPO hyperparameters.
+        normalize: VecNormalize options.
+        curriculum: Stages applied in order (the last stage lasts to the end); empty for none.
+        total_timesteps: Env steps to train in all (counting steps before a resume).
+        seed: Seed of the policy and the envs (env ``i`` gets ``seed + i``).
+        eval_freq: Evaluate every this many env steps (0: never; no best model then).
+        n_eval_episodes: Episodes per evaluation.
+        checkpoint_freq: Save model + VecNormalize every this many env steps (0: only at the end).
+        out_dir: Where checkpoints, best and final models, TensorBoard logs and the config go.
+        progress_bar: Show a tqdm/rich progress bar during ``learn``.
+        device: Torch device.
+        torch_threads: Torch threads in each process (1 is fastest with several envs).
+        verbose: stable-baselines3 verbosity (0, 1, 2).
+    """
+
+    env_id: str = "OccGrid-Random-v0"
+    env_kwargs: Mapping[str, Any] = field(default_factory=lambda: {"observe_local_map": True})
+    max_episode_steps: int | None = None
+    observation_keys: tuple[str, ...] = ("sonar", "local_map")
+    n_envs: int = 2
+    vec_env: str = "auto"
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    normalize: NormalizeConfig = field(default_factory=NormalizeConfig)
+    curriculum: tuple[CurriculumStage, ...] = ()
+    total_timesteps: int = 1_000_000
+    seed: int = 0
+    eval_freq: int = 50_000
+    n_eval_episodes: int = 5
+    checkpoint_freq: int = 50_000
+    out_dir: str = "runs/ppo"
+    progress_bar: bool = True
+    device: str = "cpu"
+    torch_threads: int = 1
+    verbose: int = 1
+
+    def __post_init__(self) -> None:
+        def check(ok: bool, key: str, value: object, valid: str) -> None:
+            if not ok:
+                raise ConfigError(f"{key}={value!r} is invalid: must be {valid}")
+
+        def positive_int(key: str, value: object) -> None:
+            check(
+                isinstance(value, int) and not isinstance(value, bool) and value > 0,
+                key,
+                value,
+                "an integer > 0",
+            )
+
+        check(
+            isinstance(self.env_id, str) and bool(self.env_id),
+            "env_id",
+            self.env_id,
+            "a registered env id",
+        )
+        check(isinstance(self.env_kwargs, Mapping), "env_kwargs", self.env_kwargs, "a mapping")
+        if self.max_episode_steps is not None:
+            positive_int("max_episode_steps", self.max_episode_steps)
+        check(
+            len(self.observation_keys) > 0
+            and all(isinstance(k, str) for k in self.observation_keys),
+            "observation_keys",
+            self.observation_keys,
+            "a non-empty list of observation keys",
+        )
+        positive_int("n_envs", self.n_envs)
+        check(
+            self.vec_env in ("auto", "subproc", "dummy"),
+            "vec_env",
+            self.vec_env,
+            "'auto', 'subproc' or 'dummy'",
+        )
+        positive_int("total_timesteps", self.total_timesteps)
+        check(isinstance(self.seed, int), "seed", self.seed, "an integer")
+        for key in ("eval_freq", "checkpoint_freq"):
+            value = getattr(self, key)
+            check(isinstance(value, int) and value >= 0, key, value, "an integer >= 0")
+        positive_int("n_eval_episodes", self.n_eval_episodes)
+        positive_int("torch_threads", self.torch_threads)
+        p = self.ppo
+        for key in ("n_steps", "batch_size", "n_epochs", "cnn_output_dim"):
+            positive_int(f"ppo.{key}", getattr(p, key))
+        check(
+            p.lr_schedule in ("constant", "linear"),
+            "ppo.lr_schedule",
+            p.lr_schedule,
+            "'constant' or 'linear'",
+        )
+        for key in ("learning_rate", "clip_range", "max_grad_norm"):
+            value = getattr(p, key)
+            check(isinstance(value, (int, float)) and value > 0, f"ppo.{key}", value, "> 0")
+        for key in ("gamma", "gae_lambda"):
+            value = getattr(p, key)
+            check(
+                isinstance(value, (int, float)) and 0 < value <= 1, f"ppo.{key}", value, "in (0, 1]"
+            )
+        rollout = p.n_steps * self.n_envs
+        check(
+            rollout % p.batch_size == 0 and rollout > 1,
+            "ppo.batch_size",
+            p.batch_size,
+            f"a divisor of n_steps * n_envs = {rollout}",
+        )
+        check(
+            all(isinstance(n, int) and n > 0 for n in p.net_arch),
+            "ppo.net_arch",
+            p.net_arch,
+            "a list of layer sizes",
+        )
+        last = 0
+        for i, stage in enumerate(self.curriculum):
+            check(
+                stage.until_timesteps > last,
+                f"curriculum[{i}].until_timesteps",
+                stage.until_timesteps,
+                f"an integer > {last} (stages in order)",
+            )
+            last = stage.until_timesteps
+
+    def to_dict(self) -> dict[str, Any]:
+        """The options as plain YAML-ready data."""
+        return _plain(dataclasses.asdict(self))
+
+    def stage_env_kwargs(self, num_timesteps: int) -> tuple[int, dict[str, Any], int | None]:
+        """(stage index, env kwargs, step at which the stage ends) at ``num_timesteps``."""
+        for i, stage in enumerate(self.curriculum):
+            if num_timesteps < stage.until_timesteps or i == len(self.curriculum) - 1:
+                end = stage.until_timesteps if i < len(self.curriculum) - 1 else None
+                return i, _merge(dict(self.env_kwargs), stage.env_kwargs), end
+        return 0, _plain(dict(self.env_kwargs)), None
+
+
+def _plain(value: Any) -> Any:
+    """Tuples to lists and mappings to dicts, recursively (for YAML and comparisons)."""
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _merge(base: dict[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
+    merged = _plain(base)
+    for key, value in override.items():
+        if isinstance(value, Mapping) and isinstance(merged.get(key), Mapping):
+            merged[key] = _merge(merged[key], value)
+        else:
+            merged[key] = _plain(value)
+    return merged
+
+
+def _build(cls: type, prefix: str, values: Any) -> Any:
+    """A dataclass from a mapping, rejecting unknown keys by their full name."""
+    if not isinstance(values, Mapping):
+        raise ConfigError(f"{prefix or 'config'} must be a mapping, got {type(values).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(values) - set(fields))
+    if unknown:
+        key = f"{prefix}.{unknown[0]}" if prefix else str(unknown[0])
+        raise ConfigError(
+            f"unknown training config key {key!r}; valid keys{' in ' + prefix if prefix else ''}: "
+            f"{', '.join(sorted(fields))}"
+        )
+    kwargs: dict[str, Any] = {}
+    for name, value in values.items():
+        key = f"{prefix}.{name}" if prefix else name
+        if name in ("ppo", "normalize"):
+            kwargs[name] = _build(PPOConfig if name == "ppo" else NormalizeConfig, key, value)
+        elif name == "curriculum":
+            if not isinstance(value, list):
+                raise ConfigError(f"curriculum must be a list of stages, got {value!r}")
+            kwargs[name] = tuple(
+                _build(CurriculumStage, f"curriculum[{i}]", stage) for i, stage in enumerate(value)
+            )
+        elif isinstance(value, list):
+            kwargs[name] = tuple(value)
+        elif isinstance(value, int) and not isinstance(value, bool) and name in _FLOAT_FIELDS:
+            kwargs[name] = float(value)
+        else:
+            kwargs[name] = value
+    try:
+        return cls(**kwargs)
+    except TypeError as exc:
+        raise ConfigError(f"{prefix or 'config'}: {exc}") from exc
+
+
+_FLOAT_FIELDS = {"learning_rate", "gamma", "gae_lambda", "clip_range", "ent_coef", "vf_coef"}
+
+
+def load_train_config(
+    path: str | os.PathLike[str] | None = None, overrides: Mapping[str, Any] | None = None
+) -> TrainConfig:
+    """Read a training YAML, apply nested ``overrides``, and check every key and value.
+
+    Raises:
+        ConfigError: naming the first unknown key or impossible value.
+    """
+    values: dict[str, Any] = load_yaml(path) if path is not None else {}
+    values = _merge(values, overrides or {})
+    config: TrainConfig = _build(TrainConfig, "", values)
+    return config
+
+
+def _parse_set(items: Sequence[str]) -> dict[str, Any]:
+    """``["ppo.n_steps=256", "seed=3"]`` -> nested overrides (values parsed as YAML)."""
+    overrides: dict[str, Any] = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        if not sep or not key:
+            raise ConfigError(f"--set {item!r} must look like KEY=VALUE (e.g. ppo.n_steps=256)")
+        node = overrides
+        *parents, leaf = key.split(".")
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = yaml.safe_load(raw)
+    return overrides
+
+
+# --------------------------------------------------------------------------------- envs
+
+
+@dataclass(frozen=True)
+class EnvFactory:
+    """A picklable factory of one training env (what SubprocVecEnv children call).
+
+    Attributes:
+        env_id: Registered env id.
+        env_kwargs: Keyword arguments of ``gymnasium.make``.
+        observation_keys: Keys kept by FilterObservation.
+        max_episode_steps: Episode length, or None for the registered one.
+    """
+
+    env_id: str
+    env_kwargs: Mapping[str, Any]
+    observation_keys: tuple[str, ...]
+    max_episode_steps: int | None = None
+
+    def __call__(self) -> gym.Env[Any, Any]:
+        """Build the env: gymnasium.make, FilterObservation, Monitor."""
+        th.set_num_threads(1)  # every process: parallel torch threads fight over the cores
+        kwargs = dict(self.env_kwargs)
+        if self.max_episode_steps is not None:
+            kwargs["max_episode_steps"] = self.max_episode_steps
+        env: gym.Env[Any, Any] = gym.make(self.env_id, **kwargs)
+        space = env.observation_space
+        assert isinstance(space, spaces.Dict)
+        missing = [k for k in self.observation_keys if k not in space.spaces]
+        if missing:
+            hint = {"local_map": "observe_local_map: true", "map": "observe_map: true"}
+            how = "; ".join(f"set env_kwargs {hint[k]} for {k}" for k in missing if k in hint)
+            raise ConfigError(
+                f"observation_keys {list(missing)} are not in {self.env_id}'s observation "
+                f"(keys: {', '.join(space.spaces)}){'; ' + how if how else ''}"
+            )
+        env = FilterObservation(env, filter_keys=list(self.observation_keys))
+        return Monitor(env)
+
+
+def image_keys(space: spaces.Dict) -> list[str]:
+    """The keys SB3's CombinedExtractor sends to a CNN (3-D uint8 0..255 images)."""
+    return [k for k, s in space.spaces.items() if is_image_space(s)]
+
+
+def make_vec_env(
+    config: TrainConfig,
+    env_kwargs: Mapping[str, Any],
+    n_envs: int | None = None,
+    vec_env: str | None = None,
+) -> VecEnv:
+    """``n_envs`` envs in a SubprocVecEnv or DummyVecEnv (without VecNormalize)."""
+    n = config.n_envs if n_envs is None else n_envs
+    kind = config.vec_env if vec_env is None else vec_env
+    if kind == "auto":
+        kind = "subproc" if n > 1 and (os.cpu_count() or 1) > 1 else "dummy"
+    factory = EnvFactory(
+        config.env_id, env_kwargs, config.observation_keys, config.max_episode_steps
+    )
+    fns: list[Callable[[], gym.Env[Any, Any]]] = [factory] * n
+    return SubprocVecEnv(fns) if kind == "subproc" else DummyVecEnv(fns)
+
+
+def _normalize(venv: VecEnv, config: TrainConfig, training: bool = True) -> VecNormalize:
+    space = venv.observation_space
+    assert isinstance(space, spaces.Dict)
+    images = set(image_keys(space))
+    n = config.normalize
+    return VecNormalize(
+        venv,
+        training=training,
+        norm_obs=n.norm_obs,
+        norm_reward=n.norm_reward and training,
+        clip_obs=n.clip_obs,
+        clip_reward=n.clip_reward,
+        gamma=config.ppo.gamma,
+        norm_obs_keys=[k for k in space.spaces if k not in images],
+    )
+
+
+def validate(config: TrainConfig) -> None:
+    """Build one env per curriculum stage: bad env kwargs or keys fail here, before training.
+
+    Raises:
+        ConfigError: for an unknown env id, bad env kwargs or observation keys, or no map key.
+    """
+    if config.env_id.split(":")[-1] not in gym.registry:
+        raise ConfigError(f"env_id={config.env_id!r} is not a registered env id")
+    stages = [config.stage_env_kwargs(0)[1]] + [
+        config.stage_env_kwargs(s.until_timesteps)[1] for s in config.curriculum
+    ]
+    for kwargs in stages:
+        try:
+            env = EnvFactory(config.env_id, kwargs, config.observation_keys, None)()
+        except ConfigError:
+            raise
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"env_kwargs {kwargs!r} rejected by {config.env_id}: {exc}") from exc
+        space = env.observation_space
+        env.close()
+        assert isinstance(space, spaces.Dict)
+        if not image_keys(space):
+            raise ConfigError(
+                f"observation_keys {list(config.observation_keys)} hold no map image for the "
+                "CNN: add 'local_map' (env_kwargs observe_local_map: true) or 'map'"
+            )
+
+
+# ---------------------------------------------------------------------------- callbacks
+
+
+class InfoLoggerCallback(BaseCallback):
+    """Logs the env's own episode figures to TensorBoard and to ``episodes.csv``.
+
+    At each episode end it records ``occgrid/coverage``, ``occgrid/new_cells`` (summed over
+    the episode), ``occgrid/collisions`` and ``occgrid/episode_length`` (means over the
+    episodes finished since the last log dump), beside SB3's own ``rollout/ep_rew_mean``.
+
+    Args:
+        csv_path: The per-episode CSV (appended to, so a resumed run keeps its history).
+    """
+
+    FIELDS = ("timesteps", "env", "reward", "length", "coverage", "new_cells", "collisions")
+
+    def __init__(self, csv_path: Path, verbose: int = 0) -> None:
+        super().__init__(verbose)
+        self.csv_path = csv_path
+        self._new_cells: np.ndarray | None = None
+        self._rows: list[dict[str, Any]] = []
+
+    def _on_training_start(self) -> None:
+        self._new_cells = np.zeros(self.training_env.num_envs)
+
+    def _on_step(self) -> bool:
+        assert self._new_cells is not None
+        infos: list[dict[str, Any]] = self.locals["infos"]
+        dones = self.locals["dones"]
+        for i, info in enumerate(infos):
+            self._new_cells[i] += info.get("new_cells", 0)
+            if not dones[i]:
+                continue
+            episode = info.get("episode", {})
+            row = {
+                "timesteps": self.num_timesteps,
+                "env": i,
+                "reward": float(episode.get("r", np.nan)),
+                "length": int(episode.get("l", 0)),
+                "coverage": float(info.get("coverage", np.nan)),
+                "new_cells": int(self._new_cells[i]),
+                "collisions": int(info.get("collisions", 0)),
+            }
+            self._new_cells[i] = 0
+            self._rows.append(row)
+            for key in ("coverage", "new_cells", "collisions"):
+                self.logger.record_mean(f"occgrid/{key}", row[key])
+            self.logger.record_mean("occgrid/episode_length", row["length"])
+        return True
+
+    def _on_rollout_end(self) -> None:
+        self.flush()
+
+    def flush(self) -> None:
+        """Append the finished episodes to the CSV."""
+        if not self._rows:
+            return
+        new = not self.csv_path.exists()
+        with open(self.csv_path, "a", newline="", encoding="utf-8") as fh:
+            writer = csv.DictWriter(fh, fieldnames=self.FIELDS)
+            if new:
+                writer.writeheader()
+            writer.writerows(self._rows)
+        self._rows = []
+
+
+CHECKPOINT_RE = re.compile(r"^ppo_(\d+)_steps\.zip$")
+
+
+def save_model(model: PPO, path: Path) -> None:
+    """Save ``path`` (.zip) and ``<stem>_vecnormalize.pkl`` atomically (stats first)."""
+    vecnormalize = model.get_vec_normalize_env()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if vecnormalize is not None:
+        stats = path.with_name(f"{path.stem}_vecnormalize.pkl")
+        tmp = stats.with_name(stats.name + ".tmp")
+        vecnormalize.save(str(tmp))
+        os.replace(tmp, stats)
+    tmp_zip = path.with_name(path.stem + ".tmp.zip")
+    model.save(tmp_zip)
+    os.replace(tmp_zip, path)
+
+
+def latest_checkpoint(out_dir: str | os.PathLike[str]) -> tuple[Path, int] | None:
+    """The checkpoint with the most steps in ``out_dir/checkpoints`` (and its step count)."""
+    folder = Path(out_dir) / "checkpoints"
+    if not folder.is_dir():
+        return None
+    found = [(int(m.group(1)), p) for p in folder.iterdir() if (m := CHECKPOINT_RE.match(p.name))]
+    if not found:
+        return None
+    steps, path = max(found)
+    return path, steps
+
+
+def save_checkpoint(model: PPO, folder: Path) -> Path:
+    """Save ``folder/ppo_<steps>_steps.zip`` and its VecNormalize statistics."""
+    path = folder / f"ppo_{model.num_timesteps}_steps.zip"
+    save_model(model, path)
+    return path
+
+
+class CheckpointCallback(BaseCallback):
+    """Saves ``checkpoints/ppo_<steps>_steps.zip`` (+ VecNormalize) every ``save_freq`` steps.
+
+    Unlike SB3's CheckpointCallback the schedule is in ``num_timesteps``, so it carries on
+    across a resume.
+
+    Args:
+        save_freq: Env steps between checkpoints (0: never on schedule).
+        folder: Where checkpoints go.
+    """
+
+    def __init__(self, save_freq: int, folder: Path, verbose: int = 0) -> None:
+        super().__init__(verbose)
+        self.save_freq = save_freq
+        self.folder = folder
+        self._next = 0
+
+    def _on_training_start(self) -> None:
+        if self.save_freq:
+            self._next = (self.num_timesteps // self.save_freq + 1) * self.save_freq
+
+    def _on_step(self) -> bool:
+        if self.save_freq and self.num_timesteps >= self._next:
+            assert isinstance(self.model, PPO)
+            path = save_checkpoint(self.model, self.folder)
+            self._next = (self.num_timesteps // self.save_freq + 1) * self.save_freq
+            if self.verbose:
+                print(f"checkpoint {path}")
+        return True
+
+
+class FixedSeedEvalCallback(EvalCallback):
+    """EvalCallback that reseeds the eval env before each evaluation: the same worlds each time.
+
+    Args:
+        eval_seed: Seed of the evaluation worlds.
+        **kwargs: EvalCallback's arguments.
+    """
+
+    def __init__(self, *args: Any, eval_seed: int, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.eval_seed = eval_seed
+
+    def _on_step(self) -> bool:
+        if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+            self.eval_env.seed(self.eval_seed)
+        return super()._on_step()
+
+
+class SaveVecNormalizeCallback(BaseCallback):
+    """Saves the training VecNormalize stats beside EvalCallback's ``best_model.zip``."""
+
+    def __init__(self, path: Path) -> None:
+        super().__init__()
+        self.path = path
+
+    def _on_step(self) -> bool:
+        vecnormalize = self.model.get_vec_normalize_env()
+        if vecnormalize is not None:
+            vecnormalize.save(str(self.path))
+        return True
+
+
+class StageEndCallback(BaseCallback):
+    """Stops ``learn`` at the end of a curriculum stage (the next stage rebuilds the envs)."""
+
+    def __init__(self, until: int | None) -> None:
+        super().__init__()
+        self.until = until
+
+    def _on_step(self) -> bool:
+        return self.until is None or self.num_timesteps < self.until
+
+
+# -------------------------------------------------------------------------------- train
+
+
+_RESUMABLE = {
+    "total_timesteps",
+    "eval_freq",
+    "n_eval_episodes",
+    "checkpoint_freq",
+    "progress_bar",
+    "verbose",
+    "out_dir",
+    "device",
+    "torch_threads",
+}
+
+
+def _check_resume_config(config: TrainConfig, saved_path: Path) -> None:
+    if not saved_path.exists():
+        return
+    saved = load_yaml(saved_path)
+    current = config.to_dict()
+    changed = sorted(k for k in current if k not in _RESUMABLE and saved.get(k) != current[k])
+    if changed:
+        raise ConfigError(
+            f"cannot resume {saved_path.parent}: {', '.join(changed)} differ from the run's "
+            f"{saved_path.name} (only {', '.join(sorted(_RESUMABLE))} may change on resume); "
+            "use another out_dir for a new run"
+        )
+
+
+def _build_model(config: TrainConfig, venv: VecEnv) -> PPO:
+    p = config.ppo
+    lr: float | Callable[[float], float] = p.learning_rate
+    if p.lr_schedule == "linear":
+        lr = _LinearSchedule(p.learning_rate)
+    return PPO(
+        "MultiInputPolicy",
+        venv,
+        learning_rate=lr,
+        n_steps=p.n_steps,
+        batch_size=p.batch_size,
+        n_epochs=p.n_epochs,
+        gamma=p.gamma,
+        gae_lambda=p.gae_lambda,
+        clip_range=p.clip_range,
+        ent_coef=p.ent_coef,
+        vf_coef=p.vf_coef,
+        max_grad_norm=p.max_grad_norm,
+        target_kl=p.target_kl,
+        policy_kwargs={
+            "net_arch": list(p.net_arch),
+            "log_std_init": p.log_std_init,
+            "features_extractor_kwargs": {"cnn_output_dim": p.cnn_output_dim},
+        },
+        tensorboard_log=str(Path(config.out_dir) / "tb"),
+        seed=config.seed,
+        device=config.device,
+        verbose=config.verbose,
+    )
+
+
+@dataclass(frozen=True)
+class _LinearSchedule:
+    """Picklable linear decay from ``start`` to 0 over the run."""
+
+    start: float
+
+    def __call__(self, progress_remaining: float) -> float:
+        return self.start * progress_remaining
+
+
+def _load_evaluations(callback: EvalCallback, path: Path) -> None:
+    """Carry an earlier run's evaluation history (and best reward) into a resumed run."""
+    if not path.exists():
+        return
+    data = np.load(path)
+    callback.evaluations_timesteps = [int(t) for t in data["timesteps"]]
+    callback.evaluations_results = [list(r) for r in data["results"]]
+    callback.evaluations_length = [list(n) for n in data["ep_lengths"]]
+    if len(callback.evaluations_results):
+        callback.best_mean_reward = float(max(np.mean(r) for r in callback.evaluations_results))
+
+
+def _trim_csv(path: Path, max_steps: int) -> None:
+    """Drop episodes logged after the checkpoint a run resumes from (they were not kept)."""
+    if not path.exists():
+        return
+    with open(path, newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    kept = [r for r in rows if int(r["timesteps"]) <= max_steps]
+    if len(kept) != len(rows):
+        with open(path, "w", newline="", encoding="utf-8") as fh:
+            writer = csv.DictWriter(fh, fieldnames=InfoLoggerCallback.FIELDS)
+            writer.writeheader()
+            writer.writerows(kept)
+
+
+class _Terminated(Exception):
+    pass
+
+
+def _raise_terminated(signum: int, frame: FrameType | None) -> None:
+    raise _Terminated(f"signal {signum}")
+
+
+def train(config: TrainConfig, resume: bool | None = None) -> PPO:
+    """Train (or resume) a PPO explorer as configured; returns the trained model.
+
+    Args:
+        config: The run.
+        resume: True: continue from the last checkpoint in ``out_dir`` (an error if there
+            is none); None: resume if there is one; False: an error if there is one (a
+            fresh run never overwrites checkpoints).
+
+    Raises:
+        ConfigError: on a bad config or env kwargs (before anything is written), or a resume
+            whose config changed anything but the schedule options.
+    """
+    validate(config)
+    out = Path(config.out_dir)
+    found = latest_checkpoint(out)
+    if resume is True and found is None:
+        raise ConfigError(f"--resume: no checkpoints in {out / 'checkpoints'}")
+    if resume is False and found is not None:
+        raise ConfigError(
+            f"{out / 'checkpoints'} already holds checkpoints; resume it or choose another out_dir"
+        )
+    resuming = found is not None
+    if resuming:
+        _check_resume_config(config, out / "config.yaml")
+
+    th.set_num_threads(config.torch_threads)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "eval").mkdir(exist_ok=True)
+    with open(out / "config.yaml", "w", encoding="utf-8") as fh:
+        yaml.safe_dump(config.to_dict(), fh, sort_keys=False)
+
+    episodes_csv = out / "episodes.csv"
+    model: PPO | None = None
+    stats: VecNormalize | None = None
+    if found is not None:
+        path, steps = found
+        stats_path = path.with_name(f"{path.stem}_vecnormalize.pkl")
+        model = PPO.load(path, device=config.device)
+        if stats_path.exists():
+            stats = load_vecnormalize(stats_path)
+        _trim_csv(episodes_csv, model.num_timesteps)
+        print(f"resuming {out} from {path.name} at {model.num_timesteps} steps", flush=True)
+
+    previous_handler = signal.signal(signal.SIGTERM, _raise_terminated)
+    checkpoint = CheckpointCallback(config.checkpoint_freq, out / "checkpoints", config.verbose)
+    try:
+        while True:
+            done = model.num_timesteps if model is not None else 0
+            if done >= config.total_timesteps:
+                break
+            stage, env_kwargs, stage_end = config.stage_env_kwargs(done)
+            if config.curriculum:
+                print(f"curriculum stage {stage} from {done} steps: {env_kwargs}", flush=True)
+            venv = _normalize(make_vec_env(config, env_kwargs), config)
+            if stats is not None:  # carry the running statistics across resumes and stages
+                venv.obs_rms, venv.ret_rms = stats.obs_rms, stats.ret_rms
+            if model is None:
+                model = _build_model(config, venv)
+            else:
+                model.set_env(venv)
+                model.set_random_seed(config.seed + done)  # fresh worlds, not a replay
+            callbacks: list[BaseCallback] = [
+                InfoLoggerCallback(episodes_csv),
+                checkpoint,
+                StageEndCallback(stage_end),
+            ]
+            eval_venv = None
+            if config.eval_freq:
+                eval_venv = _normalize(make_vec_env(config, env_kwargs, 1, "dummy"), config, False)
+                evaluation = FixedSeedEvalCallback(
+                    eval_venv,
+                    n_eval_episodes=config.n_eval_episodes,
+                    eval_freq=max(config.eval_freq // config.n_envs, 1),
+                    best_model_save_path=str(out),
+                    log_path=str(out / "eval"),
+                    deterministic=True,
+                    callback_on_new_best=SaveVecNormalizeCallback(
+                        out / "best_model_vecnormalize.pkl"
+                    ),
+                    verbose=config.verbose,
+                    eval_seed=config.seed + 1_000_000,
+                )
+                if done:
+                    _load_evaluations(evaluation, out / "eval" / "evaluations.npz")
+                callbacks.append(evaluation)
+            try:
+                model.learn(
+                    total_timesteps=config.total_timesteps - done,
+                    callback=CallbackList(callbacks),
+                    tb_log_name="PPO",
+                    reset_num_timesteps=done == 0,
+                    progress_bar=config.progress_bar,
+                )
+            finally:
+                callbacks[0].flush()  # type: ignore[attr-defined]
+                stats = model.get_vec_normalize_env()
+                venv.close()
+                if eval_venv is not None:
+                    eval_venv.close()
+            if stage_end is None:
+                break
+    except (KeyboardInterrupt, _Terminated):
+        if model is not None and model.num_timesteps > 0:
+            path = save_checkpoint(model, out / "checkpoints")
+            print(f"interrupted: saved {path}; run the same command again to resume", flush=True)
+        raise
+    finally:
+        signal.signal(signal.SIGTERM, previous_handler)
+    assert model is not None
+    last = latest_checkpoint(out)
+    if last is None or last[1] != model.num_timesteps:
+        save_checkpoint(model, out / "checkpoints")
+    save_model(model, out / "final_model.zip")
+    print(f"trained {model.num_timesteps} steps; final model {out / 'final_model.zip'}")
+    return model
+
+
+# --------------------------------------------------------------------------------- main
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """The ``occgrid-train`` command line."""
+    parser = argparse.ArgumentParser(
+        prog="occgrid-train",
+        description="Train a PPO explorer (stable-baselines3) from a YAML config in configs/.",
+    )
+    parser.add_argument("config", help="training YAML, e.g. configs/ppo_random.yaml")
+    parser.add_argument("--out", help="output folder (overrides out_dir)")
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue from the last checkpoint (required to "
+        "exist; without the flag a run resumes automatically when checkpoints exist)",
+    )
+    parser.add_argument("--total-timesteps", type=int, help="overrides total_timesteps")
+    parser.add_argument("--seed", type=int, help="overrides seed")
+    parser.add_argument("--no-progress-bar", action="store_true", help="hide the progress bar")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override any option, e.g. --set ppo.n_steps=256 --set env_kwargs.reward.time=-0.001",
+    )
+    args = parser.parse_args(argv)
+    try:
+        overrides = _parse_set(args.set)
+        if args.out:
+            overrides["out_dir"] = args.out
+        if args.total_timesteps is not None:
+            overrides["total_timesteps"] = args.total_timesteps
+        if args.seed is not None:
+            overrides["seed"] = args.seed
+        if args.no_progress_bar:
+            overrides["progress_bar"] = False
+        config = load_train_config(args.config, overrides)
+        start = time.perf_counter()
+        model = train(config, resume=True if args.resume else None)
+    except ConfigError as exc:
+        print(f"occgrid-train: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    except _Terminated:
+        return 143
+    minutes = (time.perf_counter() - start) / 60
+    print(f"done in {minutes:.1f} min ({model.num_timesteps} steps)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

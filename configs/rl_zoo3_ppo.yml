@@ -1,0 +1,51 @@
+# rl-zoo3 hyperparameters (keyed by env id), the same as configs/ppo_random.yaml / ppo_tiny.yaml:
+#   python -m rl_zoo3.train --algo ppo --env OccGrid-Random-v0 --gym-packages occgrid_env \
+#       --conf-file configs/rl_zoo3_ppo.yml --vec-env dummy
+# The map crop goes to SB3's NatureCNN (MultiInputPolicy's CombinedExtractor, 128 features);
+# VecNormalize normalises the vector keys only. The result loads with
+#   agents.make_explorer("ppo", env, path="logs/ppo/OccGrid-Random-v0_1/OccGrid-Random-v0.zip")
+# (PPOExplorer finds the run's OccGrid-Random-v0/vecnormalize.pkl beside it).
+OccGrid-Random-v0:
+  n_envs: 2
+  n_timesteps: !!float 1e6
+  policy: MultiInputPolicy
+  env_kwargs:
+    observe_local_map: true
+    world: {kind: mixed, size: 1.0, corridor_width: 0.15, clutter: 0.3}
+    reward: {explore: 1.0, collision: -0.01, time: 0.0}
+  env_wrapper:
+    - gymnasium.wrappers.FilterObservation:
+        filter_keys: [sonar, local_map]
+    - gymnasium.wrappers.TimeLimit:
+        max_episode_steps: 1000
+  normalize: "dict(norm_obs=True, norm_reward=True, clip_obs=10.0, clip_reward=10.0, norm_obs_keys=['sonar'])"
+  learning_rate: lin_3e-4
+  n_steps: 1024
+  batch_size: 256
+  n_epochs: 4
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-0.5, features_extractor_kwargs=dict(cnn_output_dim=128))"
+
+OccGrid-Tiny-v0:
+  n_envs: 2
+  n_timesteps: 2048
+  policy: MultiInputPolicy
+  env_kwargs:
+    observe_local_map: true
+  env_wrapper:
+    - gymnasium.wrappers.FilterObservation:
+        filter_keys: [sonar, odometry, local_map]
+    - gymnasium.wrappers.TimeLimit:
+        max_episode_steps: 200
+  normalize: "dict(norm_obs=True, norm_reward=True, norm_obs_keys=['sonar', 'odometry'])"
+  learning_rate: !!float 3e-4
+  n_steps: 128
+  batch_size: 128
+  n_epochs: 2
+  gamma: 0.99
+  policy_kwargs: "dict(net_arch=[32], features_extractor_kwargs=dict(cnn_output_dim=32))"

@@ -1,0 +1,356 @@
+"""Tests for agents.train and agents.ppo: tiny PPO runs on OccGrid-Tiny-v0, CPU, seconds each."""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+import torch as th  # noqa: E402
+
+import agents  # noqa: E402
+from agents import ppo as ppo_module  # noqa: E402
+from agents.train import latest_checkpoint, load_train_config, main, train  # noqa: E402
+from occgrid_env.config import ConfigError  # noqa: E402
+
+th.set_num_threads(1)
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ROOT / "configs" / "ppo_tiny.yaml"
+
+
+def tiny_config(out: Path, **overrides: Any) -> Any:
+    return load_train_config(TINY, {"out_dir": str(out), **overrides})
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Any]:
+    """One tiny run shared by the tests that only read its outputs."""
+    out = tmp_path_factory.mktemp("tiny")
+    model = train(tiny_config(out))
+    return out, model
+
+
+def tiny_env(**kwargs: Any) -> gym.Env[Any, Any]:
+    return gym.make("OccGrid-Tiny-v0", observe_local_map=True, **kwargs)
+
+
+def digest(folder: Path) -> dict[str, str]:
+    return {
+        p.name: hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.iterdir())
+        if p.is_file()
+    }
+
+
+# ------------------------------------------------------------------------------ train
+
+
+def test_tiny_run_writes_loadable_model_checkpoints_and_logs(trained: tuple[Path, Any]) -> None:
+    out, model = trained
+    assert model.num_timesteps == 2048
+    for name in ("final_model.zip", "final_model_vecnormalize.pkl", "config.yaml"):
+        assert (out / name).is_file(), name
+    assert (out / "best_model.zip").is_file() and (out / "best_model_vecnormalize.pkl").is_file()
+    assert latest_checkpoint(out) == (out / "checkpoints" / "ppo_2048_steps.zip", 2048)
+    assert (out / "checkpoints" / "ppo_1024_steps_vecnormalize.pkl").is_file()
+    loaded = ppo_module.load_policy(out / "final_model.zip")
+    assert loaded.num_timesteps == 2048
+    # The VecNormalize statistics cover the vector keys only; the map goes raw to the CNN.
+    stats = ppo_module.load_vecnormalize(out / "final_model_vecnormalize.pkl")
+    assert sorted(stats.norm_obs_keys or []) == ["odometry", "sonar"]
+    assert type(model.policy.features_extractor).__name__ == "CombinedExtractor"
+    assert type(model.policy.features_extractor.extractors["local_map"]).__name__ == "NatureCNN"
+    # The env's own figures are logged per episode (and to TensorBoard).
+    lines = (out / "episodes.csv").read_text().splitlines()
+    assert lines[0] == "timesteps,env,reward,length,coverage,new_cells,collisions"
+    assert len(lines) > 1
+    assert list((out / "tb").rglob("events.out.tfevents.*"))
+
+
+def test_tensorboard_has_occgrid_scalars(trained: tuple[Path, Any]) -> None:
+    tb = pytest.importorskip("tensorboard.backend.event_processing.event_accumulator")
+    out, _ = trained
+    (run,) = sorted((out / "tb").iterdir())
+    acc = tb.EventAccumulator(str(run))
+    acc.Reload()
+    tags = set(acc.Tags()["scalars"])
+    for tag in (
+        "occgrid/coverage",
+        "occgrid/new_cells",
+        "occgrid/collisions",
+        "occgrid/episode_length",
+        "rollout/ep_rew_mean",
+        "eval/mean_reward",
+    ):
+        assert tag in tags, tag
+
+
+def test_save_then_load_gives_identical_deterministic_actions(trained: tuple[Path, Any]) -> None:
+    out, model = trained
+    stats = model.get_vec_normalize_env()
+    env = tiny_env()
+    explorer = agents.make_explorer("ppo", env, path=str(out / "final_model.zip"))
+    obs, _ = env.reset(seed=3)
+    for _ in range(20):
+        policy_obs = stats.normalize_obs({k: obs[k] for k in ("sonar", "odometry", "local_map")})
+        expected, _ = model.predict(policy_obs, deterministic=True)
+        action = explorer.act(obs)
+        np.testing.assert_array_equal(action, np.clip(expected, -1, 1))
+        obs, *_ = env.step(action)
+
+
+def test_resume_continues_the_step_count(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    first = train(tiny_config(out, total_timesteps=1024, checkpoint_freq=512, eval_freq=0))
+    assert first.num_timesteps == 1024
+    before = digest(out / "checkpoints")
+    resumed = train(tiny_config(out, total_timesteps=2048, checkpoint_freq=512, eval_freq=0))
+    assert resumed.num_timesteps == 2048
+    # Earlier checkpoints are kept unchanged; new ones carry the continued count.
+    after = digest(out / "checkpoints")
+    assert all(after[name] == sha for name, sha in before.items())
+    assert {"ppo_1536_steps.zip", "ppo_2048_steps.zip"} <= set(after)
+    assert ppo_module.load_policy(out / "checkpoints" / "ppo_2048_steps.zip").num_timesteps == 2048
+    # TensorBoard continues the same run instead of starting PPO_2.
+    assert [p.name for p in (out / "tb").iterdir()] == ["PPO_1"]
+    # Nothing left to do: a third call trains no more steps.
+    assert train(tiny_config(out, total_timesteps=2048, eval_freq=0)).num_timesteps == 2048
+
+
+def test_resume_refuses_a_changed_run_and_resume_flag_needs_checkpoints(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="no checkpoints"):
+        train(tiny_config(tmp_path / "empty"), resume=True)
+    out = tmp_path / "run"
+    train(tiny_config(out, total_timesteps=512, checkpoint_freq=0, eval_freq=0))
+    before = digest(out / "checkpoints")
+    with pytest.raises(ConfigError, match="ppo"):
+        train(tiny_config(out, total_timesteps=1024, eval_freq=0, ppo={"learning_rate": 1e-3}))
+    with pytest.raises(ConfigError, match="already holds checkpoints"):
+        train(tiny_config(out, total_timesteps=1024, eval_freq=0), resume=False)
+    assert digest(out / "checkpoints") == before
+
+
+def test_sigterm_saves_a_checkpoint_and_the_run_resumes(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    cmd = [
+        sys.executable,
+        "-m",
+        "agents.train",
+        str(TINY),
+        "--out",
+        str(out),
+        "--total-timesteps",
+        "1000000",
+        "--set",
+        "eval_freq=0",
+        "--set",
+        "checkpoint_freq=0",
+    ]
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL)
+    # Wait for training to be under way: the first finished episodes are logged per rollout.
+    deadline = 60.0
+    start = time.monotonic()
+    while not (out / "episodes.csv").exists() and time.monotonic() - start < deadline:
+        time.sleep(0.1)
+    proc.terminate()
+    assert proc.wait(timeout=60) == 143
+    found = latest_checkpoint(out)
+    assert found is not None and found[1] > 0
+    steps = found[1]
+    resumed = train(tiny_config(out, total_timesteps=steps + 256, eval_freq=0, checkpoint_freq=0))
+    assert resumed.num_timesteps >= steps + 256
+
+
+# ----------------------------------------------------------------------------- config
+
+
+def write_yaml(path: Path, text: str) -> Path:
+    path.write_text(TINY.read_text() + text)
+    return path
+
+
+@pytest.mark.parametrize(
+    ("extra", "key"),
+    [
+        ("learning_rat: 0.1\n", "learning_rat"),
+        ("normalize: {norm_obs: true, norm_obs_keys: [sonar]}\n", "normalize.norm_obs_keys"),
+        ("curriculum: [{until_timesteps: 10, env_kwarg: {}}]\n", "curriculum[0].env_kwarg"),
+    ],
+)
+def test_unknown_key_fails_naming_it(tmp_path: Path, extra: str, key: str) -> None:
+    path = write_yaml(tmp_path / "bad.yaml", extra)
+    pattern = rf"unknown training config key '{key}'".replace("[", r"\[")
+    with pytest.raises(ConfigError, match=pattern):
+        load_train_config(path)
+
+
+def test_unknown_ppo_key_fails_before_training_and_keeps_checkpoints(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run"
+    train(tiny_config(out, total_timesteps=256, checkpoint_freq=0, eval_freq=0))
+    before = digest(out / "checkpoints")
+    config_before = (out / "config.yaml").read_text()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(TINY.read_text().replace("n_epochs: 2", "n_epochs: 2\n  n_step: 64"))
+    assert main([str(bad), "--out", str(out)]) == 2
+    assert "ppo.n_step" in capsys.readouterr().err
+    assert digest(out / "checkpoints") == before
+    assert (out / "config.yaml").read_text() == config_before
+
+
+def test_bad_env_kwargs_and_observation_keys_fail_before_anything_is_written(
+    tmp_path: Path,
+) -> None:
+    out = tmp_path / "never"
+    with pytest.raises(ConfigError, match="reward.colision"):
+        train(tiny_config(out, env_kwargs={"reward": {"colision": -1.0}}))
+    with pytest.raises(ConfigError, match="observe_local_map"):
+        train(tiny_config(out, env_kwargs={"observe_local_map": False}))
+    with pytest.raises(ConfigError, match="no map image"):
+        train(tiny_config(out, observation_keys=["sonar"]))
+    with pytest.raises(ConfigError, match="batch_size"):
+        tiny_config(out, ppo={"batch_size": 100})
+    assert not out.exists()
+
+
+def test_reward_and_world_parameters_come_from_the_yaml(tmp_path: Path) -> None:
+    config = tiny_config(
+        tmp_path,
+        env_id="OccGrid-Random-v0",
+        env_kwargs={
+            "observe_local_map": True,
+            "reward": {"collision": -0.5},
+            "world": {"size": 0.75, "kind": "rooms"},
+        },
+        curriculum=[
+            {"until_timesteps": 100, "env_kwargs": {"world": {"size": 0.6}}},
+            {"until_timesteps": 200, "env_kwargs": {}},
+        ],
+    )
+    from agents.train import make_vec_env
+
+    for steps, size in ((0, 0.6), (150, 0.75)):
+        _, kwargs, _ = config.stage_env_kwargs(steps)
+        venv = make_vec_env(config, kwargs, n_envs=1, vec_env="dummy")
+        cfg = venv.envs[0].unwrapped.config  # type: ignore[attr-defined]
+        assert (cfg.world.size, cfg.world.kind, cfg.reward.collision) == (size, "rooms", -0.5)
+        venv.close()
+
+
+@pytest.mark.parametrize("name", ["ppo_tiny.yaml", "ppo_random.yaml"])
+def test_shipped_configs_load(name: str) -> None:
+    from agents.train import validate
+
+    validate(load_train_config(ROOT / "configs" / name))
+
+
+# ---------------------------------------------------------------------------- explorer
+
+
+def test_ppo_explorer_errors_name_the_path(tmp_path: Path, trained: tuple[Path, Any]) -> None:
+    env = tiny_env()
+    missing = tmp_path / "nope.zip"
+    with pytest.raises(FileNotFoundError, match="nope.zip"):
+        agents.make_explorer("ppo", env, path=missing)
+    broken = tmp_path / "broken.zip"
+    broken.write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match="broken.zip"):
+        agents.make_explorer("ppo", env, path=broken)
+    out, _ = trained
+    lonely = tmp_path / "lonely.zip"
+    lonely.write_bytes((out / "final_model.zip").read_bytes())
+    with pytest.raises(FileNotFoundError, match="vecnormalize"):
+        agents.make_explorer("ppo", env, path=lonely)
+    with pytest.raises(ValueError, match="observe_local_map=True"):
+        agents.make_explorer("ppo", gym.make("OccGrid-Tiny-v0"), path=out / "final_model.zip")
+
+
+def test_ppo_explorer_runs_an_episode_through_make_explorer(trained: tuple[Path, Any]) -> None:
+    out, _ = trained
+    env = tiny_env(max_episode_steps=50)
+    explorer = agents.make_explorer(f"ppo:{out / 'best_model.zip'}", env)
+    assert isinstance(explorer, ppo_module.PPOExplorer)
+    assert set(explorer.observation_keys) == {"sonar", "odometry", "local_map"}
+    explorer.reset(seed=0)
+    obs, _ = env.reset(seed=0)
+    done = False
+    while not done:
+        action = explorer.act(obs)
+        assert action.shape == (2,) and action.dtype == np.float32
+        assert np.all(np.abs(action) <= 1.0)
+        obs, _, terminated, truncated, _ = env.step(action)
+        done = terminated or truncated
+
+
+@pytest.mark.skipif(not ppo_module.DEFAULT_POLICY.exists(), reason="no shipped policy yet")
+def test_make_explorer_without_path_loads_the_shipped_policy() -> None:
+    env = gym.make("OccGrid-Random-v0", observe_local_map=True)
+    explorer = agents.make_explorer("ppo", env)
+    assert isinstance(explorer, ppo_module.PPOExplorer)
+    assert explorer.path == ppo_module.DEFAULT_POLICY
+    obs, _ = env.reset(seed=0)
+    first = explorer.act(obs)
+    assert np.array_equal(first, explorer.act(obs))  # deterministic by default
+    size = ppo_module.DEFAULT_POLICY.stat().st_size
+    assert size < 5_000_000
+
+
+def test_env_and_agents_packages_stay_torch_free() -> None:
+    code = "import sys, occgrid_env, agents, agents.base; assert 'torch' not in sys.modules"
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
+
+
+# ----------------------------------------------------------------------------- rl-zoo3
+
+
+@pytest.mark.skipif(importlib.util.find_spec("rl_zoo3") is None, reason="rl_zoo3 not installed")
+def test_rl_zoo3_trains_with_the_hyperparameter_file(tmp_path: Path) -> None:
+    cmd = [
+        sys.executable,
+        "-m",
+        "rl_zoo3.train",
+        "--algo",
+        "ppo",
+        "--env",
+        "OccGrid-Tiny-v0",
+        "--gym-packages",
+        "occgrid_env",
+        "--conf-file",
+        str(ROOT / "configs/rl_zoo3_ppo.yml"),
+        "-n",
+        "256",
+        "--log-folder",
+        str(tmp_path),
+        "--seed",
+        "0",
+        "--vec-env",
+        "dummy",
+        "--eval-freq",
+        "-1",
+        "--save-freq",
+        "-1",
+        "-params",
+        "n_envs:1",
+        "n_steps:128",
+        "batch_size:64",
+    ]
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    subprocess.run(cmd, check=True, cwd=ROOT, env=env, timeout=120)
+    (model,) = tmp_path.rglob("OccGrid-Tiny-v0.zip")
+    assert (model.parent / "OccGrid-Tiny-v0" / "vecnormalize.pkl").is_file()
+    explorer = agents.make_explorer("ppo", tiny_env(), path=model)
+    obs, _ = tiny_env().reset(seed=0)
+    assert explorer.act(obs).shape == (2,)
