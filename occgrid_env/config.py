@@ -167,11 +167,13 @@ class OdometryConfig:
             (non-systematic).
     """
 
+    # Calibrated with scripts/odometry_figures.py to the paper's Fig. 9: a 3 m weaving drive
+    # ends with a few degrees of heading error and position error near 8 % of the route.
     encoder_resolution: float = 0.0314
-    wheel_scale: float = 0.95
-    wheel_diameter_ratio: float = 1.002
-    wheelbase_ratio: float = 1.03
-    slip_std: float = 0.05
+    wheel_scale: float = 0.92
+    wheel_diameter_ratio: float = 1.001
+    wheelbase_ratio: float = 1.01
+    slip_std: float = 0.005
 
     def __post_init__(self) -> None:
         _finite_nonneg("odometry.encoder_resolution", self.encoder_resolution)
