@@ -7,8 +7,11 @@ is opened only on the first ``human`` render, never at import.
 from __future__ import annotations
 
 import math
+import os
+import sys
 from typing import TYPE_CHECKING, Any
 
+import gymnasium as gym
 import numpy as np
 from PIL import Image, ImageDraw
 
@@ -31,6 +34,13 @@ def belief_image(probabilities: np.ndarray, explored: np.ndarray) -> np.ndarray:
     return rgb[::-1]
 
 
+def _has_display() -> bool:
+    """Whether a window can open: always on macOS and Windows, else with an X/Wayland display."""
+    if sys.platform in ("darwin", "win32"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
 class Renderer:
     """Draws an :class:`OccGridEnv` state.
 
@@ -42,6 +52,7 @@ class Renderer:
         self.mode = mode
         self._figure: Any = None
         self._image: Any = None
+        self._warned = False
 
     def draw(self, env: OccGridEnv) -> np.ndarray:
         """One frame ``(PANEL, 2 * PANEL, 3)`` uint8; shows it too in human mode."""
@@ -109,6 +120,14 @@ class Renderer:
         )
 
     def _show(self, frame: np.ndarray) -> None:
+        if not _has_display():
+            if not self._warned:
+                self._warned = True
+                gym.logger.warn(
+                    "render_mode='human' but no display was found (DISPLAY is unset); "
+                    "frames are drawn but not shown. Use render_mode='rgb_array' instead."
+                )
+            return
         import matplotlib.pyplot as plt
 
         if self._figure is None:

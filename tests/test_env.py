@@ -373,3 +373,20 @@ def test_local_map_is_egocentric() -> None:
     assert grid.probabilities[row, col - 1] < 0.5
     assert local[1, n // 2 - 3, n // 2] == 255
     assert math.isclose(float(local[0, n - 1, 0]), 127, abs_tol=1)
+
+
+def test_human_render_without_a_display_warns_and_does_not_crash(monkeypatch) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    env = make(render_mode="human")
+    with pytest.warns(UserWarning, match="no display"):
+        env.reset(seed=0)
+    env.step(np.zeros(2))
+    env.close()
+
+
+def test_import_prints_nothing() -> None:
+    out = subprocess.run(
+        [sys.executable, "-c", "import occgrid_env"], capture_output=True, text=True, check=True
+    )
+    assert out.stdout == "" and out.stderr == ""

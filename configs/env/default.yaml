@@ -1,0 +1,53 @@
+# Every env option with its default (SI units: m, s, rad). Pass to the env as
+#   gymnasium.make("OccGrid-v0", config="configs/env/default.yaml")
+# and override any key as a keyword: gymnasium.make(..., sonar={"noise_std": 0.0}).
+# Unknown keys and impossible values raise occgrid_env.ConfigError naming the key.
+world:
+  name: maze               # open | maze | office | tiny | random | path/to/ros_map.yaml
+  start_pose: null         # [x, y, theta] or null: the world's own start, else drawn
+  random_start: false      # draw the start from the env's RNG even if the world has one
+  kind: mixed              # generator for name "random": maze | rooms | mixed
+  size: 1.0                # side of a generated world (m)
+  corridor_width: 0.15     # corridors and doors of a generated world (m)
+  clutter: 0.3             # furniture and extra openings of a generated world, 0..1
+robot:                     # Khepera-like 55 mm disc
+  radius: 0.0275
+  wheel_radius: 0.0075
+  axle_length: 0.052
+  max_speed: 0.08          # wheel ground speed at action 1.0 (m/s)
+  mass: 0.08
+  control_dt: 0.1          # simulated seconds per env step
+  physics_substeps: 4
+sonar:
+  n_beams: 24              # evenly spaced, beam 0 forward, counter-clockwise
+  max_range: 0.15          # from the body surface; a reading of max_range = no echo
+  noise_std: 0.002         # Gaussian range noise (m)
+  dropout_prob: 0.0        # probability a reading is lost (reported as no echo)
+  cone_angle: 0.0          # full beam opening (rad); > 0 casts rays_per_beam rays
+  rays_per_beam: 3
+odometry:                  # calibrated to the paper's Fig. 9 (scripts/odometry_figures.py)
+  encoder_resolution: 0.0314   # rad per tick (Webots Khepera); 0 = exact
+  wheel_scale: 0.92            # actual / nominal mean wheel diameter (systematic)
+  wheel_diameter_ratio: 1.001  # E_d = D_right / D_left (systematic)
+  wheelbase_ratio: 1.01        # E_b = actual / nominal axle (systematic)
+  slip_std: 0.005              # relative slip per wheel per step (non-systematic)
+grid:                      # the paper's occupancy grid
+  resolution: 0.01
+  margin: 0.25             # belief grid beyond the world's bounds, room for drift (m)
+  prior: 0.5               # p(occ) of eq. (1)
+  eps: 0.25                # p = eps before the echo, 1 - eps at it
+  tail_length: 0.02        # linear fall back to 0.5 behind the echo (m)
+  beam_half_angle: 0.1308996938995747  # pi / 24: neighbouring beams just meet
+  beam_max_half_width: 0.0275          # the paper: broadened by at most the robot's size
+  clamp_min: -4.0          # log-odds clamps, or null
+  clamp_max: 4.0
+  gamma: 1.0               # decay factor of section 6 (1 = none)
+reward:
+  explore: 1.0             # newly explored cells, a whole world sums to about 1
+  collision: -0.01         # per new contact with an obstacle
+  time: 0.0                # per step
+coverage_target: 0.99      # terminated when coverage reaches it
+observe_map: false         # add "map": (3, 64, 64) uint8 belief occupancy, explored, robot
+observe_local_map: false   # add "local_map": (2, 64, 64) uint8 egocentric crop
+local_map_size: 64
+map_obs_size: 64
