@@ -75,6 +75,8 @@ DEFAULT_SEEDS = 2
 DEFAULT_MAX_SIM_TIME_S = 300.0
 DEFAULT_COVERAGE_TARGET = 0.99
 DEFAULT_OUT = "out/bench"
+#: Parallel runs by default: this machine's cores, at most 2.
+DEFAULT_JOBS = max(1, min(2, os.cpu_count() or 1))
 _CLASSIC = ("value_iteration", "frontier", "random", "wall_follower")
 BACKENDS = ("local", "ray")
 
@@ -481,7 +483,12 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"a run ends at this coverage (default {DEFAULT_COVERAGE_TARGET})",
     )
     parser.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})")
-    parser.add_argument("--jobs", type=int, default=1, help="parallel runs (default 1)")
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=DEFAULT_JOBS,
+        help=f"parallel runs (default {DEFAULT_JOBS}: the cores here, at most 2)",
+    )
     parser.add_argument("--backend", choices=BACKENDS, default="local", help="where runs execute")
     parser.add_argument(
         "--ray-address", default=None, help="Ray cluster address (e.g. auto); default: local"

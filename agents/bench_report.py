@@ -225,7 +225,9 @@ def plot_maps(
 ) -> None:
     """The true map beside the final belief grid of each explorer (one run each)."""
     plt = _pyplot()
-    fig, axes = plt.subplots(1, len(runs) + 1, figsize=(3.0 * (len(runs) + 1), 3.3))
+    fig, axes = plt.subplots(
+        1, len(runs) + 1, figsize=(3.0 * (len(runs) + 1), 3.4), layout="constrained"
+    )
     truth = runs[0][1]
     axes[0].imshow(
         _truth_image(truth), cmap="gray", vmin=0, vmax=1, origin="lower", extent=_extent(truth)
@@ -248,7 +250,6 @@ def plot_maps(
     for ax in axes:
         ax.set_xticks([])
         ax.set_yticks([])
-    fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
 
@@ -258,7 +259,9 @@ def plot_trajectories(
 ) -> None:
     """True (from the simulator) vs estimated (dead reckoning) path of each explorer."""
     plt = _pyplot()
-    fig, axes = plt.subplots(1, len(runs), figsize=(3.4 * len(runs), 3.6), squeeze=False)
+    fig, axes = plt.subplots(
+        1, len(runs), figsize=(3.4 * len(runs), 3.7), squeeze=False, layout="constrained"
+    )
     for ax, (record, arrays) in zip(axes[0], runs, strict=True):
         ax.imshow(
             _truth_image(arrays),
@@ -284,7 +287,6 @@ def plot_trajectories(
         ax.set_yticks([])
     axes[0][0].legend(fontsize=7, loc="upper right")
     fig.suptitle(f"{world}: true vs estimated trajectory", fontsize=9)
-    fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
 
