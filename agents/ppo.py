@@ -177,6 +177,18 @@ class PPOExplorer(Explorer):
                     f"{space.shape}, the env gives {env_space.spaces[key].shape}"
                 )
 
+    @staticmethod
+    def env_kwargs(path: str | os.PathLike[str] | None = None, **_: Any) -> dict[str, Any]:
+        """The env options the policy needs (``observe_local_map`` / ``observe_map``).
+
+        Args:
+            path: The model, as for the constructor (None: the shipped policy).
+            **_: The constructor's other arguments, which need nothing from the env.
+        """
+        space = load_policy(path if path is not None else DEFAULT_POLICY).observation_space
+        keys = set(space.spaces) if isinstance(space, spaces.Dict) else set()
+        return {"observe_local_map": "local_map" in keys, "observe_map": "map" in keys}
+
     def reset(self, seed: int | None = None) -> None:
         """Start a new episode; seeds torch's sampling when acting stochastically."""
         super().reset(seed)

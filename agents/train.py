@@ -65,7 +65,10 @@ __all__ = [
     "load_train_config",
     "main",
     "EnvFactory",
+    "build_model",
     "make_vec_env",
+    "normalize_vec_env",
+    "parse_set",
     "train",
 ]
 
@@ -357,7 +360,7 @@ def load_train_config(
     return config
 
 
-def _parse_set(items: Sequence[str]) -> dict[str, Any]:
+def parse_set(items: Sequence[str]) -> dict[str, Any]:
     """``["ppo.n_steps=256", "seed=3"]`` -> nested overrides (values parsed as YAML)."""
     overrides: dict[str, Any] = {}
     for item in items:
@@ -435,7 +438,14 @@ def make_vec_env(
     return SubprocVecEnv(fns) if kind == "subproc" else DummyVecEnv(fns)
 
 
-def _normalize(venv: VecEnv, config: TrainConfig, training: bool = True) -> VecNormalize:
+def normalize_vec_env(venv: VecEnv, config: TrainConfig, training: bool = True) -> VecNormalize:
+    """VecNormalize over ``venv`` on its vector keys only; the map images stay raw uint8.
+
+    Args:
+        venv: The vec env.
+        config: The run (normalisation options and gamma).
+        training: Update the statistics and scale rewards (False for evaluation envs).
+    """
     space = venv.observation_space
     assert isinstance(space, spaces.Dict)
     images = set(image_keys(space))
@@ -686,7 +696,8 @@ def _check_resume_config(config: TrainConfig, saved_path: Path) -> None:
         )
 
 
-def _build_model(config: TrainConfig, venv: VecEnv) -> PPO:
+def build_model(config: TrainConfig, venv: VecEnv) -> PPO:
+    """A fresh MultiInputPolicy PPO: NatureCNN (``cnn_output_dim``) on each map key."""
     p = config.ppo
     lr: float | Callable[[float], float] = p.learning_rate
     if p.lr_schedule == "linear":
@@ -815,11 +826,11 @@ def train(config: TrainConfig, resume: bool | None = None) -> PPO:
             stage, env_kwargs, stage_end = config.stage_env_kwargs(done)
             if config.curriculum:
                 print(f"curriculum stage {stage} from {done} steps: {env_kwargs}", flush=True)
-            venv = _normalize(make_vec_env(config, env_kwargs), config)
+            venv = normalize_vec_env(make_vec_env(config, env_kwargs), config)
             if stats is not None:  # carry the running statistics across resumes and stages
                 venv.obs_rms, venv.ret_rms = stats.obs_rms, stats.ret_rms
             if model is None:
-                model = _build_model(config, venv)
+                model = build_model(config, venv)
             else:
                 model.set_env(venv)
                 model.set_random_seed(config.seed + done)  # fresh worlds, not a replay
@@ -830,7 +841,9 @@ def train(config: TrainConfig, resume: bool | None = None) -> PPO:
             ]
             eval_venv = None
             if config.eval_freq:
-                eval_venv = _normalize(make_vec_env(config, env_kwargs, 1, "dummy"), config, False)
+                eval_venv = normalize_vec_env(
+                    make_vec_env(config, env_kwargs, 1, "dummy"), config, False
+                )
                 evaluation = FixedSeedEvalCallback(
                     eval_venv,
                     n_eval_episodes=config.n_eval_episodes,
@@ -908,7 +921,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     try:
-        overrides = _parse_set(args.set)
+        overrides = parse_set(args.set)
         if args.out:
             overrides["out_dir"] = args.out
         if args.total_timesteps is not None:
