@@ -251,15 +251,15 @@ def _local_results(
                 yield spec, exc
         return
     context = multiprocessing.get_context("spawn")
-    with cf.ProcessPoolExecutor(jobs, mp_context=context, initializer=_worker_init) as pool:
+    pool = cf.ProcessPoolExecutor(jobs, mp_context=context, initializer=_worker_init)
+    try:
         futures = {pool.submit(_run_in_worker, spec, str(map_dir)): spec for spec in specs}
-        try:
-            for future in cf.as_completed(futures):
-                error = future.exception()
-                yield futures[future], error if error is not None else future.result()
-        finally:
-            for future in futures:
-                future.cancel()
+        for future in cf.as_completed(futures):
+            error = future.exception()
+            yield futures[future], error if error is not None else future.result()
+    finally:
+        # On an interrupt, do not wait for the runs in flight: what is saved is saved.
+        pool.shutdown(wait=False, cancel_futures=True)
 
 
 def _ray_results(

@@ -230,9 +230,9 @@ def validate_explorer(spec: ExplorerSpec) -> None:
     """
     if spec.path and not Path(spec.path).is_file():
         raise BenchSpecError(f"explorer {spec.label!r}: file {spec.path!r} does not exist")
-    env_kwargs = explorer_env_kwargs(spec)
-    env = gym.make("OccGrid-Tiny-v0", disable_env_checker=True, **env_kwargs)
+    env: gym.Env[Any, Any] | None = None
     try:
+        env = gym.make("OccGrid-Tiny-v0", disable_env_checker=True, **explorer_env_kwargs(spec))
         explorer = make_explorer(spec.name, env, **spec.kwargs)
         obs, _ = env.reset(seed=0)
         explorer.reset(seed=0)
@@ -244,7 +244,8 @@ def validate_explorer(spec: ExplorerSpec) -> None:
     except Exception as exc:  # any failure here is the explorer's input, reported by name
         raise BenchSpecError(f"explorer {spec.label!r}: {type(exc).__name__}: {exc}") from exc
     finally:
-        env.close()
+        if env is not None:
+            env.close()
 
 
 # --------------------------------------------------------------------------------- worlds

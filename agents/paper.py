@@ -66,25 +66,29 @@ def _time_cell(runs: list[dict[str, Any]], key: str) -> str:
 
 def paper_tables(records: Sequence[dict[str, Any]], explorers: Sequence[str]) -> str:
     """The two Markdown tables: exploration times and odometry errors, ours beside the paper's."""
-    lines = [
-        "## Time to full exploration (simulated minutes; ours: t99, mean ± sd over seeds, "
-        "(k/n) runs that got there)",
-        "",
-        "| world | paper | " + " | ".join(f"`{e}`" for e in explorers) + " |",
-        "|---|---:|" + "---:|" * len(explorers),
-    ]
+    lines: list[str] = []
     worlds = list(dict.fromkeys(r["world"] for r in records))
-    for world in worlds:
-        paper = PAPER_MINUTES.get(world)
-        cells = [
-            _time_cell([r for r in records if r["world"] == world and r["explorer"] == e], "t99_s")
-            for e in explorers
+    for key, what in (("t99_s", "full exploration (99 %)"), ("t95_s", "95 % coverage")):
+        lines += [
+            f"## Time to {what}, simulated minutes (ours: mean ± sd over seeds, (k/n) runs "
+            "that got there)",
+            "",
+            "| world | paper (full) | " + " | ".join(f"`{e}`" for e in explorers) + " |",
+            "|---|---:|" + "---:|" * len(explorers),
         ]
-        lines.append(
-            f"| {world} | {'—' if paper is None else f'{paper:g}'} | " + " | ".join(cells) + " |"
-        )
+        for world in worlds:
+            paper = PAPER_MINUTES.get(world)
+            cells = [
+                _time_cell([r for r in records if r["world"] == world and r["explorer"] == e], key)
+                for e in explorers
+            ]
+            lines.append(
+                f"| {world} | {'—' if paper is None else f'{paper:g}'} | "
+                + " | ".join(cells)
+                + " |"
+            )
+        lines.append("")
     lines += [
-        "",
         "## Odometry error (Fig. 9; ours: mean ± sd over all runs of the explorer)",
         "",
         "| figure | paper | " + " | ".join(f"`{e}`" for e in explorers) + " |",

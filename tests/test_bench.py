@@ -220,3 +220,16 @@ def test_run_one_is_a_pure_function_of_its_spec(tmp_path: Path) -> None:
     assert _deterministic([a.record]) == _deterministic([b.record])
     assert np.array_equal(a.arrays["belief"], b.arrays["belief"])
     assert a.arrays["true_trajectory"].shape == (a.record["steps"] + 1, 3)
+
+
+def test_paper_table(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from agents import paper
+
+    argv = ["--explorers", "random", "--worlds", "tiny,open", "--seeds", "1"]
+    argv += ["--max-sim-time", "5", "--out", str(tmp_path), "--quiet"]
+    assert paper.main(argv) == 0
+    table = (tmp_path / "paper_table.md").read_text()
+    assert table in capsys.readouterr().out
+    assert "| open | 8 |" in table and "| tiny | — |" in table
+    assert "| largest heading error (deg) | about 3 |" in table
+    assert "| final position error (% of route) | about 10 |" in table
