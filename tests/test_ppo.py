@@ -59,7 +59,12 @@ def digest(folder: Path) -> dict[str, str]:
 def test_tiny_run_writes_loadable_model_checkpoints_and_logs(trained: tuple[Path, Any]) -> None:
     out, model = trained
     assert model.num_timesteps == 2048
-    for name in ("final_model.zip", "final_model_vecnormalize.pkl", "config.yaml"):
+    for name in (
+        "final_model.zip",
+        "final_model_vecnormalize.pkl",
+        "config.yaml",
+        "training_curve.png",
+    ):
         assert (out / name).is_file(), name
     assert (out / "best_model.zip").is_file() and (out / "best_model_vecnormalize.pkl").is_file()
     assert latest_checkpoint(out) == (out / "checkpoints" / "ppo_2048_steps.zip", 2048)
@@ -276,6 +281,8 @@ def test_ppo_explorer_errors_name_the_path(tmp_path: Path, trained: tuple[Path, 
         agents.make_explorer("ppo", env, path=lonely)
     with pytest.raises(ValueError, match="observe_local_map=True"):
         agents.make_explorer("ppo", gym.make("OccGrid-Tiny-v0"), path=out / "final_model.zip")
+    needs = ppo_module.PPOExplorer.env_kwargs(path=out / "final_model.zip")
+    assert needs == {"observe_local_map": True, "observe_map": False}
 
 
 def test_ppo_explorer_runs_an_episode_through_make_explorer(trained: tuple[Path, Any]) -> None:
@@ -297,7 +304,9 @@ def test_ppo_explorer_runs_an_episode_through_make_explorer(trained: tuple[Path,
 
 @pytest.mark.skipif(not ppo_module.DEFAULT_POLICY.exists(), reason="no shipped policy yet")
 def test_make_explorer_without_path_loads_the_shipped_policy() -> None:
-    env = gym.make("OccGrid-Random-v0", observe_local_map=True)
+    needs = ppo_module.PPOExplorer.env_kwargs()
+    assert needs["observe_local_map"]
+    env = gym.make("OccGrid-Random-v0", **needs)
     explorer = agents.make_explorer("ppo", env)
     assert isinstance(explorer, ppo_module.PPOExplorer)
     assert explorer.path == ppo_module.DEFAULT_POLICY
