@@ -1,24 +1,26 @@
 # rl-zoo3 hyperparameters (keyed by env id), the same as configs/ppo_random.yaml / ppo_tiny.yaml:
 #   python -m rl_zoo3.train --algo ppo --env OccGrid-Random-v0 --gym-packages occgrid_env \
 #       --conf-file configs/rl_zoo3_ppo.yml --vec-env dummy
-# The map crop goes to SB3's NatureCNN (MultiInputPolicy's CombinedExtractor, 128 features);
-# VecNormalize normalises the vector keys only. The result loads with
+# Each map image (local_map, map) goes to its own SB3 NatureCNN (MultiInputPolicy's
+# CombinedExtractor, 64 features); VecNormalize normalises the vector keys only.
+# tests/test_ppo.py checks that these entries match the occgrid-train configs. A result loads with
 #   agents.make_explorer("ppo", env, path="logs/ppo/OccGrid-Random-v0_1/OccGrid-Random-v0.zip")
 # (PPOExplorer finds the run's OccGrid-Random-v0/vecnormalize.pkl beside it).
 OccGrid-Random-v0:
   n_envs: 2
-  n_timesteps: !!float 1e6
+  n_timesteps: !!float 4.5e5
   policy: MultiInputPolicy
   env_kwargs:
     observe_local_map: true
-    world: {kind: mixed, size: 1.0, corridor_width: 0.15, clutter: 0.3}
+    observe_map: true
+    world: {kind: mixed, size: 1.5, corridor_width: 0.15, clutter: 0.3}
     reward: {explore: 1.0, collision: -0.01, time: 0.0}
   env_wrapper:
     - gymnasium.wrappers.FilterObservation:
-        filter_keys: [sonar, local_map]
+        filter_keys: [sonar, odometry, local_map, map]
     - gymnasium.wrappers.TimeLimit:
-        max_episode_steps: 1000
-  normalize: "dict(norm_obs=True, norm_reward=True, clip_obs=10.0, clip_reward=10.0, norm_obs_keys=['sonar'])"
+        max_episode_steps: 1500
+  normalize: "dict(norm_obs=True, norm_reward=True, clip_obs=10.0, clip_reward=10.0, norm_obs_keys=['sonar', 'odometry'])"
   learning_rate: lin_3e-4
   n_steps: 1024
   batch_size: 256
@@ -29,7 +31,7 @@ OccGrid-Random-v0:
   ent_coef: 0.0
   vf_coef: 0.5
   max_grad_norm: 0.5
-  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-0.5, features_extractor_kwargs=dict(cnn_output_dim=128))"
+  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-0.5, features_extractor_kwargs=dict(cnn_output_dim=64))"
 
 OccGrid-Tiny-v0:
   n_envs: 2
@@ -37,6 +39,7 @@ OccGrid-Tiny-v0:
   policy: MultiInputPolicy
   env_kwargs:
     observe_local_map: true
+    reward: {explore: 1.0, collision: -0.01, time: 0.0}
   env_wrapper:
     - gymnasium.wrappers.FilterObservation:
         filter_keys: [sonar, odometry, local_map]

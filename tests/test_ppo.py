@@ -14,13 +14,14 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
+import yaml
 
 pytest.importorskip("stable_baselines3")
 import torch as th  # noqa: E402
 
 import agents  # noqa: E402
 from agents import ppo as ppo_module  # noqa: E402
-from agents.train import latest_checkpoint, load_train_config, main, train  # noqa: E402
+from agents.train import PPOConfig, latest_checkpoint, load_train_config, main, train  # noqa: E402
 from occgrid_env.config import ConfigError  # noqa: E402
 
 th.set_num_threads(1)
@@ -323,6 +324,41 @@ def test_env_and_agents_packages_stay_torch_free() -> None:
 
 
 # ----------------------------------------------------------------------------- rl-zoo3
+
+
+@pytest.mark.parametrize(
+    ("env_id", "name"),
+    [("OccGrid-Random-v0", "ppo_random.yaml"), ("OccGrid-Tiny-v0", "ppo_tiny.yaml")],
+)
+def test_rl_zoo3_file_matches_the_train_configs(env_id: str, name: str) -> None:
+    zoo = yaml.safe_load((ROOT / "configs" / "rl_zoo3_ppo.yml").read_text())[env_id]
+    config = load_train_config(ROOT / "configs" / name)
+    p = config.ppo
+    assert zoo["policy"] == "MultiInputPolicy" and zoo["n_envs"] == config.n_envs
+    assert zoo["n_timesteps"] == config.total_timesteps
+    assert zoo["env_kwargs"] == dict(config.env_kwargs)
+    wrappers = {k: v for w in zoo["env_wrapper"] for k, v in w.items()}
+    assert tuple(wrappers["gymnasium.wrappers.FilterObservation"]["filter_keys"]) == (
+        config.observation_keys
+    )
+    assert wrappers["gymnasium.wrappers.TimeLimit"]["max_episode_steps"] == config.max_episode_steps
+    lr = zoo["learning_rate"]
+    if p.lr_schedule == "linear":
+        assert lr.startswith("lin_") and float(lr[4:]) == p.learning_rate
+    else:
+        assert lr == p.learning_rate
+    for key in ("n_steps", "batch_size", "n_epochs", "gamma"):
+        assert zoo[key] == getattr(p, key), key
+    for key in ("gae_lambda", "clip_range", "ent_coef", "vf_coef", "max_grad_norm"):
+        assert zoo.get(key, getattr(PPOConfig(), key)) == getattr(p, key), key
+    policy_kwargs = eval(zoo["policy_kwargs"], {"dict": dict})
+    assert policy_kwargs["net_arch"] == list(p.net_arch)
+    assert policy_kwargs.get("log_std_init", 0.0) == p.log_std_init
+    assert policy_kwargs["features_extractor_kwargs"] == {"cnn_output_dim": p.cnn_output_dim}
+    normalize = eval(zoo["normalize"], {"dict": dict})
+    images = {"local_map", "map"}
+    assert normalize["norm_obs_keys"] == [k for k in config.observation_keys if k not in images]
+    assert normalize["norm_reward"] == config.normalize.norm_reward
 
 
 @pytest.mark.skipif(importlib.util.find_spec("rl_zoo3") is None, reason="rl_zoo3 not installed")
