@@ -253,6 +253,8 @@ class BeamModel:
         ca3, sa3 = ca[:, :, None], sa[:, :, None]
         self._echo_x = d_echo * ca3 - w_echo * sa3
         self._echo_y = d_echo * sa3 + w_echo * ca3
+        self._row_offset = np.arange(self.n_beams) * self._lut.shape[0]
+        self._blocks: dict[int, np.ndarray] = {}
 
     def exact_profile(self, ranges: np.ndarray) -> np.ndarray:
         """``logit(p(occ|s))`` per beam and along-beam sample, NaN where a beam says nothing.
@@ -297,21 +299,34 @@ class BeamModel:
     def readings(self, ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The informed samples of one scan: robot-frame points ``(2, n)`` and ``logit(p)``.
 
-        Lattice samples along every beam (free space and the tail), then the echo samples
-        (``1 - eps``) across the beam at each echo.
+        Per beam: lattice samples along it (free space and the tail), then the echo samples
+        (``1 - eps``) across it at the echo. Each beam's block depends only on its quantised
+        range, so blocks are built once and reused.
         """
         q, echo = self._quantise(ranges)
-        profile = self._lut[np.where(echo, q, self._lut.shape[0] - 1)]
-        values = profile.reshape(-1)[self._table_index]
+        rows = np.where(echo, q, self._lut.shape[0] - 1) + self._row_offset
+        blocks = self._blocks
+        parts = [blocks[k] if k in blocks else self._build_block(k) for k in rows.tolist()]
+        stacked = np.concatenate(parts, axis=1)
+        return stacked[:2], stacked[2]
+
+    def _build_block(self, key: int) -> np.ndarray:
+        """Rows x, y, logit(p) of one beam's samples for one tabulated range."""
+        beam, row = divmod(key, self._lut.shape[0])
+        per_beam = self._local.shape[1] // self.n_beams
+        lattice = slice(beam * per_beam, (beam + 1) * per_beam)
+        values = self._lut[row].reshape(-1)[self._table_index[lattice] - beam * self.along.size]
         informed = ~np.isnan(values)
-        beams = np.nonzero(echo)[0]
-        q_echo = q[beams]
-        valid = self._echo_valid[q_echo]
-        echo_x = self._echo_x[beams, q_echo][valid]
-        echo_y = self._echo_y[beams, q_echo][valid]
-        local = np.concatenate([self._local[:, informed], np.stack([echo_x, echo_y])], axis=1)
-        values = np.concatenate([values[informed], np.full(echo_x.size, self.l_hit)])
-        return local, values
+        xs, ys = self._local[0, lattice][informed], self._local[1, lattice][informed]
+        vs = values[informed]
+        if row < self._lut.shape[0] - 1:  # an echo
+            valid = self._echo_valid[row]
+            ex, ey = self._echo_x[beam, row][valid], self._echo_y[beam, row][valid]
+            xs, ys = np.concatenate([xs, ex]), np.concatenate([ys, ey])
+            vs = np.concatenate([vs, np.full(ex.size, self.l_hit)])
+        block = np.stack([xs, ys, vs])
+        self._blocks[key] = block
+        return block
 
     def place_many(
         self,

@@ -76,8 +76,6 @@ class PhysicsWorld:
         shape.friction = 0.3
         space.add(body, shape)
 
-        self._forward_speed = 0.0
-        self._turn_rate = 0.0
         body.velocity_func = self._apply_command
         space.on_collision(
             _ROBOT_TYPE, _WALL_TYPE, begin=self._on_contact_begin, separate=self._on_separate
@@ -90,18 +88,27 @@ class PhysicsWorld:
         self._query_info: Any = _ffi.new("cpSegmentQueryInfo *") if _ffi is not None else None
         self.contact_begins = 0
         self._touching = 0
+        self._cp_body = body._body
+        self._chord_speed = self._half_turn = self._turn_rate = 0.0
+        self._pose: tuple[float, float, float] | None = None
+        self._stepped = False
 
     def _apply_command(
         self, body: pymunk.Body, gravity: tuple[float, float], damping: float, dt: float
     ) -> None:
-        # Move along the chord of the arc the wheels drive during dt, so that (free of
-        # contacts) the position after each step is the closed-form arc, not an Euler step.
-        half_turn = 0.5 * self._turn_rate * dt
-        chord = math.sin(half_turn) / half_turn if abs(half_turn) > 1e-9 else 1.0
-        heading = body.angle + half_turn
-        speed = self._forward_speed * chord
-        body.velocity = (speed * math.cos(heading), speed * math.sin(heading))
-        body.angular_velocity = self._turn_rate
+        # Runs inside space.step, after positions are integrated and before contacts are
+        # solved. Move along the chord of the arc of this substep, so that (free of contacts)
+        # the position after each substep is on the closed-form arc, not an Euler step.
+        speed, half_turn = self._chord_speed, self._half_turn
+        if _lib is None:
+            heading = body.angle + half_turn
+            body.velocity = (speed * math.cos(heading), speed * math.sin(heading))
+            body.angular_velocity = self._turn_rate
+            return
+        cp_body = self._cp_body
+        heading = _lib.cpBodyGetAngle(cp_body) + half_turn
+        _lib.cpBodySetVelocity(cp_body, (speed * math.cos(heading), speed * math.sin(heading)))
+        _lib.cpBodySetAngularVelocity(cp_body, self._turn_rate)
 
     def _on_contact_begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
         self.contact_begins += 1
@@ -113,9 +120,11 @@ class PhysicsWorld:
     @property
     def pose(self) -> tuple[float, float, float]:
         """The true ``(x, y, theta)`` of the robot, theta wrapped to [-pi, pi)."""
-        x, y = self.body.position
-        theta = (self.body.angle + math.pi) % (2 * math.pi) - math.pi
-        return float(x), float(y), theta
+        if self._pose is None:
+            x, y = self.body.position
+            theta = (self.body.angle + math.pi) % (2 * math.pi) - math.pi
+            self._pose = (float(x), float(y), theta)
+        return self._pose
 
     def in_contact(self) -> bool:
         """Whether the robot touches a wall now."""
@@ -123,11 +132,27 @@ class PhysicsWorld:
 
     def step(self, forward_speed: float, turn_rate: float, duration: float, substeps: int) -> None:
         """Drive the body at a forward speed (m/s) and turn rate (rad/s) for ``duration`` s."""
-        self._forward_speed = forward_speed
-        self._turn_rate = turn_rate
         dt = duration / substeps
-        for _ in range(substeps):
+        half_turn = 0.5 * turn_rate * dt
+        self._half_turn = half_turn
+        self._chord_speed = forward_speed * (
+            math.sin(half_turn) / half_turn if abs(half_turn) > 1e-9 else 1.0
+        )
+        self._turn_rate = turn_rate
+        self._pose = None
+        if _lib is None:
+            for _ in range(substeps):
+                self.space.step(dt)
+            return
+        if not self._stepped:
+            # The public step validates bodies on first use; later substeps skip its
+            # bookkeeping (nothing is ever added or removed while stepping here).
             self.space.step(dt)
+            self._stepped = True
+            substeps -= 1
+        cp_space = self.space._space
+        for _ in range(substeps):
+            _lib.cpSpaceStep(cp_space, dt)
 
     def cast(self, start: tuple[float, float], end: tuple[float, float]) -> float | None:
         """Fraction of the segment start -> end at which it first hits a wall, or None."""

@@ -5,6 +5,9 @@ The floor (REFERENCE.md): one bare pymunk step, 24 ray casts and one scatter upd
 that and everything else (wheels, odometry, the inverse sensor model, the true-pose mask,
 coverage, observation, info).
 
+Rates are per second of this process's CPU time (time.process_time), so other load on
+the machine disturbs them less than wall-clock rates.
+
 Usage: python scripts/bench_env.py [--env OccGrid-Maze-v0] [--steps 20000]
 """
 
@@ -37,7 +40,7 @@ def floor_steps_per_second(env_id: str, steps: int) -> float:
     rng = np.random.default_rng(0)
     offsets = rng.integers(0, 150 * 150, size=1300)
     values = rng.normal(size=1300).astype(np.float32)
-    start = time.perf_counter()
+    start = time.process_time()
     for _ in range(steps):
         space.step(0.1)
         x, y = body.position
@@ -47,7 +50,7 @@ def floor_steps_per_second(env_id: str, steps: int) -> float:
                 (x + r0 * c, y + r0 * s), (x + r1 * c, y + r1 * s), 0.0, ray_filter
             )
         np.add.at(grid, offsets, values)
-    return steps / (time.perf_counter() - start)
+    return steps / (time.process_time() - start)
 
 
 def env_steps_per_second(env_id: str, steps: int, **kwargs: object) -> float:
@@ -56,12 +59,12 @@ def env_steps_per_second(env_id: str, steps: int, **kwargs: object) -> float:
     env.reset(seed=0)
     env.action_space.seed(0)
     actions = [env.action_space.sample() for _ in range(1000)]
-    start = time.perf_counter()
+    start = time.process_time()
     for i in range(steps):
         _, _, terminated, truncated, _ = env.step(actions[i % 1000])
         if terminated or truncated:
             env.reset()
-    rate = steps / (time.perf_counter() - start)
+    rate = steps / (time.process_time() - start)
     env.close()
     return rate
 
