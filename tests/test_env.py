@@ -390,3 +390,26 @@ def test_import_prints_nothing() -> None:
         [sys.executable, "-c", "import occgrid_env"], capture_output=True, text=True, check=True
     )
     assert out.stdout == "" and out.stderr == ""
+
+
+def test_map_observation_is_the_belief_north_up_with_the_robot() -> None:
+    env = env_in(wall_world(), observe_map=True, map_obs_size=40, sonar={"noise_std": 0.0})
+    obs, _ = env.reset(seed=0)
+    image = obs["map"]
+    grid = env.grid
+    xmin, ymin, xmax, ymax = grid.bounds  # square here: 1.1 m, 40 pixels
+    pitch = (xmax - xmin) / 40
+    row = int((ymax - 0.30) / pitch)  # north up: rows count down from ymax
+    col = int((0.30 - xmin) / pitch)
+    assert image[2, row, col] == 255 and image[2].sum() <= 9 * 255
+    # Each pixel shows the most occupied cell under it: a pixel over explored free cells
+    # only reads free, and the 2 cm wall survives the 2.75 cm pixels.
+    probabilities, explored = grid.probabilities, grid.explored
+    for c in range(col, 40):
+        x0, y1 = xmin + c * pitch, ymax - row * pitch
+        r0, c0 = grid.world_to_cell(x0 + 1e-6, y1 - pitch + 1e-6)
+        r1, c1 = grid.world_to_cell(x0 + pitch - 1e-6, y1 - 1e-6)
+        under = probabilities[r0 : r1 + 1, c0 : c1 + 1]
+        assert abs(int(image[0, row, c]) - int(255 * under.max())) <= 1
+        assert (image[1, row, c] == 255) == bool(explored[r0 : r1 + 1, c0 : c1 + 1].any())
+    assert image[0, row, col:].max() > 180  # the wall ahead is in the picture
