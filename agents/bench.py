@@ -379,6 +379,14 @@ def run_sweep(
     )
     out_dir = Path(out)
     (out_dir / "runs").mkdir(parents=True, exist_ok=True)
+    sweep = {
+        "explorers": list(dict.fromkeys(s.explorer.label for s in specs)),
+        "worlds": list(dict.fromkeys(s.world.label for s in specs)),
+        "seeds": seeds,
+        "max_sim_time_s": float(max_sim_time_s),
+        "coverage_target": float(coverage_target),
+    }
+    (out_dir / "sweep.json").write_text(json.dumps(sweep, indent=1) + "\n", encoding="utf-8")
     result = SweepResult(out_dir, [])
     todo: list[RunSpec] = []
     for spec in specs:

@@ -82,6 +82,30 @@ def _cell(values: list[float | None], scale: float, decimals: int) -> str:
     return text
 
 
+def _overview(records: Sequence[dict[str, Any]]) -> list[str]:
+    """Explorer x world: final coverage (%) and AUC, means over seeds."""
+    worlds = _ordered([r["world"] for r in records])
+    lines = [
+        "## Overview: final coverage % (AUC), mean over seeds",
+        "",
+        "| explorer | " + " | ".join(worlds) + " |",
+        "|---|" + "---:|" * len(worlds),
+    ]
+    for explorer in _ordered([r["explorer"] for r in records]):
+        cells = []
+        for world in worlds:
+            mine = [r for r in records if r["explorer"] == explorer and r["world"] == world]
+            if not mine:
+                cells.append("—")
+                continue
+            coverage = 100 * float(np.mean([r["coverage_final"] for r in mine]))
+            auc = float(np.mean([r["auc"] for r in mine]))
+            cells.append(f"{coverage:.0f} ({auc:.2f})")
+        lines.append(f"| `{explorer}` | " + " | ".join(cells) + " |")
+    lines.append("")
+    return lines
+
+
 def summary_markdown(records: Sequence[dict[str, Any]], title: str = "Benchmark") -> str:
     """One Markdown table per world: mean ± sample standard deviation over seeds per explorer.
 
@@ -100,6 +124,7 @@ def summary_markdown(records: Sequence[dict[str, Any]], title: str = "Benchmark"
         "the explorer per step (the only wall-clock figure)."
     )
     lines.append("")
+    lines += _overview(records)
     for world in _ordered([r["world"] for r in records]):
         runs = [r for r in records if r["world"] == world]
         seeds = sorted({r["seed"] for r in runs})
