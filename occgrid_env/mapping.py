@@ -254,6 +254,13 @@ class BeamModel:
         self._echo_x = d_echo * ca3 - w_echo * sa3
         self._echo_y = d_echo * sa3 + w_echo * ca3
         self._row_offset = np.arange(self.n_beams) * self._lut.shape[0]
+        # Farthest any sample lies from the robot centre (m).
+        self.reach = float(
+            max(
+                np.hypot(self._local[0], self._local[1]).max(),
+                np.hypot(self._echo_x, self._echo_y).max(),
+            )
+        )
         self._blocks: dict[int, np.ndarray] = {}
 
     def exact_profile(self, ranges: np.ndarray) -> np.ndarray:
@@ -347,20 +354,29 @@ class BeamModel:
         local, values = readings
         inv = 1.0 / grid.resolution
         ox, oy = grid.origin
-        rotation, offset = [], []
+        rows, cols = grid.shape
+        # Samples reach at most this many cells from the robot: a pose that far inside the
+        # grid needs no per-sample bounds check.
+        reach = self.reach * inv + 1.0
+        rotation, offset, contained = [], [], []
         for x, y, theta in np.asarray(poses, dtype=np.float64).reshape(-1, 3).tolist():
             c, s = math.cos(theta) * inv, math.sin(theta) * inv
+            col0, row0 = (x - ox) * inv, (y - oy) * inv
             rotation += [(c, -s), (s, c)]
-            offset += [(x - ox) * inv, (y - oy) * inv]
+            offset += [col0, row0]
+            contained.append(reach <= col0 <= cols - reach and reach <= row0 <= rows - reach)
         # Rows col0, row0, col1, row1, ...: cell coordinates of every sample for every pose.
         cells = np.floor(np.array(rotation) @ local + np.array(offset)[:, None]).astype(np.intp)
         out = []
-        rows, cols = grid.shape
-        for i in range(len(offset) // 2):
+        for i, whole in enumerate(contained):
             col, row = cells[2 * i], cells[2 * i + 1]
+            flat = row * cols + col
+            if whole:
+                out.append((flat, values))
+                continue
             # One unsigned comparison per axis also rejects negative indices.
             inside = (col.view(np.uintp) < cols) & (row.view(np.uintp) < rows)
-            out.append(((row * cols + col)[inside], values[inside]))
+            out.append((flat[inside], values[inside]))
         return out
 
     def place(

@@ -156,3 +156,21 @@ def test_tabulated_profile_matches_the_exact_model() -> None:
     )
     near_max = model.beam_profile(np.full(24, 0.1499))
     assert np.nanmax(near_max) > 0  # an echo just inside the range is still an echo
+
+
+def test_placing_near_and_far_from_the_grid_edge_agree() -> None:
+    """The bounds-check shortcut for poses well inside the grid changes nothing."""
+    config = GridConfig()
+    model = BeamModel(np.arange(24) * (2 * np.pi / 24), 0.0275, 0.15, config)
+    ranges = np.random.default_rng(1).uniform(0.02, 0.15, 24)
+    readings = model.readings(ranges)
+    big = OccupancyGrid((200, 200), 0.01, (0.0, 0.0), config)
+    small = OccupancyGrid((30, 30), 0.01, (0.85, 0.85), config)  # the pose is near its edge
+    pose = (1.0, 1.0, 0.3)
+    flat_big, v_big = model.place(big, pose, readings)
+    flat_small, v_small = model.place(small, pose, readings)
+    rb, cb = np.divmod(flat_big, 200)
+    inside = (rb >= 85) & (rb < 115) & (cb >= 85) & (cb < 115)
+    assert 0 < inside.sum() < flat_big.size  # some samples fall outside the small grid
+    np.testing.assert_array_equal((rb[inside] - 85) * 30 + (cb[inside] - 85), flat_small)
+    np.testing.assert_array_equal(v_big[inside], v_small)
