@@ -31,6 +31,7 @@ from agents.base import Explorer
 
 __all__ = [
     "DEFAULT_POLICY",
+    "ActionRepeat",
     "PPOExplorer",
     "load_policy",
     "load_vecnormalize",
@@ -40,6 +41,41 @@ __all__ = [
 POLICY_DIR = Path(__file__).resolve().parent / "policies"
 DEFAULT_POLICY = POLICY_DIR / "ppo_random.zip"
 """The shipped policy, trained on procedural ``OccGrid-Random-v0`` layouts."""
+
+
+class ActionRepeat(gym.Wrapper[Any, Any, Any, Any]):
+    """Hold each action for ``repeat`` env steps (the policy decides every ``repeat * dt``).
+
+    At 0.1 s per step the robot moves at most 8 mm between decisions, so a discount of 0.99
+    looks only 0.8 m ahead; holding each action 4 steps makes the same discount look 3.2 m
+    ahead and makes each decision 4 times cheaper per simulated second. Rewards are summed;
+    ``info["new_cells"]`` is the sum over the held steps and ``info["env_steps"]`` their count.
+
+    Args:
+        env: The env.
+        repeat: Env steps per action (1: no repeat).
+    """
+
+    def __init__(self, env: gym.Env[Any, Any], repeat: int = 4) -> None:
+        if not (isinstance(repeat, int) and repeat >= 1):
+            raise ValueError(f"action repeat must be an integer >= 1, got {repeat!r}")
+        super().__init__(env)
+        self.repeat = repeat
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        """Step the env ``repeat`` times (fewer if the episode ends) with ``action``."""
+        total = 0.0
+        new_cells = 0
+        steps = 0
+        while True:
+            obs, reward, terminated, truncated, info = self.env.step(action)
+            steps += 1
+            total += float(reward)
+            new_cells += int(info.get("new_cells", 0))
+            if terminated or truncated or steps == self.repeat:
+                break
+        info = dict(info, new_cells=new_cells, env_steps=steps)
+        return obs, total, bool(terminated), bool(truncated), info
 
 
 def vecnormalize_path_for(model_path: str | os.PathLike[str]) -> Path | None:
@@ -61,8 +97,12 @@ def vecnormalize_path_for(model_path: str | os.PathLike[str]) -> Path | None:
     return None
 
 
+def _zero(_: float) -> float:
+    return 0.0
+
+
 def load_policy(path: str | os.PathLike[str], device: str = "cpu") -> PPO:
-    """Load a PPO model for inference (no env attached).
+    """Load a PPO model for inference (no env attached, no training schedules).
 
     Raises:
         FileNotFoundError: if ``path`` does not exist.
@@ -71,8 +111,10 @@ def load_policy(path: str | os.PathLike[str], device: str = "cpu") -> PPO:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"PPO model file {str(path)!r} does not exist")
+    # The schedules are pickled functions (rl-zoo3's live in rl_zoo3.utils); acting needs none.
+    inference_only = {"learning_rate": 0.0, "lr_schedule": _zero, "clip_range": _zero}
     try:
-        return PPO.load(path, device=device)
+        return PPO.load(path, device=device, custom_objects=inference_only)
     except (zipfile.BadZipFile, KeyError, EOFError, pickle.UnpicklingError, RuntimeError) as exc:
         raise ValueError(
             f"PPO model file {str(path)!r} is not a stable-baselines3 PPO .zip: {exc}"
@@ -118,6 +160,8 @@ class PPOExplorer(Explorer):
             :func:`vecnormalize_path_for`); False means the model was trained without
             VecNormalize.
         deterministic: Act with the mean action (True, the default) or sample from the policy.
+        action_repeat: Env steps each decision is held for; None takes the value the model was
+            trained with (``occgrid-train`` saves it in the model; 1 if absent, e.g. rl-zoo3).
         device: Torch device for inference.
 
     Raises:
@@ -133,12 +177,19 @@ class PPOExplorer(Explorer):
         path: str | os.PathLike[str] | None = None,
         vecnormalize_path: str | os.PathLike[str] | bool | None = None,
         deterministic: bool = True,
+        action_repeat: int | None = None,
         device: str = "cpu",
     ) -> None:
         super().__init__(env)
         self.path = Path(path) if path is not None else DEFAULT_POLICY
         self.model = load_policy(self.path, device=device)
         self.deterministic = deterministic
+        repeat = getattr(self.model, "action_repeat", 1) if action_repeat is None else action_repeat
+        if not (isinstance(repeat, int) and repeat >= 1):
+            raise ValueError(f"action_repeat must be an integer >= 1, got {repeat!r}")
+        self.action_repeat = repeat
+        self._held: np.ndarray | None = None
+        self._held_for = 0
 
         self.vecnormalize: VecNormalize | None = None
         if vecnormalize_path is None or vecnormalize_path is True:
@@ -192,6 +243,8 @@ class PPOExplorer(Explorer):
     def reset(self, seed: int | None = None) -> None:
         """Start a new episode; seeds torch's sampling when acting stochastically."""
         super().reset(seed)
+        self._held = None
+        self._held_for = 0
         if seed is not None and not self.deterministic:
             th.manual_seed(seed)
 
@@ -205,9 +258,18 @@ class PPOExplorer(Explorer):
         return obs
 
     def act(self, observation: dict[str, np.ndarray]) -> np.ndarray:
-        """The policy's wheel speeds (left, right) in [-1, 1] for this observation."""
+        """The policy's wheel speeds (left, right) in [-1, 1] for this observation.
+
+        With ``action_repeat`` k the policy decides on every k-th call and the calls between
+        return the held action, as in training.
+        """
+        if self._held is not None and self._held_for < self.action_repeat:
+            self._held_for += 1
+            return self._held.copy()
         action, _ = self.model.predict(
             self.policy_observation(observation),  # type: ignore[arg-type]
             deterministic=self.deterministic,
         )
-        return np.clip(np.asarray(action, dtype=np.float32).reshape(2), -1.0, 1.0)
+        self._held = np.clip(np.asarray(action, dtype=np.float32).reshape(2), -1.0, 1.0)
+        self._held_for = 1
+        return self._held.copy()

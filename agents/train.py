@@ -53,7 +53,7 @@ from stable_baselines3.common.preprocessing import is_image_space
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 
 import occgrid_env  # noqa: F401  (registers the env ids)
-from agents.ppo import load_vecnormalize
+from agents.ppo import ActionRepeat, load_vecnormalize
 from occgrid_env.config import ConfigError, load_yaml
 
 __all__ = [
@@ -153,7 +153,11 @@ class TrainConfig:
         env_id: A registered env id (``OccGrid-Random-v0``, ...).
         env_kwargs: Keyword arguments of ``gymnasium.make``: reward weights (``reward``), the
             world generator (``world``), sensors, ``observe_local_map``... (see OccGridEnv).
-        max_episode_steps: Episode length in training, or None for the registered one.
+        max_episode_steps: Episode length in env steps, or None for the registered one.
+        action_repeat: Env steps each action is held for (:class:`agents.ppo.ActionRepeat`);
+            the step counts below (``n_steps``, ``total_timesteps``, ``eval_freq``,
+            ``checkpoint_freq``) are then in decisions, each ``action_repeat`` env steps. Saved
+            in the model, so :class:`~agents.ppo.PPOExplorer` repeats the same way.
         observation_keys: The observation keys the policy sees; at least one map key
             (``local_map`` or ``map``), which goes to the CNN.
         n_envs: Parallel envs.
@@ -177,6 +181,7 @@ class TrainConfig:
     env_id: str = "OccGrid-Random-v0"
     env_kwargs: Mapping[str, Any] = field(default_factory=lambda: {"observe_local_map": True})
     max_episode_steps: int | None = None
+    action_repeat: int = 1
     observation_keys: tuple[str, ...] = ("sonar", "local_map")
     n_envs: int = 2
     vec_env: str = "auto"
@@ -224,6 +229,7 @@ class TrainConfig:
             "a non-empty list of observation keys",
         )
         positive_int("n_envs", self.n_envs)
+        positive_int("action_repeat", self.action_repeat)
         check(
             self.vec_env in ("auto", "subproc", "dummy"),
             "vec_env",
@@ -388,15 +394,17 @@ class EnvFactory:
         env_kwargs: Keyword arguments of ``gymnasium.make``.
         observation_keys: Keys kept by FilterObservation.
         max_episode_steps: Episode length, or None for the registered one.
+        action_repeat: Env steps per action.
     """
 
     env_id: str
     env_kwargs: Mapping[str, Any]
     observation_keys: tuple[str, ...]
     max_episode_steps: int | None = None
+    action_repeat: int = 1
 
     def __call__(self) -> gym.Env[Any, Any]:
-        """Build the env: gymnasium.make, FilterObservation, Monitor."""
+        """Build the env: gymnasium.make, FilterObservation, ActionRepeat, Monitor."""
         th.set_num_threads(1)  # every process: parallel torch threads fight over the cores
         kwargs = dict(self.env_kwargs)
         if self.max_episode_steps is not None:
@@ -413,6 +421,8 @@ class EnvFactory:
                 f"(keys: {', '.join(space.spaces)}){'; ' + how if how else ''}"
             )
         env = FilterObservation(env, filter_keys=list(self.observation_keys))
+        if self.action_repeat > 1:
+            env = ActionRepeat(env, self.action_repeat)
         return Monitor(env)
 
 
@@ -433,7 +443,11 @@ def make_vec_env(
     if kind == "auto":
         kind = "subproc" if n > 1 and (os.cpu_count() or 1) > 1 else "dummy"
     factory = EnvFactory(
-        config.env_id, env_kwargs, config.observation_keys, config.max_episode_steps
+        config.env_id,
+        env_kwargs,
+        config.observation_keys,
+        config.max_episode_steps,
+        config.action_repeat,
     )
     fns: list[Callable[[], gym.Env[Any, Any]]] = [factory] * n
     return SubprocVecEnv(fns) if kind == "subproc" else DummyVecEnv(fns)
@@ -498,30 +512,43 @@ class InfoLoggerCallback(BaseCallback):
     """Logs the env's own episode figures to TensorBoard and to ``episodes.csv``.
 
     At each episode end it records ``occgrid/coverage``, ``occgrid/new_cells`` (summed over
-    the episode), ``occgrid/collisions`` and ``occgrid/episode_length`` (means over the
-    episodes finished since the last log dump), beside SB3's own ``rollout/ep_rew_mean``.
+    the episode), ``occgrid/collisions`` and ``occgrid/episode_length`` (in env steps; means
+    over the episodes finished since the last log dump), beside SB3's own
+    ``rollout/ep_rew_mean`` and ``rollout/ep_len_mean`` (in decisions).
 
     Args:
         csv_path: The per-episode CSV (appended to, so a resumed run keeps its history).
     """
 
-    FIELDS = ("timesteps", "env", "reward", "length", "coverage", "new_cells", "collisions")
+    FIELDS = (
+        "timesteps",
+        "env",
+        "reward",
+        "length",
+        "env_steps",
+        "coverage",
+        "new_cells",
+        "collisions",
+    )
 
     def __init__(self, csv_path: Path, verbose: int = 0) -> None:
         super().__init__(verbose)
         self.csv_path = csv_path
         self._new_cells: np.ndarray | None = None
+        self._env_steps: np.ndarray | None = None
         self._rows: list[dict[str, Any]] = []
 
     def _on_training_start(self) -> None:
         self._new_cells = np.zeros(self.training_env.num_envs)
+        self._env_steps = np.zeros(self.training_env.num_envs)
 
     def _on_step(self) -> bool:
-        assert self._new_cells is not None
+        assert self._new_cells is not None and self._env_steps is not None
         infos: list[dict[str, Any]] = self.locals["infos"]
         dones = self.locals["dones"]
         for i, info in enumerate(infos):
             self._new_cells[i] += info.get("new_cells", 0)
+            self._env_steps[i] += info.get("env_steps", 1)
             if not dones[i]:
                 continue
             episode = info.get("episode", {})
@@ -530,15 +557,17 @@ class InfoLoggerCallback(BaseCallback):
                 "env": i,
                 "reward": float(episode.get("r", np.nan)),
                 "length": int(episode.get("l", 0)),
+                "env_steps": int(self._env_steps[i]),
                 "coverage": float(info.get("coverage", np.nan)),
                 "new_cells": int(self._new_cells[i]),
                 "collisions": int(info.get("collisions", 0)),
             }
             self._new_cells[i] = 0
+            self._env_steps[i] = 0
             self._rows.append(row)
             for key in ("coverage", "new_cells", "collisions"):
                 self.logger.record_mean(f"occgrid/{key}", row[key])
-            self.logger.record_mean("occgrid/episode_length", row["length"])
+            self.logger.record_mean("occgrid/episode_length", row["env_steps"])
         return True
 
     def _on_rollout_end(self) -> None:
@@ -703,7 +732,7 @@ def build_model(config: TrainConfig, venv: VecEnv) -> PPO:
     lr: float | Callable[[float], float] = p.learning_rate
     if p.lr_schedule == "linear":
         lr = _LinearSchedule(p.learning_rate)
-    return PPO(
+    model = PPO(
         "MultiInputPolicy",
         venv,
         learning_rate=lr,
@@ -727,6 +756,8 @@ def build_model(config: TrainConfig, venv: VecEnv) -> PPO:
         device=config.device,
         verbose=config.verbose,
     )
+    model.action_repeat = config.action_repeat  # type: ignore[attr-defined]  # saved in the zip
+    return model
 
 
 @dataclass(frozen=True)
@@ -935,7 +966,7 @@ def plot_training_curve(out_dir: str | os.PathLike[str], path: str | os.PathLike
             markersize=3,
             label="return (eval, deterministic)",
         )
-    lengths = {int(r["length"]) for r in rows}
+    lengths = {int(r.get("env_steps") or r["length"]) for r in rows}
     ax.set_xlabel("env steps")
     ax.set_ylabel(f"per episode ({'/'.join(str(n) for n in sorted(lengths)[-1:])} steps)")
     ax.set_ylim(0, 1)

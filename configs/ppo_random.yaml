@@ -15,8 +15,14 @@ env_kwargs:
   world: {kind: mixed, size: 1.5, corridor_width: 0.15, clutter: 0.3}
   # Explored cells sum to about 1 per world; a new contact with a wall costs 0.01.
   reward: {explore: 1.0, collision: -0.01, time: 0.0}
-# 150 s episodes (the registered 5 min): more layouts and start poses per step trained.
-max_episode_steps: 1500
+# 300 s episodes (the registered 5 min), long enough to need more than the first room.
+max_episode_steps: 3000
+# The policy decides every 4 env steps (0.4 s, up to 32 mm of travel): gamma 0.99 then looks
+# about 3.2 m ahead instead of 0.8 m, and a simulated second costs 4 times fewer forward and
+# backward passes. Step counts below (n_steps, total_timesteps, eval/checkpoint_freq) are in
+# decisions. Tried first without it: the deterministic policy stopped still once the rooms near
+# it were explored (0.47 coverage of 1.5 m worlds in 5 min; the random walk 0.5).
+action_repeat: 4
 observation_keys: [sonar, odometry, local_map, map]
 n_envs: 2
 # Measured here (2 shared cores): 1 process with 2 envs trains faster than 2 subprocesses
@@ -25,7 +31,7 @@ vec_env: dummy
 ppo:
   learning_rate: 3.0e-4
   lr_schedule: linear
-  n_steps: 1024
+  n_steps: 512
   batch_size: 256
   n_epochs: 4
   gamma: 0.99
@@ -38,11 +44,11 @@ ppo:
   cnn_output_dim: 64
   net_arch: [64, 64]
 normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, clip_reward: 10.0}
-total_timesteps: 450000
+total_timesteps: 180000
 seed: 0
-eval_freq: 30000
-n_eval_episodes: 5
-checkpoint_freq: 30000
+eval_freq: 20000
+n_eval_episodes: 3
+checkpoint_freq: 20000
 out_dir: runs/ppo_random
 progress_bar: true
 device: cpu

@@ -4,11 +4,13 @@
 # Each map image (local_map, map) goes to its own SB3 NatureCNN (MultiInputPolicy's
 # CombinedExtractor, 64 features); VecNormalize normalises the vector keys only.
 # tests/test_ppo.py checks that these entries match the occgrid-train configs. A result loads with
-#   agents.make_explorer("ppo", env, path="logs/ppo/OccGrid-Random-v0_1/OccGrid-Random-v0.zip")
-# (PPOExplorer finds the run's OccGrid-Random-v0/vecnormalize.pkl beside it).
+#   agents.make_explorer("ppo", env, path="logs/ppo/OccGrid-Random-v0_1/OccGrid-Random-v0.zip",
+#       action_repeat=4)
+# (PPOExplorer finds the run's OccGrid-Random-v0/vecnormalize.pkl beside it; rl-zoo3 does not
+# save the action repeat in the model, so pass it).
 OccGrid-Random-v0:
   n_envs: 2
-  n_timesteps: !!float 4.5e5
+  n_timesteps: !!float 1.8e5
   policy: MultiInputPolicy
   env_kwargs:
     observe_local_map: true
@@ -19,10 +21,12 @@ OccGrid-Random-v0:
     - gymnasium.wrappers.FilterObservation:
         filter_keys: [sonar, odometry, local_map, map]
     - gymnasium.wrappers.TimeLimit:
-        max_episode_steps: 1500
+        max_episode_steps: 3000
+    - agents.ppo.ActionRepeat:
+        repeat: 4
   normalize: "dict(norm_obs=True, norm_reward=True, clip_obs=10.0, clip_reward=10.0, norm_obs_keys=['sonar', 'odometry'])"
   learning_rate: lin_3e-4
-  n_steps: 1024
+  n_steps: 512
   batch_size: 256
   n_epochs: 4
   gamma: 0.99

@@ -8,6 +8,8 @@ kind, PPO hyperparameters and the CNN policy):
 * ``learn``: ``PPO.learn`` end to end, split into rollout collection (policy inference + env
   steps) and the gradient phase.
 
+With ``action_repeat`` k each decision is k env steps: rates are in env steps (decisions x k).
+
 Usage::
 
     python scripts/bench_training.py                                  # configs/ppo_random.yaml
@@ -57,7 +59,7 @@ class PhaseTimer(BaseCallback):
 
 
 def raw_env_rate(factory: EnvFactory, steps: int, seed: int) -> float:
-    """Steps per second of one env with random actions."""
+    """Env steps per second of one env (no action repeat) with random actions."""
     env = factory()
     env.action_space.seed(seed)
     env.reset(seed=seed)
@@ -100,13 +102,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         rollout = config.ppo.n_steps * config.n_envs
         steps = args.steps or 4 * rollout
         _, env_kwargs, _ = config.stage_env_kwargs(0)
-        factory = EnvFactory(
+        factory = EnvFactory(  # the raw env: no action repeat
             config.env_id, env_kwargs, config.observation_keys, config.max_episode_steps
         )
 
         raw = raw_env_rate(factory, args.env_steps, config.seed)
         venv = normalize_vec_env(make_vec_env(config, env_kwargs), config)
-        vec = vec_env_rate(venv, args.env_steps)
+        k = config.action_repeat
+        vec = vec_env_rate(venv, args.env_steps // k) * k
         model = build_model(config, venv)
         timer = PhaseTimer()
         start = time.perf_counter()
@@ -114,20 +117,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         seconds = time.perf_counter() - start
         venv.close()
 
-    trained = model.num_timesteps
+    trained = model.num_timesteps * k  # env steps
     kind = type(venv.venv).__name__
     n_params = sum(p.numel() for p in model.policy.parameters())
     print(
         f"config {args.config}: {config.env_id}, {config.n_envs} envs in {kind}, "
         f"keys {list(config.observation_keys)}, policy {n_params:,} parameters, "
-        f"torch threads {th.get_num_threads()}"
+        f"torch threads {th.get_num_threads()}, action repeat {k}"
     )
     print("| measure | env steps/s |")
     print("|---|---|")
     print(f"| raw env (1 env, random actions) | {raw:,.0f} |")
     print(f"| vec env ({config.n_envs} envs + VecNormalize, random actions) | {vec:,.0f} |")
     print(
-        f"| PPO learn, end to end ({trained} steps in {seconds:.1f} s) | {trained / seconds:,.0f} |"
+        f"| PPO learn, end to end ({trained} env steps in {seconds:.1f} s) | "
+        f"{trained / seconds:,.0f} |"
     )
     gradient = seconds - timer.rollout_seconds
     print(

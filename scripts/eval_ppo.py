@@ -1,9 +1,10 @@
 """Coverage of the PPO explorer against the random walk and value iteration, on unseen worlds.
 
 Each explorer runs on the built-in ``maze`` (22 simulated minutes, the paper's time there) and
-``office`` (20 min), and on fresh procedural ``OccGrid-Random-v0`` layouts (5 min; seeds far
-from any used in training), a few seeds each. Printed: the mean (and min..max) coverage of
-the reachable free space at the time budget, and each explorer's ratio to value iteration.
+``office`` (20 min), and on fresh procedural ``OccGrid-Random-v0`` layouts (1 m: 5 min;
+1.5 m, the training size: 10 min; seeds far from any used in training), a few seeds each.
+Printed: the mean (and min..max) coverage of the reachable free space at the time budget, and
+each explorer's ratio to value iteration.
 
 Usage::
 
@@ -34,6 +35,13 @@ WORLDS: dict[str, tuple[str, dict[str, Any], float, int]] = {
     "office": ("OccGrid-Office-v0", {}, 20 * 60.0, 0),
     # Training saw seeds 0.. of its envs' streams and 1_000_000 for evaluation worlds.
     "random": ("OccGrid-Random-v0", {"world": {"size": 1.0, "kind": "mixed"}}, 5 * 60.0, 7_000_000),
+    # The shipped policy's training size (1.5 m), new layouts, 10 min.
+    "random15": (
+        "OccGrid-Random-v0",
+        {"world": {"size": 1.5, "kind": "mixed"}},
+        10 * 60.0,
+        8_000_000,
+    ),
 }
 
 

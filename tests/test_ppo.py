@@ -79,7 +79,7 @@ def test_tiny_run_writes_loadable_model_checkpoints_and_logs(trained: tuple[Path
     assert type(model.policy.features_extractor.extractors["local_map"]).__name__ == "NatureCNN"
     # The env's own figures are logged per episode (and to TensorBoard).
     lines = (out / "episodes.csv").read_text().splitlines()
-    assert lines[0] == "timesteps,env,reward,length,coverage,new_cells,collisions"
+    assert lines[0] == "timesteps,env,reward,length,env_steps,coverage,new_cells,collisions"
     assert len(lines) > 1
     assert list((out / "tb").rglob("events.out.tfevents.*"))
 
@@ -342,6 +342,8 @@ def test_rl_zoo3_file_matches_the_train_configs(env_id: str, name: str) -> None:
         config.observation_keys
     )
     assert wrappers["gymnasium.wrappers.TimeLimit"]["max_episode_steps"] == config.max_episode_steps
+    repeat = wrappers.get("agents.ppo.ActionRepeat", {"repeat": 1})["repeat"]
+    assert repeat == config.action_repeat
     lr = zoo["learning_rate"]
     if p.lr_schedule == "linear":
         assert lr.startswith("lin_") and float(lr[4:]) == p.learning_rate
@@ -399,3 +401,48 @@ def test_rl_zoo3_trains_with_the_hyperparameter_file(tmp_path: Path) -> None:
     explorer = agents.make_explorer("ppo", tiny_env(), path=model)
     obs, _ = tiny_env().reset(seed=0)
     assert explorer.act(obs).shape == (2,)
+
+
+# ---------------------------------------------------------------------------- action repeat
+
+
+def test_action_repeat_sums_rewards_and_cells_and_stops_at_the_episode_end() -> None:
+    plain = tiny_env(max_episode_steps=10)
+    held = ppo_module.ActionRepeat(tiny_env(max_episode_steps=10), repeat=4)
+    plain.reset(seed=5)
+    held.reset(seed=5)
+    action = np.array([0.6, 0.4], dtype=np.float32)
+    rewards, cells = [], []
+    for _ in range(4):
+        _, reward, *_, info = plain.step(action)
+        rewards.append(reward)
+        cells.append(info["new_cells"])
+    _, reward, terminated, truncated, info = held.step(action)
+    assert reward == pytest.approx(sum(rewards))
+    assert (info["new_cells"], info["env_steps"]) == (sum(cells), 4)
+    held.step(action)
+    *_, truncated, info = held.step(action)  # steps 9 and 10: the time limit cuts it short
+    assert truncated and info["env_steps"] == 2
+    with pytest.raises(ValueError, match="action repeat"):
+        ppo_module.ActionRepeat(tiny_env(), repeat=0)
+
+
+def test_action_repeat_is_saved_and_the_explorer_holds_its_actions(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    train(tiny_config(out, total_timesteps=256, eval_freq=0, checkpoint_freq=0, action_repeat=3))
+    env = tiny_env()
+    explorer = agents.make_explorer("ppo", env, path=out / "final_model.zip")
+    assert isinstance(explorer, ppo_module.PPOExplorer) and explorer.action_repeat == 3
+    obs, _ = env.reset(seed=0)
+    explorer.reset(seed=0)
+    calls: list[int] = []
+    original = explorer.model.predict
+
+    def counting_predict(*args: Any, **kwargs: Any) -> Any:
+        calls.append(1)
+        return original(*args, **kwargs)
+
+    explorer.model.predict = counting_predict  # type: ignore[method-assign]
+    for _ in range(7):
+        obs, *_ = env.step(explorer.act(obs))
+    assert len(calls) == 3  # decisions at calls 1, 4 and 7
