@@ -73,10 +73,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env", default="OccGrid-Maze-v0")
     parser.add_argument("--steps", type=int, default=20000)
+    parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
-    floor = floor_steps_per_second(args.env, args.steps)
-    full = env_steps_per_second(args.env, args.steps)
-    local = env_steps_per_second(args.env, args.steps // 4, observe_local_map=True)
+    # Best of --repeats (as timeit does): the least disturbed run of each.
+    floor = max(floor_steps_per_second(args.env, args.steps) for _ in range(args.repeats))
+    full = max(env_steps_per_second(args.env, args.steps) for _ in range(args.repeats))
+    local = max(
+        env_steps_per_second(args.env, args.steps // 4, observe_local_map=True)
+        for _ in range(args.repeats)
+    )
     print(f"floor (pymunk step + 24 rays + 1 scatter): {floor:8.0f} steps/s")
     print(f"{args.env} (random actions):          {full:8.0f} steps/s")
     print(f"{args.env} + local_map observation:   {local:8.0f} steps/s")
