@@ -4,8 +4,8 @@
 # 64 x 64 cell (0.64 m) egocentric crop of its belief grid (heading up) and the whole belief grid
 # at 64 x 64 (north up, robot marked). Each image goes to its own NatureCNN (64 features); the
 # vectors go through VecNormalize. Without the whole map, a memoryless policy that has explored
-# its 0.64 m window sees nothing left to explore and circles (tried first: 0.49 coverage in
-# 5 min against the random walk's 0.83).
+# its 0.64 m window sees nothing left to explore and circles (tried first, 150k steps: 0.55
+# coverage of 1 m worlds in 5 min against the random walk's 0.83).
 env_id: OccGrid-Random-v0
 env_kwargs:
   observe_local_map: true
@@ -21,7 +21,7 @@ max_episode_steps: 3000
 # about 3.2 m ahead instead of 0.8 m, and a simulated second costs 4 times fewer forward and
 # backward passes. Step counts below (n_steps, total_timesteps, eval/checkpoint_freq) are in
 # decisions. Tried first without it: the deterministic policy stopped still once the rooms near
-# it were explored (0.47 coverage of 1.5 m worlds in 5 min; the random walk 0.5).
+# it were explored (0.47 coverage of 1.5 m worlds in 5 min; the random walk 0.48).
 action_repeat: 4
 observation_keys: [sonar, odometry, local_map, map]
 n_envs: 2
