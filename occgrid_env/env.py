@@ -253,7 +253,8 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         ranges = self.sonar.read(self.physics, rng)
         self.last_ranges = ranges
         readings = self.beam_model.readings(ranges)  # robot frame, shared by both grids
-        poses = np.array([self.odometry.pose, self.physics.pose])
+        estimate = self.odometry.pose
+        poses = [(float(estimate[0]), float(estimate[1]), float(estimate[2])), self.physics.pose]
         (belief_cells, values), (true_cells, _) = self.beam_model.place_many(
             self.grid, poses, readings
         )

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -76,6 +77,7 @@ class OccupancyGrid:
         self.explored = np.zeros(self.shape, dtype=bool)
         self.n_explored = 0
         self.last_new_cells = np.zeros(0, dtype=np.intp)
+        self._scratch = np.zeros(rows * cols, dtype=np.intp)
         # Scratch for the per-scan maximum; -inf everywhere between scans.
         self._scan_max = np.full(rows * cols, -np.inf, dtype=np.float32)
 
@@ -173,7 +175,14 @@ class OccupancyGrid:
         The flat indices of those cells are kept in :attr:`last_new_cells`.
         """
         explored = self.explored.reshape(-1)
-        new = np.unique(cells[~explored[cells]])
+        candidates = cells[~explored[cells]]
+        if candidates.size > 1:
+            # Distinct candidates without a sort: where an index repeats, the last write wins,
+            # so exactly one of its copies reads back its own position.
+            order = np.arange(candidates.size)
+            self._scratch[candidates] = order
+            candidates = candidates[self._scratch[candidates] == order]
+        new = candidates
         explored[new] = True
         self.n_explored += new.size
         self.last_new_cells = new
@@ -338,14 +347,14 @@ class BeamModel:
     def place_many(
         self,
         grid: OccupancyGrid,
-        poses: np.ndarray,
+        poses: Sequence[tuple[float, float, float]] | np.ndarray,
         readings: tuple[np.ndarray, np.ndarray],
     ) -> list[tuple[np.ndarray, np.ndarray]]:
         """Move one scan's readings to several poses at once (one matrix product).
 
         Args:
             grid: Gives the lattice (every grid with the same geometry gets the same cells).
-            poses: ``(P, 3)`` array of ``(x, y, theta)``.
+            poses: A sequence of ``(x, y, theta)``.
             readings: From :meth:`readings`.
 
         Returns:
@@ -359,7 +368,7 @@ class BeamModel:
         # grid needs no per-sample bounds check.
         reach = self.reach * inv + 1.0
         rotation, offset, contained = [], [], []
-        for x, y, theta in np.asarray(poses, dtype=np.float64).reshape(-1, 3).tolist():
+        for x, y, theta in poses:
             c, s = math.cos(theta) * inv, math.sin(theta) * inv
             col0, row0 = (x - ox) * inv, (y - oy) * inv
             rotation += [(c, -s), (s, c)]
@@ -386,7 +395,9 @@ class BeamModel:
         readings: tuple[np.ndarray, np.ndarray],
     ) -> tuple[np.ndarray, np.ndarray]:
         """Move one scan's readings to ``pose``: flat cell indices and ``logit(p)`` each."""
-        return self.place_many(grid, np.asarray(pose, dtype=np.float64), readings)[0]
+        return self.place_many(grid, [(float(pose[0]), float(pose[1]), float(pose[2]))], readings)[
+            0
+        ]
 
     def cells(
         self, grid: OccupancyGrid, pose: tuple[float, float, float] | np.ndarray, ranges: np.ndarray

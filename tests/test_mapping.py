@@ -174,3 +174,12 @@ def test_placing_near_and_far_from_the_grid_edge_agree() -> None:
     assert 0 < inside.sum() < flat_big.size  # some samples fall outside the small grid
     np.testing.assert_array_equal((rb[inside] - 85) * 30 + (cb[inside] - 85), flat_small)
     np.testing.assert_array_equal(v_big[inside], v_small)
+
+
+def test_mark_explored_counts_each_new_cell_once() -> None:
+    grid = OccupancyGrid((4, 4), 0.01, (0.0, 0.0), GridConfig())
+    assert grid.mark_explored(np.array([3, 3, 5, 3, 7, 5])) == 3
+    assert sorted(grid.last_new_cells.tolist()) == [3, 5, 7]
+    assert grid.mark_explored(np.array([5, 7, 8, 8])) == 1
+    assert grid.last_new_cells.tolist() == [8]
+    assert grid.n_explored == 4 == grid.explored.sum()
