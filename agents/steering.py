@@ -14,6 +14,8 @@ import numpy as np
 __all__ = [
     "angle_difference",
     "avoidance_turn",
+    "free_heading",
+    "free_travel",
     "heading_to_wheels",
     "sector_min",
     "wheels",
@@ -90,6 +92,100 @@ def avoidance_turn(
     elif ahead > 0:
         push += math.copysign(ahead, push)
     return float(np.clip(push, -1.0, 1.0))
+
+
+def free_travel(
+    ranges: np.ndarray,
+    angles: np.ndarray,
+    body_radius: float,
+    max_range: float,
+    margin: float = 0.005,
+) -> float:
+    """How far the robot can drive straight ahead before its body meets an echo (m).
+
+    An echo at bearing ``a`` and range ``r`` lies at ``d = r + body_radius`` from the centre;
+    it is in the way when its distance from the line of travel is under
+    ``body_radius + margin``, and then it is met after ``d cos a - sqrt((R + m)^2 - y^2)``.
+
+    Args:
+        ranges: One reading per beam (m from the body surface).
+        angles: Beam directions relative to the heading (rad).
+        body_radius: The robot's radius (m).
+        max_range: Readings at or beyond this are no echo.
+        margin: Extra half width of the swept corridor (m).
+
+    Returns:
+        The free distance, ``max_range`` when nothing is in the way (0 if already touching).
+    """
+    r = np.asarray(ranges, dtype=np.float64)
+    a = np.asarray(angles, dtype=np.float64)
+    echo = r < max_range
+    d = r[echo] + body_radius
+    x = d * np.cos(a[echo])
+    y = d * np.sin(a[echo])
+    half = body_radius + margin
+    ahead = (x > 0) & (np.abs(y) < half)
+    if not np.any(ahead):
+        return float(max_range)
+    travel = x[ahead] - np.sqrt(half**2 - y[ahead] ** 2)
+    return float(max(0.0, np.min(travel)))
+
+
+def free_heading(
+    ranges: np.ndarray,
+    angles: np.ndarray,
+    body_radius: float,
+    max_range: float,
+    desired: float,
+    min_travel: float,
+    margin: float = 0.005,
+    n_candidates: int = 72,
+) -> tuple[float, float]:
+    """The direction nearest ``desired`` in which the robot can drive ``min_travel`` freely.
+
+    A small vector-field-histogram: every candidate direction (``n_candidates`` around the
+    robot) is scored by :func:`free_travel` along it; the one closest to ``desired`` with
+    at least ``min_travel`` wins, else the one with the most room.
+
+    Args:
+        ranges: One reading per beam (m from the body surface).
+        angles: Beam directions relative to the heading (rad).
+        body_radius: The robot's radius (m).
+        max_range: Readings at or beyond this are no echo.
+        desired: Wanted direction relative to the heading (rad).
+        min_travel: Free distance a direction needs (m).
+        margin: Extra half width of the swept corridor (m).
+        n_candidates: How many directions to try.
+
+    Returns:
+        The chosen direction relative to the heading (rad) and its free travel (m).
+    """
+    r = np.asarray(ranges, dtype=np.float64)
+    a = np.asarray(angles, dtype=np.float64)
+    echo = r < max_range
+    candidates = np.linspace(-math.pi, math.pi, n_candidates, endpoint=False)
+    if not np.any(echo):
+        return wrap_angle(desired), float(max_range)
+    d = r[echo] + body_radius
+    rel = a[echo][None, :] - candidates[:, None]  # echo bearings seen from each direction
+    x = d[None, :] * np.cos(rel)
+    y = d[None, :] * np.sin(rel)
+    half = body_radius + margin
+    ahead = (x > 0) & (np.abs(y) < half)
+    travel_each = np.where(ahead, x - np.sqrt(np.maximum(half**2 - y**2, 0.0)), np.inf)
+    travel = np.minimum(np.maximum(np.min(travel_each, axis=1), 0.0), max_range)
+    offset = np.abs((candidates - desired + math.pi) % (2 * math.pi) - math.pi)
+    ok = travel >= min_travel
+    if np.any(ok):
+        k = int(np.argmin(np.where(ok, offset, np.inf)))
+        # The desired direction itself when it is free (the candidates are coarse).
+        if offset[k] <= math.pi / n_candidates:
+            own = free_travel(ranges, angles - desired, body_radius, max_range, margin)
+            if own >= min_travel:
+                return wrap_angle(desired), own
+    else:
+        k = int(np.argmax(travel - 1e-3 * offset))
+    return float(candidates[k]), float(travel[k])
 
 
 def heading_to_wheels(

@@ -1,0 +1,261 @@
+"""The cost matrix of the paper's section 4.5 and two solvers that give the same converged V.
+
+The paper initialises V to 0 on unexplored cells and infinity on explored ones, then updates
+every explored cell until nothing changes::
+
+    V[c] = occupied_value                                   if p(occ)[c] > 1 - delta
+    V[c] = min(cap, min over the 8 neighbours n of (V[n] + p(occ)[n]) + eps)   otherwise
+
+(the paper's formula also lists the cell itself among the "neighbours"; that term is never the
+minimum of a converged V, since it exceeds V[c] by at least eps). The paper takes
+``occupied_value = cap = 1``. Unexplored cells stay at 0: they are the goals.
+
+The converged V is a shortest-path cost to the nearest goal: entering cell ``n`` costs
+``p(occ)[n] + eps``, an occupied cell is a goal of cost ``occupied_value``, and the result
+is capped. So it can be solved in two ways that agree cell by cell:
+
+* :func:`sweep_values`: the paper's synchronous value iteration, vectorised with numpy,
+  sweeping the whole grid until no value changes (hundreds of sweeps in a maze);
+* :func:`dijkstra_values`: one multi-source Dijkstra solve with
+  ``scipy.sparse.csgraph.dijkstra(..., min_only=True)`` on the same graph (a few ms).
+
+Both accept a ``blocked`` mask of cells that can neither be entered nor be goals (V = inf);
+the paper has none, our default explorer blocks obstacles inflated by the robot's radius.
+``cap=None`` removes the cap, and ``occupied_value=inf`` turns occupied cells into walls
+rather than goals of cost 1.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+__all__ = ["SOLVERS", "CostRule", "dijkstra_values", "initial_values", "solve", "sweep_values"]
+
+# The 8 neighbour offsets (drow, dcol).
+_NEIGHBOURS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+
+
+@dataclass(frozen=True)
+class CostRule:
+    """The parameters of the update rule.
+
+    Attributes:
+        delta: Cells with ``p(occ) > 1 - delta`` are occupied.
+        eps: Cost added per step, punishing path length.
+        cap: Upper bound of V (the paper: 1); ``None`` for no cap.
+        occupied_value: V of an occupied cell (the paper: 1); ``inf`` makes it a wall.
+    """
+
+    delta: float = 0.2
+    eps: float = 0.01
+    cap: float | None = 1.0
+    occupied_value: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.delta < 1.0:
+            raise ValueError(f"delta must be in (0, 1), got {self.delta}")
+        if not (math.isfinite(self.eps) and self.eps > 0.0):
+            raise ValueError(f"eps must be a finite number > 0, got {self.eps}")
+        if self.cap is not None and not self.cap > 0.0:
+            raise ValueError(f"cap must be > 0 or None, got {self.cap}")
+        if not self.occupied_value >= 0.0:
+            raise ValueError(f"occupied_value must be >= 0 or inf, got {self.occupied_value}")
+
+
+def _masks(
+    p: np.ndarray, explored: np.ndarray, rule: CostRule, blocked: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Goal (unexplored), occupied and updated (explored free) masks, blocked cells removed."""
+    p = np.asarray(p)
+    explored = np.asarray(explored, dtype=bool)
+    if p.shape != explored.shape or p.ndim != 2:
+        raise ValueError(f"p {p.shape} and explored {explored.shape} must be the same 2-D shape")
+    occupied = explored & (p > 1.0 - rule.delta)
+    unexplored = ~explored
+    free = explored & ~occupied
+    if blocked is not None:
+        if blocked.shape != p.shape:
+            raise ValueError(f"blocked {blocked.shape} must have the grid's shape {p.shape}")
+        keep = ~np.asarray(blocked, dtype=bool)
+        unexplored &= keep
+        occupied &= keep
+        free &= keep
+    if not math.isfinite(rule.occupied_value):
+        occupied = np.zeros_like(occupied)
+    return unexplored, occupied, free
+
+
+def _step_cost(p: np.ndarray, rule: CostRule, extra_cost: np.ndarray | None) -> np.ndarray:
+    """The cost of stepping into each cell: ``p(occ) + eps`` (+ ``extra_cost``)."""
+    cost = np.asarray(p, dtype=np.float64) + rule.eps
+    if extra_cost is not None:
+        if extra_cost.shape != cost.shape or not np.all(extra_cost >= 0):
+            raise ValueError(f"extra_cost must be >= 0 with the grid's shape {cost.shape}")
+        cost = cost + extra_cost
+    return cost
+
+
+def initial_values(
+    p: np.ndarray, explored: np.ndarray, rule: CostRule, blocked: np.ndarray | None = None
+) -> np.ndarray:
+    """The paper's initial V: 0 unexplored, inf explored, ``occupied_value`` on occupied cells.
+
+    Returns:
+        float64 array of the grid's shape; blocked cells are inf.
+    """
+    unexplored, occupied, _ = _masks(p, explored, rule, blocked)
+    values = np.full(np.shape(p), np.inf)
+    values[unexplored] = 0.0
+    values[occupied] = rule.occupied_value
+    return values
+
+
+def sweep_values(
+    p: np.ndarray,
+    explored: np.ndarray,
+    rule: CostRule,
+    blocked: np.ndarray | None = None,
+    max_sweeps: int | None = None,
+    values: np.ndarray | None = None,
+    extra_cost: np.ndarray | None = None,
+) -> tuple[np.ndarray, int]:
+    """The paper's value iteration: synchronous sweeps of every explored cell to convergence.
+
+    Args:
+        p: Occupancy probability per cell.
+        explored: Explored mask.
+        rule: Update-rule parameters.
+        blocked: Cells that are neither entered nor goals.
+        max_sweeps: Stop after this many sweeps even if not converged (``None``: converge).
+        values: Start from these values instead of :func:`initial_values` (goals and occupied
+            cells are reset to their fixed values).
+        extra_cost: Added to the cost of entering each cell (>= 0), e.g. for clearance.
+
+    Returns:
+        V (float64) and the number of sweeps made.
+    """
+    unexplored, occupied, free = _masks(p, explored, rule, blocked)
+    v = initial_values(p, explored, rule, blocked) if values is None else values.astype(np.float64)
+    v[unexplored] = 0.0
+    v[occupied] = rule.occupied_value
+    if blocked is not None:
+        v[np.asarray(blocked, dtype=bool)] = np.inf
+    rows, cols = v.shape
+    step_cost = _step_cost(p, rule, extra_cost)
+    cap = np.inf if rule.cap is None else rule.cap
+    padded = np.full((rows + 2, cols + 2), np.inf)
+    cost_padded = np.full((rows + 2, cols + 2), np.inf)
+    cost_padded[1:-1, 1:-1] = step_cost
+    best = np.empty_like(v)
+    term = np.empty_like(v)
+    sweeps = 0
+    limit = max_sweeps if max_sweeps is not None else rows * cols + 1
+    while sweeps < limit:
+        padded[1:-1, 1:-1] = v
+        best.fill(np.inf)
+        for dr, dc in _NEIGHBOURS:
+            window = (slice(1 + dr, rows + 1 + dr), slice(1 + dc, cols + 1 + dc))
+            np.add(padded[window], cost_padded[window], out=term)
+            np.minimum(best, term, out=best)
+        np.minimum(best, cap, out=best)
+        sweeps += 1
+        new = np.where(free, best, v)
+        if np.array_equal(new, v):
+            break
+        v = new
+    return v, sweeps
+
+
+@functools.lru_cache(maxsize=8)
+def _grid_graph(rows: int, cols: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The 8-neighbour lattice of a grid shape: tail, head of every directed step, row counts.
+
+    Steps are listed row by row of the tail cell (so they are already in CSR order).
+    """
+    index = np.arange(rows * cols).reshape(rows, cols)
+    heads = np.full((rows, cols, len(_NEIGHBOURS)), -1, dtype=np.int64)
+    for k, (dr, dc) in enumerate(_NEIGHBOURS):
+        r0, r1 = max(0, -dr), rows - max(0, dr)
+        c0, c1 = max(0, -dc), cols - max(0, dc)
+        heads[r0:r1, c0:c1, k] = index[r0 + dr : r1 + dr, c0 + dc : c1 + dc]
+    valid = heads >= 0
+    tails = np.broadcast_to(index[:, :, None], heads.shape)[valid]
+    return tails, heads[valid], valid.reshape(rows * cols, -1).sum(axis=1)
+
+
+def dijkstra_values(
+    p: np.ndarray,
+    explored: np.ndarray,
+    rule: CostRule,
+    blocked: np.ndarray | None = None,
+    extra_cost: np.ndarray | None = None,
+) -> np.ndarray:
+    """The converged V of :func:`sweep_values` in one multi-source Dijkstra solve.
+
+    Graph: an edge from every usable cell ``n`` to each explored free 8-neighbour ``c`` of
+    weight ``p[n] + eps`` (the cost of stepping from ``c`` into ``n``); sources are the
+    unexplored cells (distance 0) and a virtual node joined to every occupied cell by
+    ``occupied_value``. ``extra_cost`` is added to each cell's step cost, as in
+    :func:`sweep_values`.
+
+    Returns:
+        V (float64), capped as the rule says.
+    """
+    unexplored, occupied, free = _masks(p, explored, rule, blocked)
+    rows, cols = free.shape
+    n_cells = rows * cols
+    cost = _step_cost(p, rule, extra_cost).reshape(-1)
+    usable = (unexplored | occupied | free).reshape(-1)
+    free_flat = free.reshape(-1)
+    # Dijkstra runs from the goals outwards, so an edge goes from the neighbour n (tail) into
+    # the updated cell c (head); only free cells are updated, only usable ones relay.
+    tails, heads, _ = _grid_graph(rows, cols)
+    keep = usable[tails] & free_flat[heads]
+    src, dst = tails[keep], heads[keep]
+    counts = np.bincount(src, minlength=n_cells + 1)
+    weight = cost[src]
+    sources = np.flatnonzero(unexplored.reshape(-1))
+    occupied_flat = np.flatnonzero(occupied.reshape(-1))
+    # The virtual node (index n_cells, the last row) reaches every occupied cell.
+    dst = np.concatenate([dst, occupied_flat])
+    weight = np.concatenate([weight, np.full(occupied_flat.size, rule.occupied_value)])
+    counts[n_cells] = occupied_flat.size
+    if occupied_flat.size:
+        sources = np.append(sources, n_cells)
+    if sources.size == 0:
+        values = np.full((rows, cols), np.inf)
+    else:
+        indptr = np.concatenate([[0], np.cumsum(counts)])
+        graph = csr_matrix((weight, dst, indptr), shape=(n_cells + 1, n_cells + 1))
+        dist = dijkstra(graph, directed=True, indices=sources, min_only=True)
+        values = np.asarray(dist[:n_cells], dtype=np.float64).reshape(rows, cols)
+    values[unexplored] = 0.0
+    values[occupied] = rule.occupied_value
+    if rule.cap is not None:
+        values[free] = np.minimum(values[free], rule.cap)
+    return values
+
+
+SOLVERS = ("dijkstra", "sweep")
+
+
+def solve(
+    p: np.ndarray,
+    explored: np.ndarray,
+    rule: CostRule,
+    blocked: np.ndarray | None = None,
+    solver: str = "dijkstra",
+    extra_cost: np.ndarray | None = None,
+) -> np.ndarray:
+    """The converged cost matrix V by the named solver (``"dijkstra"`` or ``"sweep"``)."""
+    if solver == "dijkstra":
+        return dijkstra_values(p, explored, rule, blocked, extra_cost)
+    if solver == "sweep":
+        return sweep_values(p, explored, rule, blocked, extra_cost=extra_cost)[0]
+    raise ValueError(f"unknown solver {solver!r}; valid: {', '.join(SOLVERS)}")

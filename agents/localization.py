@@ -1,0 +1,285 @@
+"""The explorer's own map, built at an odometry pose corrected by matching scans to it.
+
+Dead reckoning drifts (the paper's Fig. 9: position error near 10 % of the route), so the
+env's belief grid, drawn at the raw estimate, bends and doubles its walls within minutes;
+a plan on it leads into walls or finds no way out of a corridor that is really open. The
+paper names error correction as the next step (its sections 5 and 8). This module is a
+small correlative scan matcher in that spirit, using only what a real robot has: the sonar
+ranges, the odometry and the map it built itself.
+
+Each step the odometry increment moves the corrected pose; the scan's echo points are then
+matched against a blurred map of earlier echo points by a small grid search over position
+and heading around that prediction; the best pose is kept and the scan is drawn into an
+:class:`~occgrid_env.mapping.OccupancyGrid` with the paper's sensor model at that pose.
+The grid has the env grid's lattice and settings, so planners use it exactly like the env's.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from occgrid_env.mapping import BeamModel, OccupancyGrid
+
+__all__ = ["MatcherConfig", "ScanMatchingMapper", "compose", "relative"]
+
+
+def relative(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Pose ``b`` in the frame of pose ``a`` (both ``(x, y, theta)``)."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    dtheta = (b[2] - a[2] + math.pi) % (2 * math.pi) - math.pi
+    return np.array([c * dx + s * dy, -s * dx + c * dy, dtheta])
+
+
+def compose(a: np.ndarray, delta: np.ndarray) -> np.ndarray:
+    """Pose ``a`` moved by ``delta`` given in its own frame."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    theta = (a[2] + delta[2] + math.pi) % (2 * math.pi) - math.pi
+    return np.array([a[0] + c * delta[0] - s * delta[1], a[1] + s * delta[0] + c * delta[1], theta])
+
+
+@dataclass(frozen=True)
+class MatcherConfig:
+    """Settings of the scan matcher.
+
+    Attributes:
+        search_along: Half width of the search along the heading (m).
+        search_across: Half width of the search across the heading (m).
+        step_xy: Position step of the coarse search (m); a second pass halves it.
+        search_theta: Half width of the heading search (rad).
+        step_theta: Heading step of the coarse search (rad).
+        min_echoes: Scans with fewer echoes are not matched (the prediction is kept).
+        min_support: Matching starts once the map holds this many echo points.
+        field: ``"blur"``: the echo counts (capped at ``hit_cap``) blurred by a Gaussian of
+            ``blur`` cells; ``"distance"``: a likelihood field falling off with the distance
+            to cells of at least ``min_hits`` echoes, with scale ``blur`` cells.
+        blur: Scale of the field (cells).
+        hit_cap: Echo counts are capped at this before blurring.
+        min_hits: Echo points a cell needs to count as a wall cell.
+        sigma_along: Scale of the motion prior along the heading (m).
+        sigma_across: Scale of the motion prior across the heading (m).
+        sigma_theta: Scale of the motion prior on the heading (rad).
+        prior_weight: Score lost per echo point and squared unit of the prior.
+        min_gain: Score gain per echo point a correction must bring.
+    """
+
+    search_along: float = 0.002
+    search_across: float = 0.004
+    step_xy: float = 0.001
+    search_theta: float = math.radians(1.5)
+    step_theta: float = math.radians(0.5)
+    min_echoes: int = 4
+    min_support: int = 60
+    field: str = "blur"
+    blur: float = 0.8
+    hit_cap: float = 4.0
+    min_hits: int = 1
+    sigma_along: float = 0.002
+    sigma_across: float = 0.004
+    sigma_theta: float = math.radians(1.5)
+    prior_weight: float = 0.01
+    min_gain: float = 0.002
+
+    def __post_init__(self) -> None:
+        positive = ("search_along", "search_across", "step_xy", "search_theta", "step_theta")
+        for name in (*positive, "blur", "hit_cap", "sigma_along", "sigma_across", "sigma_theta"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if self.field not in ("blur", "distance"):
+            raise ValueError(f"field must be 'blur' or 'distance', got {self.field!r}")
+        if self.min_echoes < 1 or self.min_support < 0:
+            raise ValueError("min_echoes must be >= 1 and min_support >= 0")
+
+
+class ScanMatchingMapper:
+    """A belief grid drawn at scan-matched poses.
+
+    Args:
+        like: A grid whose lattice and settings the map copies (the env's belief grid).
+        beam_angles: Sonar directions relative to the heading (rad).
+        body_radius: Radius at which the sonars sit (m).
+        max_range: Sonar range; a reading of it is no echo (m).
+        config: Matcher settings.
+
+    Attributes:
+        grid: The map (an :class:`OccupancyGrid`).
+        pose: The corrected pose, or ``None`` before the first scan.
+        correction: Corrected minus odometry pose of the last step (dx, dy, dtheta).
+    """
+
+    def __init__(
+        self,
+        like: OccupancyGrid,
+        beam_angles: np.ndarray,
+        body_radius: float,
+        max_range: float,
+        config: MatcherConfig | None = None,
+    ) -> None:
+        self.config = config or MatcherConfig()
+        self.grid = OccupancyGrid(like.shape, like.resolution, like.origin, like.config)
+        self.beams = BeamModel(beam_angles, body_radius, max_range, like.config)
+        self.angles = np.asarray(beam_angles, dtype=np.float64)
+        self.body_radius = float(body_radius)
+        self.max_range = float(max_range)
+        self.hits = np.zeros(like.shape, dtype=np.float32)
+        self.n_hits = 0
+        self.pose: np.ndarray | None = None
+        self.correction = np.zeros(3)
+        self._odometry: np.ndarray | None = None
+        cfg = self.config
+        self._along = _steps(cfg.search_along, cfg.step_xy)
+        self._across = _steps(cfg.search_across, cfg.step_xy)
+        self._theta = _steps(cfg.search_theta, cfg.step_theta)
+
+    def reset(self) -> None:
+        """Forget the map and the pose."""
+        self.grid.reset()
+        self.hits.fill(0.0)
+        self.n_hits = 0
+        self.pose = None
+        self.correction = np.zeros(3)
+        self._odometry = None
+
+    def update(self, odometry_pose: np.ndarray, ranges: np.ndarray) -> np.ndarray:
+        """Move by the odometry increment, match the scan, draw it; returns the pose."""
+        odometry_pose = np.asarray(odometry_pose, dtype=np.float64)[:3]
+        ranges = np.asarray(ranges, dtype=np.float64)
+        if self.pose is None or self._odometry is None:
+            pose = odometry_pose.copy()  # the robot knows where it starts
+        else:
+            predicted = compose(self.pose, relative(self._odometry, odometry_pose))
+            pose = self.match(predicted, ranges)
+        self._odometry = odometry_pose
+        self.pose = pose
+        self.correction = pose - odometry_pose
+        self.correction[2] = (self.correction[2] + math.pi) % (2 * math.pi) - math.pi
+        self.beams.update(self.grid, pose, ranges)
+        self._add_hits(pose, ranges)
+        return pose
+
+    # ------------------------------------------------------------ matching
+
+    def _echo_points(self, ranges: np.ndarray) -> np.ndarray:
+        """Echo points in the robot frame, ``(n, 2)``."""
+        echo = ranges < self.max_range
+        d = ranges[echo] + self.body_radius
+        a = self.angles[echo]
+        return np.stack([d * np.cos(a), d * np.sin(a)], axis=1)
+
+    def _add_hits(self, pose: np.ndarray, ranges: np.ndarray) -> None:
+        points = self._echo_points(ranges)
+        if points.size == 0:
+            return
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        x = pose[0] + c * points[:, 0] - s * points[:, 1]
+        y = pose[1] + s * points[:, 0] + c * points[:, 1]
+        flat, inside = self.grid.flat_cells(x, y)
+        flat = flat[inside]
+        np.add.at(self.hits.reshape(-1), flat, 1.0)
+        self.n_hits += int(flat.size)
+
+    def match(self, predicted: np.ndarray, ranges: np.ndarray) -> np.ndarray:
+        """The pose near ``predicted`` whose echo points best fit the echo map."""
+        cfg = self.config
+        points = self._echo_points(ranges)
+        if len(points) < cfg.min_echoes or self.n_hits < cfg.min_support:
+            return predicted
+        grid = self.grid
+        res = grid.resolution
+        reach = self.max_range + self.body_radius + 2 * cfg.search_across + 4 * res
+        half = int(math.ceil(reach / res)) + 2
+        row, col = grid.world_to_cell(float(predicted[0]), float(predicted[1]))
+        rows, cols = grid.shape
+        r0, r1 = max(0, row - half), min(rows, row + half + 1)
+        c0, c1 = max(0, col - half), min(cols, col + half + 1)
+        if r1 - r0 < 2 or c1 - c0 < 2:
+            return predicted
+        window = self.hits[r0:r1, c0:c1]
+        if not np.any(window >= cfg.min_hits):
+            return predicted
+        if cfg.field == "distance":
+            # A likelihood field: even along a wall, falling off across it.
+            distance = ndimage.distance_transform_edt(window < cfg.min_hits)
+            field = np.exp(-0.5 * (distance / cfg.blur) ** 2)
+        else:
+            field = ndimage.gaussian_filter(np.minimum(window, cfg.hit_cap), cfg.blur)
+        origin = (grid.origin[0] + c0 * res, grid.origin[1] + r0 * res)
+        n = len(points)
+        base_score = float(self._scores(field, origin, res, points, predicted[None, :])[0])
+        best, best_total = predicted, base_score
+        c, s = math.cos(predicted[2]), math.sin(predicted[2])
+        for scale in (1.0, 0.5):
+            # Offsets along and across the heading, and of the heading itself.
+            along, across, turn = np.meshgrid(
+                self._along * scale, self._across * scale, self._theta * scale, indexing="ij"
+            )
+            along, across, turn = along.ravel(), across.ravel(), turn.ravel()
+            candidates = np.stack(
+                [
+                    best[0] + c * along - s * across,
+                    best[1] + s * along + c * across,
+                    best[2] + turn,
+                ],
+                axis=1,
+            )
+            offset = candidates - predicted
+            o_along = c * offset[:, 0] + s * offset[:, 1]
+            o_across = -s * offset[:, 0] + c * offset[:, 1]
+            # The motion prior: each correction costs, along the track most (odometry is
+            # least wrong there per step, and the scan least informative in a corridor).
+            penalty = (
+                (o_along / cfg.sigma_along) ** 2
+                + (o_across / cfg.sigma_across) ** 2
+                + (offset[:, 2] / cfg.sigma_theta) ** 2
+            )
+            total = (
+                self._scores(field, origin, res, points, candidates)
+                - cfg.prior_weight * n * penalty
+            )
+            k = int(np.argmax(total))
+            if total[k] > best_total:
+                best, best_total = candidates[k], float(total[k])
+        if best_total < base_score + cfg.min_gain * n:
+            return predicted
+        best = best.copy()
+        best[2] = (best[2] + math.pi) % (2 * math.pi) - math.pi
+        return best
+
+    @staticmethod
+    def _scores(
+        field: np.ndarray,
+        origin: tuple[float, float],
+        res: float,
+        points: np.ndarray,
+        poses: np.ndarray,
+    ) -> np.ndarray:
+        """Summed field (bilinear) at the robot-frame points seen from each pose: ``(k,)``."""
+        c, s = np.cos(poses[:, 2])[:, None], np.sin(poses[:, 2])[:, None]
+        x = poses[:, 0:1] + c * points[:, 0] - s * points[:, 1]  # (k, n)
+        y = poses[:, 1:2] + s * points[:, 0] + c * points[:, 1]
+        fx = (x - origin[0]) / res - 0.5
+        fy = (y - origin[1]) / res - 0.5
+        ix = np.floor(fx).astype(np.intp)
+        iy = np.floor(fy).astype(np.intp)
+        ax, ay = fx - ix, fy - iy
+        rows, cols = field.shape
+        ix0 = np.clip(ix, 0, cols - 1)
+        ix1 = np.clip(ix + 1, 0, cols - 1)
+        iy0 = np.clip(iy, 0, rows - 1)
+        iy1 = np.clip(iy + 1, 0, rows - 1)
+        value = (
+            field[iy0, ix0] * (1 - ax) * (1 - ay)
+            + field[iy0, ix1] * ax * (1 - ay)
+            + field[iy1, ix0] * (1 - ax) * ay
+            + field[iy1, ix1] * ax * ay
+        )
+        return np.sum(value, axis=1)
+
+
+def _steps(half_width: float, step: float) -> np.ndarray:
+    n = int(round(half_width / step))
+    return np.arange(-n, n + 1) * step

@@ -1,0 +1,456 @@
+"""The paper's explorer (section 4.5): a cost matrix V over the belief grid, solved by value
+iteration, steers the robot to the nearest unexplored cells; the front sonars keep it off
+obstacles.
+
+Each step the explorer
+
+1. every ``update_interval`` steps recomputes V over the whole belief grid to convergence
+   (the paper's "occasional total updates"), by the faithful sweep or the exact Dijkstra
+   solver (:mod:`agents.cost_map`), which give the same V;
+2. picks a direction from V around its estimated pose: the paper's rule is the minimum of
+   V inside a bounding box, traded off against turning away from the current heading; the
+   default instead follows the descent of V (the shortest path to the nearest unexplored
+   cell) for ``lookahead`` metres;
+3. turns away from close front sonar echoes and converts the direction into wheel speeds.
+
+Two presets (:data:`PRESETS`): ``"paper"``, the rule exactly as published (V capped at 1,
+occupied cells cost 1, bounding-box minimum), and ``"default"``, which keeps V uncapped so it
+stays informative far from unexplored cells, treats occupied cells inflated by the robot's
+radius as walls, and follows the path.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from scipy import ndimage
+
+from agents.base import Explorer
+from agents.cost_map import SOLVERS, CostRule, solve
+from agents.localization import ScanMatchingMapper
+from agents.steering import avoidance_turn, free_heading, free_travel, wheels, wrap_angle
+from occgrid_env.mapping import OccupancyGrid
+
+__all__ = ["PRESETS", "ValueIterationConfig", "ValueIterationExplorer"]
+
+_NEIGHBOURS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+
+
+@dataclass(frozen=True)
+class ValueIterationConfig:
+    """Every setting of the value-iteration explorer (distances in m, angles in rad).
+
+    Attributes:
+        delta: Cells with ``p(occ) > 1 - delta`` are occupied.
+        eps: Cost per step of a path (the paper's epsilon).
+        cap: Upper bound of V (the paper: 1); ``None`` for none.
+        occupied_value: V of occupied cells (the paper: 1); ``inf`` makes them walls.
+        inflation: Cells closer than this to an occupied cell are blocked (0: none).
+        clearance: Cells closer than this to an occupied cell cost extra, rising linearly
+            from 0 here to ``clearance_cost`` at ``inflation`` (keeps paths off walls).
+        clearance_cost: The extra step cost at the inflation boundary.
+        min_goal_area: Unexplored patches smaller than this (m^2, 4-connected) are planned
+            as explored: the holes a sparse scan leaves are not worth a detour (0: none).
+        solver: ``"dijkstra"`` (exact, fast) or ``"sweep"`` (the faithful value iteration).
+        update_interval: Control steps between total updates of V.
+        box_size: Half side of the bounding box searched around the robot.
+        heading_weight: Cost (in units of V) per radian between heading and direction.
+        lookahead: How far along the descent of V to aim; 0 aims at the bounding-box
+            minimum, the paper's rule.
+        speed: Forward speed when aligned, as a fraction of the maximum.
+        turn_gain: Turn command per radian of heading error.
+        safe_distance: Front echoes closer than this turn the robot away.
+        stop_distance: Free travel ahead (body to echo) below which forward motion stops.
+        slow_distance: Free travel ahead below which forward motion slows down.
+        avoid_gain: Weight of the sonar avoidance turn against the planned turn (0: none).
+        free_travel_min: Free distance a direction needs before the robot takes it; the
+            nearest free direction to the planned one is taken (0: the paper's avoidance
+            turn only).
+        stuck_steps: Steps blocked ahead while facing the target before the spot ahead is
+            marked as an obstacle the plan must avoid (0: never).
+        no_go_radius: Radius of that mark.
+        localize: Plan on the explorer's own map, drawn at scan-matched poses
+            (:mod:`agents.localization`), instead of the env's belief grid drawn at the raw
+            odometry (the paper's way).
+    """
+
+    delta: float = 0.2
+    eps: float = 0.01
+    cap: float | None = 1.0
+    occupied_value: float = 1.0
+    inflation: float = 0.0
+    clearance: float = 0.0
+    clearance_cost: float = 0.0
+    min_goal_area: float = 0.0
+    solver: str = "dijkstra"
+    update_interval: int = 10
+    box_size: float = 0.05
+    heading_weight: float = 0.05
+    lookahead: float = 0.0
+    speed: float = 0.8
+    turn_gain: float = 1.5
+    safe_distance: float = 0.05
+    stop_distance: float = 0.01
+    slow_distance: float = 0.04
+    avoid_gain: float = 1.5
+    free_travel_min: float = 0.0
+    stuck_steps: int = 0
+    no_go_radius: float = 0.03
+    localize: bool = False
+
+    def __post_init__(self) -> None:
+        CostRule(self.delta, self.eps, self.cap, self.occupied_value)  # validates those four
+        if self.solver not in SOLVERS:
+            raise ValueError(f"solver must be one of {SOLVERS}, got {self.solver!r}")
+        if self.update_interval < 1:
+            raise ValueError(f"update_interval must be >= 1, got {self.update_interval}")
+        non_negative = ("inflation", "clearance", "clearance_cost", "min_goal_area", "box_size")
+        for name in (*non_negative, "heading_weight", "lookahead", "stop_distance"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if not 0 < self.speed <= 1:
+            raise ValueError(f"speed must be in (0, 1], got {self.speed}")
+        if not self.slow_distance > self.stop_distance:
+            raise ValueError(
+                f"slow_distance ({self.slow_distance}) must exceed stop_distance "
+                f"({self.stop_distance})"
+            )
+        if self.safe_distance <= 0 or self.stuck_steps < 0 or self.no_go_radius <= 0:
+            raise ValueError("safe_distance and no_go_radius must be > 0, stuck_steps >= 0")
+
+    @property
+    def rule(self) -> CostRule:
+        """The cost-matrix update rule these settings describe."""
+        return CostRule(self.delta, self.eps, self.cap, self.occupied_value)
+
+
+PRESETS: dict[str, ValueIterationConfig] = {
+    # Section 4.5 as published: V capped at 1, occupied cells 1, bounding-box minimum.
+    "paper": ValueIterationConfig(),
+    # Uncapped V through inflated walls, followed along its descent.
+    "default": ValueIterationConfig(
+        delta=0.3,
+        eps=0.05,
+        cap=None,
+        occupied_value=math.inf,
+        inflation=0.025,
+        clearance=0.055,
+        clearance_cost=0.5,
+        min_goal_area=0.002,
+        update_interval=10,
+        box_size=0.05,
+        lookahead=0.08,
+        avoid_gain=0.0,
+        free_travel_min=0.03,
+        stuck_steps=8,
+        localize=True,
+    ),
+}
+
+
+def small_patches(mask: np.ndarray, min_cells: float) -> np.ndarray:
+    """The cells of ``mask`` in 4-connected patches of fewer than ``min_cells`` cells."""
+    labels, n = ndimage.label(mask)
+    if n == 0:
+        return np.zeros_like(mask)
+    sizes = np.bincount(labels.reshape(-1), minlength=n + 1)
+    small = sizes < min_cells
+    small[0] = False
+    return small[labels]
+
+
+class ValueIterationExplorer(Explorer):
+    """The paper's value-iteration explorer.
+
+    Args:
+        env: The env to act in.
+        preset: ``"default"`` or ``"paper"`` (see :data:`PRESETS`).
+        **overrides: Any field of :class:`ValueIterationConfig`, replacing the preset's
+            value (``solver="sweep"``, ``update_interval=5``). Unknown names raise
+            ``TypeError``.
+
+    Attributes:
+        values: The current cost matrix V (float64, the belief grid's shape), or ``None``
+            before the first step.
+        target: World ``(x, y)`` the explorer is heading for, or ``None``.
+        path: World points of the planned descent of V (empty in the paper's mode).
+    """
+
+    name = "value_iteration"
+
+    def __init__(self, env: gym.Env[Any, Any], preset: str = "default", **overrides: Any) -> None:
+        super().__init__(env)
+        if preset not in PRESETS:
+            raise ValueError(f"unknown preset {preset!r}; valid: {', '.join(PRESETS)}")
+        fields = {f.name for f in dataclasses.fields(ValueIterationConfig)}
+        unknown = sorted(set(overrides) - fields)
+        if unknown:
+            raise TypeError(f"unknown setting(s) {unknown}; valid: {', '.join(sorted(fields))}")
+        self.preset = preset
+        self.config = dataclasses.replace(PRESETS[preset], **overrides)
+        self.values: np.ndarray | None = None
+        self.blocked: np.ndarray | None = None
+        self.target: tuple[float, float] | None = None
+        self.path: list[tuple[float, float]] = []
+        self.pose: np.ndarray | None = None
+        self.no_go = np.zeros((0, 0), dtype=bool)  # sized to the grid at the first update
+        self.mapper: ScanMatchingMapper | None = None
+        self._steps = 0
+        self._since_update = 0
+        self._cost: np.ndarray | None = None
+        self._stuck = 0
+        self._anchor = (0.0, 0.0, 0)
+        self._wander: float | None = None
+
+    @property
+    def belief(self) -> OccupancyGrid:
+        """The grid the explorer plans on: its own scan-matched map, or the env's grid."""
+        if self.mapper is not None:
+            return self.mapper.grid
+        return self.grid
+
+    def reset(self, seed: int | None = None) -> None:
+        """Start a new episode: forget V, the map and the spots marked as blocked."""
+        super().reset(seed)
+        self.mapper = None
+        if self.config.localize:
+            self.mapper = ScanMatchingMapper(
+                self.grid, self.sonar_angles, self.robot_radius, self.max_range
+            )
+        self.values = None
+        self.blocked = None
+        self.no_go = np.zeros((0, 0), dtype=bool)
+        self.target = None
+        self.path = []
+        self._steps = 0
+        self._since_update = 0
+        self._cost = None
+        self._stuck = 0
+        self._anchor = (0.0, 0.0, 0)
+        self._wander = None
+
+    # ------------------------------------------------------------------ V
+
+    def update_values(self) -> np.ndarray:
+        """A total update: V over the whole belief grid, solved to convergence."""
+        cfg = self.config
+        grid = self.belief
+        if self.no_go.shape != grid.shape:
+            self.no_go = np.zeros(grid.shape, dtype=bool)
+        p = grid.probabilities.astype(np.float64)
+        explored = grid.explored
+        if cfg.min_goal_area > 0:
+            explored = explored | small_patches(~explored, cfg.min_goal_area / grid.resolution**2)
+        blocked = None
+        extra = None
+        if cfg.inflation > 0 or cfg.clearance > 0:
+            occupied = (explored & (p > 1.0 - cfg.delta)) | self.no_go
+            if np.any(occupied):
+                distance = ndimage.distance_transform_edt(~occupied) * grid.resolution
+                blocked = distance < cfg.inflation
+                if cfg.clearance > cfg.inflation and cfg.clearance_cost > 0:
+                    ramp = (cfg.clearance - distance) / (cfg.clearance - cfg.inflation)
+                    extra = cfg.clearance_cost * np.clip(ramp, 0.0, 1.0)
+        elif np.any(self.no_go):
+            blocked = self.no_go.copy()
+        self.values = solve(p, explored, cfg.rule, blocked, cfg.solver, extra)
+        self.blocked = blocked
+        self._cost = p + cfg.eps if extra is None else p + cfg.eps + extra
+        self._since_update = 0
+        return self.values
+
+    # ---------------------------------------------------------- direction
+
+    def _box_minimum(self, row: int, col: int, theta: float) -> tuple[int, int] | None:
+        """The paper's rule: the cell of least V plus heading cost in the bounding box."""
+        assert self.values is not None
+        half = max(1, int(round(self.config.box_size / self.belief.resolution)))
+        rows, cols = self.values.shape
+        r0, r1 = max(0, row - half), min(rows, row + half + 1)
+        c0, c1 = max(0, col - half), min(cols, col + half + 1)
+        if r0 >= r1 or c0 >= c1:
+            return None
+        window = self.values[r0:r1, c0:c1]
+        rr, cc = np.mgrid[r0:r1, c0:c1]
+        bearing = np.arctan2(rr - row, cc - col)
+        turn = np.abs((bearing - theta + math.pi) % (2 * math.pi) - math.pi)
+        score = window + self.config.heading_weight * turn
+        score[(rr == row) & (cc == col)] = np.inf
+        if not np.any(np.isfinite(score)):
+            return None
+        k = int(np.argmin(score))
+        return int(rr.flat[k]), int(cc.flat[k])
+
+    def _descend(self, row: int, col: int) -> list[tuple[int, int]]:
+        """Cells along the steepest descent of V from a cell, up to ``lookahead``."""
+        values, cost = self.values, self._cost
+        assert values is not None and cost is not None
+        rows, cols = values.shape
+        n_steps = max(1, int(round(self.config.lookahead / self.belief.resolution)))
+        cells = [(row, col)]
+        current = values[row, col]
+        for _ in range(n_steps):
+            if current == 0.0:
+                break
+            # The next cell on a shortest path: least V + step cost, strictly downhill.
+            best, best_cell = math.inf, None
+            for dr, dc in _NEIGHBOURS:
+                r, c = row + dr, col + dc
+                if 0 <= r < rows and 0 <= c < cols and values[r, c] < current:
+                    through = values[r, c] + cost[r, c]
+                    if through < best:
+                        best, best_cell = through, (r, c)
+            if best_cell is None:
+                break
+            row, col = best_cell
+            current = values[row, col]
+            cells.append(best_cell)
+        return cells
+
+    def _start_cell(self, row: int, col: int) -> tuple[int, int] | None:
+        """The robot's cell, or the nearest cell of finite V in the box when it has none."""
+        values = self.values
+        assert values is not None
+        rows, cols = values.shape
+        if 0 <= row < rows and 0 <= col < cols and np.isfinite(values[row, col]):
+            return row, col
+        half = max(1, int(round(self.config.box_size / self.belief.resolution)))
+        r0, r1 = max(0, row - half), min(rows, row + half + 1)
+        c0, c1 = max(0, col - half), min(cols, col + half + 1)
+        if r0 >= r1 or c0 >= c1:
+            return None
+        window = values[r0:r1, c0:c1]
+        rr, cc = np.mgrid[r0:r1, c0:c1]
+        score = np.where(np.isfinite(window), np.hypot(rr - row, cc - col), np.inf)
+        if not np.any(np.isfinite(score)):
+            return None
+        k = int(np.argmin(score))
+        return int(rr.flat[k]), int(cc.flat[k])
+
+    def choose_target(self, pose: np.ndarray) -> tuple[float, float] | None:
+        """The world point to head for from ``pose`` under the current V (None: no idea)."""
+        grid = self.belief
+        row, col = grid.world_to_cell(float(pose[0]), float(pose[1]))
+        self.path = []
+        if self.config.lookahead <= 0:
+            cell = self._box_minimum(row, col, float(pose[2]))
+            return None if cell is None else grid.cell_to_world(*cell)
+        start = self._start_cell(row, col)
+        if start is None:
+            return None
+        cells = self._descend(*start)
+        self.path = [grid.cell_to_world(r, c) for r, c in cells]
+        if len(cells) < 2:
+            return None
+        return self.path[-1]
+
+    # ---------------------------------------------------------------- act
+
+    def act(self, observation: dict[str, np.ndarray]) -> np.ndarray:
+        """Wheel speeds towards the chosen direction, turned away from close echoes."""
+        cfg = self.config
+        pose = np.asarray(observation["odometry"][:3], dtype=np.float64)
+        if cfg.localize:
+            if self.mapper is None:
+                raise RuntimeError("call reset(seed) after env.reset() before act()")
+            pose = self.mapper.update(pose, observation["sonar"])
+        self.pose = pose
+        if self.values is None or self._since_update >= cfg.update_interval:
+            self.update_values()
+        self.target = self.choose_target(pose)
+        if self.target is None and self._since_update > 0:
+            # The plan ran out before the next total update (its goal got explored): redo it.
+            self.update_values()
+            self.target = self.choose_target(pose)
+        self._steps += 1
+        self._since_update += 1
+        theta = float(pose[2])
+        if self.target is None:
+            # No direction from V (nothing reachable left, or the paper's flat V): wander.
+            if self._wander is None:
+                self._wander = theta
+            error = wrap_angle(self._wander - theta)
+        else:
+            self._wander = None
+            bearing = math.atan2(self.target[1] - pose[1], self.target[0] - pose[0])
+            error = wrap_angle(bearing - theta)
+        sonar = observation["sonar"]
+        self._note_stuck(pose, sonar, error)
+        return self._steer(sonar, error)
+
+    def _note_stuck(self, pose: np.ndarray, sonar: np.ndarray, error: float) -> None:
+        """Mark the spot the plan keeps pushing into as an obstacle, and replan.
+
+        Two signs of a plan at odds with the sonars (a belief wall with a gap, an obstacle
+        drawn in the wrong place by odometry drift): the planned direction stays shut for
+        ``stuck_steps`` steps, or the robot makes no headway for ``5 * stuck_steps``.
+        """
+        cfg = self.config
+        if cfg.stuck_steps <= 0:
+            return
+        x, y, theta = (float(v) for v in pose)
+        if self.target is None:
+            self._stuck = 0
+            self._anchor = (x, y, self._steps)
+            return
+        travel = free_travel(sonar, self.sonar_angles - error, self.robot_radius, self.max_range)
+        self._stuck = self._stuck + 1 if travel < cfg.free_travel_min else 0
+        ax, ay, since = self._anchor
+        if math.hypot(x - ax, y - ay) > 0.015:
+            self._anchor = (x, y, self._steps)
+        direction = theta + error
+        if self._stuck >= cfg.stuck_steps:
+            reach = self.robot_radius + travel + 0.5 * cfg.no_go_radius
+        elif self._steps - since >= 5 * cfg.stuck_steps:
+            reach = self.robot_radius + min(travel, 0.03) + 0.5 * cfg.no_go_radius
+        else:
+            return
+        self._stuck = 0
+        self._anchor = (x, y, self._steps)
+        self.mark_no_go(x + reach * math.cos(direction), y + reach * math.sin(direction))
+        self.update_values()
+
+    def mark_no_go(self, x: float, y: float, radius: float | None = None) -> None:
+        """Treat a disc of the belief grid (``no_go_radius`` by default) as an obstacle."""
+        radius = self.config.no_go_radius if radius is None else radius
+        grid = self.belief
+        row, col = grid.world_to_cell(x, y)
+        half = int(math.ceil(radius / grid.resolution))
+        rows, cols = self.no_go.shape
+        r0, r1 = max(0, row - half), min(rows, row + half + 1)
+        c0, c1 = max(0, col - half), min(cols, col + half + 1)
+        if r0 >= r1 or c0 >= c1:
+            return
+        rr, cc = np.mgrid[r0:r1, c0:c1]
+        disc = np.hypot(rr - row, cc - col) * grid.resolution <= radius
+        self.no_go[r0:r1, c0:c1] |= disc
+
+    def _steer(self, sonar: np.ndarray, error: float) -> np.ndarray:
+        """Wheel speeds for a heading error, kept off the obstacles the sonars see.
+
+        With ``free_travel_min`` > 0 the robot heads for the free direction nearest the
+        wanted one (:func:`~agents.steering.free_heading`); the paper's way is a turn away
+        from close front echoes (``avoid_gain``). Forward speed falls with the free travel
+        straight ahead and with the heading error.
+        """
+        cfg = self.config
+        angles = self.sonar_angles
+        radius, max_range = self.robot_radius, self.max_range
+        if cfg.free_travel_min > 0:
+            error, _ = free_heading(sonar, angles, radius, max_range, error, cfg.free_travel_min)
+        away = 0.0
+        if cfg.avoid_gain > 0:
+            away = avoidance_turn(sonar, angles, cfg.safe_distance, half_width=math.pi / 2)
+        travel = free_travel(sonar, angles, radius, max_range)
+        slow = float(
+            np.clip((travel - cfg.stop_distance) / (cfg.slow_distance - cfg.stop_distance), 0, 1)
+        )
+        aligned = max(0.0, math.cos(error)) if abs(error) < math.pi / 2 else 0.0
+        forward = cfg.speed * slow * aligned
+        turn = float(np.clip(cfg.turn_gain * error + cfg.avoid_gain * away, -1.0, 1.0))
+        return wheels(forward, turn)
