@@ -131,9 +131,13 @@ class ScanMatchingMapper:
         self.correction = np.zeros(3)
         self._odometry: np.ndarray | None = None
         cfg = self.config
-        self._along = _steps(cfg.search_along, cfg.step_xy)
-        self._across = _steps(cfg.search_across, cfg.step_xy)
-        self._theta = _steps(cfg.search_theta, cfg.step_theta)
+        grids = np.meshgrid(
+            _steps(cfg.search_along, cfg.step_xy),
+            _steps(cfg.search_across, cfg.step_xy),
+            _steps(cfg.search_theta, cfg.step_theta),
+            indexing="ij",
+        )
+        self._offsets = tuple(g.ravel() for g in grids)  # along, across, heading
 
     def reset(self) -> None:
         """Forget the map and the pose."""
@@ -214,10 +218,7 @@ class ScanMatchingMapper:
         c, s = math.cos(predicted[2]), math.sin(predicted[2])
         for scale in (1.0, 0.5):
             # Offsets along and across the heading, and of the heading itself.
-            along, across, turn = np.meshgrid(
-                self._along * scale, self._across * scale, self._theta * scale, indexing="ij"
-            )
-            along, across, turn = along.ravel(), across.ravel(), turn.ravel()
+            along, across, turn = (scale * o for o in self._offsets)
             candidates = np.stack(
                 [
                     best[0] + c * along - s * across,
