@@ -49,17 +49,15 @@ class MatcherConfig:
     Attributes:
         search_along: Half width of the search along the heading (m).
         search_across: Half width of the search across the heading (m).
-        step_xy: Position step of the coarse search (m); a second pass halves it.
+        step_xy: Position step of the coarse search (m); a second pass refines the best
+            candidate by half steps, as it does with ``step_theta``.
         search_theta: Half width of the heading search (rad).
         step_theta: Heading step of the coarse search (rad).
         min_echoes: Scans with fewer echoes are not matched (the prediction is kept).
         min_support: Matching starts once the map holds this many echo points.
-        field: ``"blur"``: the echo counts (capped at ``hit_cap``) blurred by a Gaussian of
-            ``blur`` cells; ``"distance"``: a likelihood field falling off with the distance
-            to cells of at least ``min_hits`` echoes, with scale ``blur`` cells.
-        blur: Scale of the field (cells).
+        blur: Standard deviation of the Gaussian blur of the echo counts (cells): the field
+            the scans are matched against.
         hit_cap: Echo counts are capped at this before blurring.
-        min_hits: Echo points a cell needs to count as a wall cell.
         sigma_along: Scale of the motion prior along the heading (m).
         sigma_across: Scale of the motion prior across the heading (m).
         sigma_theta: Scale of the motion prior on the heading (rad).
@@ -69,15 +67,13 @@ class MatcherConfig:
 
     search_along: float = 0.002
     search_across: float = 0.004
-    step_xy: float = 0.001
+    step_xy: float = 0.002
     search_theta: float = math.radians(1.5)
-    step_theta: float = math.radians(0.5)
+    step_theta: float = math.radians(0.75)
     min_echoes: int = 4
     min_support: int = 60
-    field: str = "blur"
     blur: float = 0.8
     hit_cap: float = 4.0
-    min_hits: int = 1
     sigma_along: float = 0.002
     sigma_across: float = 0.004
     sigma_theta: float = math.radians(1.5)
@@ -89,8 +85,6 @@ class MatcherConfig:
         for name in (*positive, "blur", "hit_cap", "sigma_along", "sigma_across", "sigma_theta"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
-        if self.field not in ("blur", "distance"):
-            raise ValueError(f"field must be 'blur' or 'distance', got {self.field!r}")
         if self.min_echoes < 1 or self.min_support < 0:
             raise ValueError("min_echoes must be >= 1 and min_support >= 0")
 
@@ -127,22 +121,30 @@ class ScanMatchingMapper:
         self.max_range = float(max_range)
         self.hits = np.zeros(like.shape, dtype=np.float32)
         self.n_hits = 0
+        # The blurred, capped echo counts, kept up to date point by point.
+        self.field = np.zeros(like.shape, dtype=np.float64)
+        self._stamp = _gaussian_stamp(self.config.blur)
         self.pose: np.ndarray | None = None
         self.correction = np.zeros(3)
         self._odometry: np.ndarray | None = None
         cfg = self.config
-        grids = np.meshgrid(
+        coarse = np.meshgrid(
             _steps(cfg.search_along, cfg.step_xy),
             _steps(cfg.search_across, cfg.step_xy),
             _steps(cfg.search_theta, cfg.step_theta),
             indexing="ij",
         )
-        self._offsets = tuple(g.ravel() for g in grids)  # along, across, heading
+        unit = np.array([-0.5, 0.0, 0.5])
+        fine = np.meshgrid(unit * cfg.step_xy, unit * cfg.step_xy, unit * cfg.step_theta)
+        # (along, across, heading) offsets of the coarse search and of its refinement.
+        self._passes = [np.stack([g.ravel() for g in coarse]), np.stack([g.ravel() for g in fine])]
+        self._zero = int(np.argmin(np.abs(self._passes[0]).sum(axis=0)))
 
     def reset(self) -> None:
         """Forget the map and the pose."""
         self.grid.reset()
         self.hits.fill(0.0)
+        self.field.fill(0.0)
         self.n_hits = 0
         self.pose = None
         self.correction = np.zeros(3)
@@ -183,8 +185,18 @@ class ScanMatchingMapper:
         y = pose[1] + s * points[:, 0] + c * points[:, 1]
         flat, inside = self.grid.flat_cells(x, y)
         flat = flat[inside]
-        np.add.at(self.hits.reshape(-1), flat, 1.0)
         self.n_hits += int(flat.size)
+        rows, cols = self.hits.shape
+        hits = self.hits.reshape(-1)
+        for cell in flat.tolist():
+            if hits[cell] < self.config.hit_cap:
+                # Below the cap each echo adds one blurred unit to the field.
+                r, c = divmod(cell, cols)
+                dr, dc, weight = self._stamp
+                rr, cc = r + dr, c + dc
+                ok = (rr >= 0) & (rr < rows) & (cc >= 0) & (cc < cols)
+                self.field[rr[ok], cc[ok]] += weight[ok]
+            hits[cell] += 1.0
 
     def match(self, predicted: np.ndarray, ranges: np.ndarray) -> np.ndarray:
         """The pose near ``predicted`` whose echo points best fit the echo map."""
@@ -193,32 +205,13 @@ class ScanMatchingMapper:
         if len(points) < cfg.min_echoes or self.n_hits < cfg.min_support:
             return predicted
         grid = self.grid
-        res = grid.resolution
-        reach = self.max_range + self.body_radius + 2 * cfg.search_across + 4 * res
-        half = int(math.ceil(reach / res)) + 2
-        row, col = grid.world_to_cell(float(predicted[0]), float(predicted[1]))
-        rows, cols = grid.shape
-        r0, r1 = max(0, row - half), min(rows, row + half + 1)
-        c0, c1 = max(0, col - half), min(cols, col + half + 1)
-        if r1 - r0 < 2 or c1 - c0 < 2:
-            return predicted
-        window = self.hits[r0:r1, c0:c1]
-        if not np.any(window >= cfg.min_hits):
-            return predicted
-        if cfg.field == "distance":
-            # A likelihood field: even along a wall, falling off across it.
-            distance = ndimage.distance_transform_edt(window < cfg.min_hits)
-            field = np.exp(-0.5 * (distance / cfg.blur) ** 2)
-        else:
-            field = ndimage.gaussian_filter(np.minimum(window, cfg.hit_cap), cfg.blur)
-        origin = (grid.origin[0] + c0 * res, grid.origin[1] + r0 * res)
+        field, origin, res = self.field, grid.origin, grid.resolution
         n = len(points)
-        base_score = float(self._scores(field, origin, res, points, predicted[None, :])[0])
-        best, best_total = predicted, base_score
+        best, best_total = predicted, -math.inf
+        base_score = 0.0
         c, s = math.cos(predicted[2]), math.sin(predicted[2])
-        for scale in (1.0, 0.5):
+        for k_pass, (along, across, turn) in enumerate(self._passes):
             # Offsets along and across the heading, and of the heading itself.
-            along, across, turn = (scale * o for o in self._offsets)
             candidates = np.stack(
                 [
                     best[0] + c * along - s * across,
@@ -237,10 +230,11 @@ class ScanMatchingMapper:
                 + (o_across / cfg.sigma_across) ** 2
                 + (offset[:, 2] / cfg.sigma_theta) ** 2
             )
-            total = (
-                self._scores(field, origin, res, points, candidates)
-                - cfg.prior_weight * n * penalty
-            )
+            scores = self._scores(field, origin, res, points, candidates)
+            if k_pass == 0:
+                base_score = float(scores[self._zero])  # the prediction itself
+                best_total = base_score
+            total = scores - cfg.prior_weight * n * penalty
             k = int(np.argmax(total))
             if total[k] > best_total:
                 best, best_total = candidates[k], float(total[k])
@@ -262,23 +256,19 @@ class ScanMatchingMapper:
         c, s = np.cos(poses[:, 2])[:, None], np.sin(poses[:, 2])[:, None]
         x = poses[:, 0:1] + c * points[:, 0] - s * points[:, 1]  # (k, n)
         y = poses[:, 1:2] + s * points[:, 0] + c * points[:, 1]
-        fx = (x - origin[0]) / res - 0.5
-        fy = (y - origin[1]) / res - 0.5
-        ix = np.floor(fx).astype(np.intp)
-        iy = np.floor(fy).astype(np.intp)
-        ax, ay = fx - ix, fy - iy
-        rows, cols = field.shape
-        ix0 = np.clip(ix, 0, cols - 1)
-        ix1 = np.clip(ix + 1, 0, cols - 1)
-        iy0 = np.clip(iy, 0, rows - 1)
-        iy1 = np.clip(iy + 1, 0, rows - 1)
-        value = (
-            field[iy0, ix0] * (1 - ax) * (1 - ay)
-            + field[iy0, ix1] * ax * (1 - ay)
-            + field[iy1, ix0] * (1 - ax) * ay
-            + field[iy1, ix1] * ax * ay
-        )
+        # Bilinear interpolation between cell centres (zero outside the grid).
+        coords = np.stack([(y - origin[1]) / res - 0.5, (x - origin[0]) / res - 0.5])
+        value = ndimage.map_coordinates(field, coords.reshape(2, -1), order=1, cval=0.0)
+        value = value.reshape(x.shape)
         return np.sum(value, axis=1)
+
+
+def _gaussian_stamp(sigma: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Row and column offsets and weights (summing to 1) of a truncated Gaussian."""
+    half = max(1, int(math.ceil(3.0 * sigma)))
+    dr, dc = np.mgrid[-half : half + 1, -half : half + 1]
+    weight = np.exp(-(dr**2 + dc**2) / (2.0 * sigma**2))
+    return dr.ravel(), dc.ravel(), (weight / weight.sum()).ravel()
 
 
 def _steps(half_width: float, step: float) -> np.ndarray:

@@ -153,6 +153,17 @@ PRESETS: dict[str, ValueIterationConfig] = {
 }
 
 
+def _bounding_box(mask: np.ndarray, margin: int) -> tuple[slice, slice] | None:
+    """Slices of the smallest box holding ``mask``, grown by ``margin`` cells (clipped)."""
+    rows = np.flatnonzero(np.any(mask, axis=1))
+    if rows.size == 0:
+        return None
+    cols = np.flatnonzero(np.any(mask, axis=0))
+    r0, r1 = max(0, rows[0] - margin), min(mask.shape[0], rows[-1] + margin + 1)
+    c0, c1 = max(0, cols[0] - margin), min(mask.shape[1], cols[-1] + margin + 1)
+    return slice(int(r0), int(r1)), slice(int(c0), int(c1))
+
+
 def small_patches(mask: np.ndarray, min_cells: float) -> np.ndarray:
     """The cells of ``mask`` in 4-connected patches of fewer than ``min_cells`` cells."""
     labels, n = ndimage.label(mask)
@@ -237,30 +248,48 @@ class ValueIterationExplorer(Explorer):
     # ------------------------------------------------------------------ V
 
     def update_values(self) -> np.ndarray:
-        """A total update: V over the whole belief grid, solved to convergence."""
+        """A total update: V over the whole belief grid, solved to convergence.
+
+        Only the bounding box of the explored cells (plus a ring of unexplored ones) is
+        solved: outside it every cell is unexplored, V = 0, and the ring carries that in.
+        """
         cfg = self.config
         grid = self.belief
         if self.no_go.shape != grid.shape:
             self.no_go = np.zeros(grid.shape, dtype=bool)
-        p = grid.probabilities.astype(np.float64)
-        explored = grid.explored
-        if cfg.min_goal_area > 0:
-            explored = explored | small_patches(~explored, cfg.min_goal_area / grid.resolution**2)
-        blocked = None
-        extra = None
-        if cfg.inflation > 0 or cfg.clearance > 0:
-            occupied = (explored & (p > 1.0 - cfg.delta)) | self.no_go
-            if np.any(occupied):
-                distance = ndimage.distance_transform_edt(~occupied) * grid.resolution
-                blocked = distance < cfg.inflation
-                if cfg.clearance > cfg.inflation and cfg.clearance_cost > 0:
-                    ramp = (cfg.clearance - distance) / (cfg.clearance - cfg.inflation)
-                    extra = cfg.clearance_cost * np.clip(ramp, 0.0, 1.0)
-        elif np.any(self.no_go):
-            blocked = self.no_go.copy()
-        self.values = solve(p, explored, cfg.rule, blocked, cfg.solver, extra)
-        self.blocked = blocked
-        self._cost = p + cfg.eps if extra is None else p + cfg.eps + extra
+        p_full = grid.probabilities.astype(np.float64)
+        values = np.zeros(grid.shape)
+        cost = p_full + cfg.eps
+        blocked_full = np.zeros(grid.shape, dtype=bool)
+        box = _bounding_box(grid.explored | self.no_go, margin=2)
+        if box is not None:
+            p = p_full[box]
+            explored = grid.explored[box]
+            no_go = self.no_go[box]
+            if cfg.min_goal_area > 0:
+                explored = explored | small_patches(
+                    ~explored, cfg.min_goal_area / grid.resolution**2
+                )
+            blocked = None
+            extra = None
+            if cfg.inflation > 0 or cfg.clearance > 0:
+                occupied = (explored & (p > 1.0 - cfg.delta)) | no_go
+                if np.any(occupied):
+                    distance = ndimage.distance_transform_edt(~occupied) * grid.resolution
+                    blocked = distance < cfg.inflation
+                    if cfg.clearance > cfg.inflation and cfg.clearance_cost > 0:
+                        ramp = (cfg.clearance - distance) / (cfg.clearance - cfg.inflation)
+                        extra = cfg.clearance_cost * np.clip(ramp, 0.0, 1.0)
+            elif np.any(no_go):
+                blocked = no_go.copy()
+            values[box] = solve(p, explored, cfg.rule, blocked, cfg.solver, extra)
+            if blocked is not None:
+                blocked_full[box] = blocked
+            if extra is not None:
+                cost[box] += extra
+        self.values = values
+        self.blocked = blocked_full
+        self._cost = cost
         self._since_update = 0
         return self.values
 
@@ -442,7 +471,9 @@ class ValueIterationExplorer(Explorer):
         angles = self.sonar_angles
         radius, max_range = self.robot_radius, self.max_range
         if cfg.free_travel_min > 0:
-            error, _ = free_heading(sonar, angles, radius, max_range, error, cfg.free_travel_min)
+            error, _ = free_heading(
+                sonar, angles, radius, max_range, error, cfg.free_travel_min, n_candidates=48
+            )
         away = 0.0
         if cfg.avoid_gain > 0:
             away = avoidance_turn(sonar, angles, cfg.safe_distance, half_width=math.pi / 2)
