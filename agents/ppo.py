@@ -32,6 +32,7 @@ from agents.base import Explorer
 __all__ = [
     "DEFAULT_POLICY",
     "ActionRepeat",
+    "CoverageReward",
     "PPOExplorer",
     "load_policy",
     "load_vecnormalize",
@@ -76,6 +77,42 @@ class ActionRepeat(gym.Wrapper[Any, Any, Any, Any]):
                 break
         info = dict(info, new_cells=new_cells, env_steps=steps)
         return obs, total, bool(terminated), bool(truncated), info
+
+
+class CoverageReward(gym.Wrapper[Any, Any, Any, Any]):
+    """Reward exploration by the true coverage gained instead of the belief grid's new cells.
+
+    The env's ``explore`` term counts newly explored cells of the robot's belief grid, which
+    dead reckoning builds: a robot pushing against a wall keeps turning its wheels, its
+    estimated pose slides on through the wall and the belief grid gains "explored" cells the
+    robot never saw (measured: 1000 steps into walls earn 0.19 of explore reward for 0.10 of
+    coverage). A policy learns that. This wrapper pays ``reward.explore`` times the increase of
+    ``info["coverage"]`` (explored reachable space, from the true pose; used for training
+    only, the policy still sees only its observations) plus the env's collision and time terms.
+
+    Args:
+        env: An occgrid_env env (or a wrapper of one).
+    """
+
+    def __init__(self, env: gym.Env[Any, Any]) -> None:
+        super().__init__(env)
+        self.weight = float(env.unwrapped.config.reward.explore)  # type: ignore[attr-defined]
+        self._coverage = 0.0
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        """Reset the env and the coverage reference."""
+        obs, info = self.env.reset(**kwargs)
+        self._coverage = float(info["coverage"])
+        return obs, info
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        """Step the env; the reward's explore term becomes the coverage gained."""
+        obs, _, terminated, truncated, info = self.env.step(action)
+        coverage = float(info["coverage"])
+        terms = info["rewards"]
+        reward = self.weight * (coverage - self._coverage) + terms["collision"] + terms["time"]
+        self._coverage = coverage
+        return obs, float(reward), terminated, truncated, info
 
 
 def vecnormalize_path_for(model_path: str | os.PathLike[str]) -> Path | None:

@@ -53,7 +53,7 @@ from stable_baselines3.common.preprocessing import is_image_space
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 
 import occgrid_env  # noqa: F401  (registers the env ids)
-from agents.ppo import ActionRepeat, load_vecnormalize
+from agents.ppo import ActionRepeat, CoverageReward, load_vecnormalize
 from occgrid_env.config import ConfigError, load_yaml
 
 __all__ = [
@@ -154,6 +154,9 @@ class TrainConfig:
         env_kwargs: Keyword arguments of ``gymnasium.make``: reward weights (``reward``), the
             world generator (``world``), sensors, ``observe_local_map``... (see OccGridEnv).
         max_episode_steps: Episode length in env steps, or None for the registered one.
+        explore_reward: ``"env"`` (the env's reward: newly explored belief cells) or
+            ``"coverage"`` (:class:`agents.ppo.CoverageReward`: the true coverage gained, which
+            odometry drift cannot inflate), each plus the env's collision and time terms.
         action_repeat: Env steps each action is held for (:class:`agents.ppo.ActionRepeat`);
             the step counts below (``n_steps``, ``total_timesteps``, ``eval_freq``,
             ``checkpoint_freq``) are then in decisions, each ``action_repeat`` env steps. Saved
@@ -181,6 +184,7 @@ class TrainConfig:
     env_id: str = "OccGrid-Random-v0"
     env_kwargs: Mapping[str, Any] = field(default_factory=lambda: {"observe_local_map": True})
     max_episode_steps: int | None = None
+    explore_reward: str = "env"
     action_repeat: int = 1
     observation_keys: tuple[str, ...] = ("sonar", "local_map")
     n_envs: int = 2
@@ -230,6 +234,12 @@ class TrainConfig:
         )
         positive_int("n_envs", self.n_envs)
         positive_int("action_repeat", self.action_repeat)
+        check(
+            self.explore_reward in ("env", "coverage"),
+            "explore_reward",
+            self.explore_reward,
+            "'env' or 'coverage'",
+        )
         check(
             self.vec_env in ("auto", "subproc", "dummy"),
             "vec_env",
@@ -395,6 +405,7 @@ class EnvFactory:
         observation_keys: Keys kept by FilterObservation.
         max_episode_steps: Episode length, or None for the registered one.
         action_repeat: Env steps per action.
+        explore_reward: ``"env"`` or ``"coverage"`` (wrap in CoverageReward).
     """
 
     env_id: str
@@ -402,9 +413,10 @@ class EnvFactory:
     observation_keys: tuple[str, ...]
     max_episode_steps: int | None = None
     action_repeat: int = 1
+    explore_reward: str = "env"
 
     def __call__(self) -> gym.Env[Any, Any]:
-        """Build the env: gymnasium.make, FilterObservation, ActionRepeat, Monitor."""
+        """Build the env: make, keep the keys, reward source, action repeat, Monitor."""
         th.set_num_threads(1)  # every process: parallel torch threads fight over the cores
         kwargs = dict(self.env_kwargs)
         if self.max_episode_steps is not None:
@@ -421,6 +433,8 @@ class EnvFactory:
                 f"(keys: {', '.join(space.spaces)}){'; ' + how if how else ''}"
             )
         env = FilterObservation(env, filter_keys=list(self.observation_keys))
+        if self.explore_reward == "coverage":
+            env = CoverageReward(env)
         if self.action_repeat > 1:
             env = ActionRepeat(env, self.action_repeat)
         return Monitor(env)
@@ -448,6 +462,7 @@ def make_vec_env(
         config.observation_keys,
         config.max_episode_steps,
         config.action_repeat,
+        config.explore_reward,
     )
     fns: list[Callable[[], gym.Env[Any, Any]]] = [factory] * n
     return SubprocVecEnv(fns) if kind == "subproc" else DummyVecEnv(fns)

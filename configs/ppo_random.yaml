@@ -15,6 +15,12 @@ env_kwargs:
   world: {kind: mixed, size: 1.5, corridor_width: 0.15, clutter: 0.3}
   # Explored cells sum to about 1 per world; a new contact with a wall costs 0.01.
   reward: {explore: 1.0, collision: -0.01, time: 0.0}
+# Reward the true coverage gained (agents.ppo.CoverageReward) plus the env's collision and time
+# terms. Tried first with the env's own explore term (newly explored belief cells): the policy
+# learned to push against walls, where the wheels turn, the estimated pose slides through the
+# wall and the belief grid gains cells never seen (training return 1.0 for 0.42 coverage; 0.47
+# coverage of new 1.5 m worlds in 5 min against the random walk's 0.45).
+explore_reward: coverage
 # 300 s episodes (the registered 5 min), long enough to need more than the first room.
 max_episode_steps: 3000
 # The policy decides every 4 env steps (0.4 s, up to 32 mm of travel): gamma 0.99 then looks

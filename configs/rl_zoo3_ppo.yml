@@ -22,6 +22,7 @@ OccGrid-Random-v0:
         filter_keys: [sonar, odometry, local_map, map]
     - gymnasium.wrappers.TimeLimit:
         max_episode_steps: 3000
+    - agents.ppo.CoverageReward
     - agents.ppo.ActionRepeat:
         repeat: 4
   normalize: "dict(norm_obs=True, norm_reward=True, clip_obs=10.0, clip_reward=10.0, norm_obs_keys=['sonar', 'odometry'])"

@@ -337,7 +337,11 @@ def test_rl_zoo3_file_matches_the_train_configs(env_id: str, name: str) -> None:
     assert zoo["policy"] == "MultiInputPolicy" and zoo["n_envs"] == config.n_envs
     assert zoo["n_timesteps"] == config.total_timesteps
     assert zoo["env_kwargs"] == dict(config.env_kwargs)
-    wrappers = {k: v for w in zoo["env_wrapper"] for k, v in w.items()}
+    wrappers = {
+        k: v for w in zoo["env_wrapper"] for k, v in (w if isinstance(w, dict) else {w: {}}).items()
+    }
+    explore_reward = "coverage" if "agents.ppo.CoverageReward" in wrappers else "env"
+    assert explore_reward == config.explore_reward
     assert tuple(wrappers["gymnasium.wrappers.FilterObservation"]["filter_keys"]) == (
         config.observation_keys
     )
@@ -425,6 +429,18 @@ def test_action_repeat_sums_rewards_and_cells_and_stops_at_the_episode_end() -> 
     assert truncated and info["env_steps"] == 2
     with pytest.raises(ValueError, match="action repeat"):
         ppo_module.ActionRepeat(tiny_env(), repeat=0)
+
+
+def test_coverage_reward_pays_the_true_coverage_gained_not_belief_cells() -> None:
+    env = ppo_module.CoverageReward(gym.make("OccGrid-Random-v0", world={"size": 1.5}))
+    _, info = env.reset(seed=100)
+    start = info["coverage"]
+    total = 0.0
+    for _ in range(300):  # straight into a wall: the estimated pose slides on through it
+        _, reward, _, _, info = env.step(np.array([1.0, 1.0]))
+        total += reward
+    collisions = info["collisions"] * env.unwrapped.config.reward.collision  # type: ignore[attr-defined]
+    assert total == pytest.approx(info["coverage"] - start + collisions)
 
 
 def test_action_repeat_is_saved_and_the_explorer_holds_its_actions(tmp_path: Path) -> None:
