@@ -17,10 +17,12 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures as cf
+import json
 import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -86,20 +88,40 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--worlds", nargs="+", default=list(WORLDS), choices=list(WORLDS))
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--jobs", type=int, default=1, help="worker processes (this machine: 2)")
+    parser.add_argument(
+        "--cache", help="JSON of finished runs: reused, and new runs added (runs are seeded)"
+    )
     args = parser.parse_args(argv)
 
     runs = [
         Run(e, w, s, args.policy) for w in args.worlds for e in args.explorers for s in args.seeds
     ]
+    cache: dict[str, list[float]] = {}
+    if args.cache and Path(args.cache).exists():
+        cache = json.loads(Path(args.cache).read_text())
+
+    def key(run: Run) -> str:
+        policy = (run.policy or "shipped") if run.explorer == "ppo" else ""
+        return f"{run.explorer}|{policy}|{run.world}|{run.seed}"
+
     results: dict[tuple[str, str], list[float]] = {}
     wall: dict[str, float] = {}
+
+    def record(run: Run, coverage: float, seconds: float) -> None:
+        results.setdefault((run.explorer, run.world), []).append(coverage)
+        wall[run.explorer] = wall.get(run.explorer, 0.0) + seconds
+        print(f"  {run.explorer:>16} {run.world:>8} seed {run.seed}: {coverage:.3f}", flush=True)
+
+    for run in runs:
+        if key(run) in cache:
+            record(run, *cache[key(run)])
+    todo = [run for run in runs if key(run) not in cache]
     with cf.ProcessPoolExecutor(max_workers=max(args.jobs, 1)) as pool:
-        for run, coverage, seconds in pool.map(run_one, runs):
-            results.setdefault((run.explorer, run.world), []).append(coverage)
-            wall[run.explorer] = wall.get(run.explorer, 0.0) + seconds
-            print(
-                f"  {run.explorer:>16} {run.world:>7} seed {run.seed}: {coverage:.3f}", flush=True
-            )
+        for run, coverage, seconds in pool.map(run_one, todo):
+            record(run, coverage, seconds)
+            if args.cache:
+                cache[key(run)] = [coverage, seconds]
+                Path(args.cache).write_text(json.dumps(cache, indent=1, sort_keys=True))
 
     budgets = {w: f"{WORLDS[w][2] / 60:.0f} min" for w in args.worlds}
     header = "| explorer | " + " | ".join(f"{w} ({budgets[w]})" for w in args.worlds) + " |"
