@@ -35,7 +35,15 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-__all__ = ["SOLVERS", "CostRule", "dijkstra_values", "initial_values", "solve", "sweep_values"]
+__all__ = [
+    "SOLVERS",
+    "CostRule",
+    "dijkstra_values",
+    "grid_graph",
+    "initial_values",
+    "solve",
+    "sweep_values",
+]
 
 # The 8 neighbour offsets (drow, dcol).
 _NEIGHBOURS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
@@ -173,7 +181,7 @@ def sweep_values(
 
 
 @functools.lru_cache(maxsize=8)
-def _grid_graph(rows: int, cols: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def grid_graph(rows: int, cols: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The 8-neighbour lattice of a grid shape: tail, head of every directed step, row counts.
 
     Steps are listed row by row of the tail cell (so they are already in CSR order).
@@ -215,7 +223,7 @@ def dijkstra_values(
     free_flat = free.reshape(-1)
     # Dijkstra runs from the goals outwards, so an edge goes from the neighbour n (tail) into
     # the updated cell c (head); only free cells are updated, only usable ones relay.
-    tails, heads, _ = _grid_graph(rows, cols)
+    tails, heads, _ = grid_graph(rows, cols)
     keep = usable[tails] & free_flat[heads]
     src, dst = tails[keep], heads[keep]
     counts = np.bincount(src, minlength=n_cells + 1)

@@ -16,6 +16,7 @@ The grid has the env grid's lattice and settings, so planners use it exactly lik
 
 from __future__ import annotations
 
+import collections
 import math
 from dataclasses import dataclass
 
@@ -58,9 +59,15 @@ class MatcherConfig:
         blur: Standard deviation of the Gaussian blur of the echo counts (cells): the field
             the scans are matched against.
         hit_cap: Echo counts are capped at this before blurring.
+        field_delay: Steps an echo waits before it joins the field.
         sigma_along: Scale of the motion prior along the heading (m).
         sigma_across: Scale of the motion prior across the heading (m).
         sigma_theta: Scale of the motion prior on the heading (rad).
+        scale_error: Largest relative odometry error expected per step: the along-track and
+            heading searches cover at least this fraction of the step's motion.
+        calibration_rate: Forgetting rate of the learned odometry factors per sample
+            (0: no forgetting).
+        scale_bounds: Range of the learned factors.
         prior_weight: Score lost per echo point and squared unit of the prior.
         min_gain: Score gain per echo point a correction must bring.
     """
@@ -74,9 +81,13 @@ class MatcherConfig:
     min_support: int = 60
     blur: float = 0.8
     hit_cap: float = 4.0
-    sigma_along: float = 0.002
+    field_delay: int = 0
+    sigma_along: float = 0.001
     sigma_across: float = 0.004
     sigma_theta: float = math.radians(1.5)
+    scale_error: float = 0.15
+    calibration_rate: float = 0.002
+    scale_bounds: tuple[float, float] = (0.7, 1.3)
     prior_weight: float = 0.01
     min_gain: float = 0.002
 
@@ -102,6 +113,7 @@ class ScanMatchingMapper:
     Attributes:
         grid: The map (an :class:`OccupancyGrid`).
         pose: The corrected pose, or ``None`` before the first scan.
+        scale: The learned odometry factors (distance, turn) applied to each increment.
         correction: Corrected minus odometry pose of the last step (dx, dy, dtheta).
     """
 
@@ -127,6 +139,11 @@ class ScanMatchingMapper:
         self.pose: np.ndarray | None = None
         self.correction = np.zeros(3)
         self._odometry: np.ndarray | None = None
+        # Learned odometry factors (distance, turn) and the least-squares sums of the turn.
+        self.scale = [1.0, 1.0]
+        self._turn_sums = np.zeros(2)
+        self._matched = False
+        self._pending: collections.deque[np.ndarray] = collections.deque()
         cfg = self.config
         coarse = np.meshgrid(
             _steps(cfg.search_along, cfg.step_xy),
@@ -149,6 +166,10 @@ class ScanMatchingMapper:
         self.pose = None
         self.correction = np.zeros(3)
         self._odometry = None
+        self.scale = [1.0, 1.0]
+        self._turn_sums = np.zeros(2)
+        self._matched = False
+        self._pending.clear()
 
     def update(self, odometry_pose: np.ndarray, ranges: np.ndarray) -> np.ndarray:
         """Move by the odometry increment, match the scan, draw it; returns the pose."""
@@ -157,8 +178,11 @@ class ScanMatchingMapper:
         if self.pose is None or self._odometry is None:
             pose = odometry_pose.copy()  # the robot knows where it starts
         else:
-            predicted = compose(self.pose, relative(self._odometry, odometry_pose))
-            pose = self.match(predicted, ranges)
+            raw = relative(self._odometry, odometry_pose)
+            step = raw * np.array([self.scale[0], self.scale[0], self.scale[1]])
+            predicted = compose(self.pose, step)
+            pose = self.match(predicted, ranges, step)
+            self._calibrate(raw, relative(self.pose, pose))
         self._odometry = odometry_pose
         self.pose = pose
         self.correction = pose - odometry_pose
@@ -166,6 +190,23 @@ class ScanMatchingMapper:
         self.beams.update(self.grid, pose, ranges)
         self._add_hits(pose, ranges)
         return pose
+
+    def _calibrate(self, raw: np.ndarray, matched: np.ndarray) -> None:
+        """Learn the odometry's turn factor from the matched motion.
+
+        Odometry errs systematically (wheel diameters, wheelbase): its turns are off by a
+        near-constant factor (here about 10 %), and the heading is matched well wherever
+        walls are in view, so every matched turn measures it: a least-squares ratio with
+        forgetting. (The distance factor is left at 1: along a corridor the match drags
+        behind the motion, and learning from it would feed that back.)
+        """
+        cfg = self.config
+        keep = 1.0 - cfg.calibration_rate
+        if abs(raw[2]) > 0.02 and self._matched:
+            self._turn_sums = keep * self._turn_sums + np.array([matched[2] * raw[2], raw[2] ** 2])
+        low, high = cfg.scale_bounds
+        if self._turn_sums[1] > 0:
+            self.scale[1] = float(np.clip(self._turn_sums[0] / self._turn_sums[1], low, high))
 
     # ------------------------------------------------------------ matching
 
@@ -184,7 +225,13 @@ class ScanMatchingMapper:
         x = pose[0] + c * points[:, 0] - s * points[:, 1]
         y = pose[1] + s * points[:, 0] + c * points[:, 1]
         flat, inside = self.grid.flat_cells(x, y)
-        flat = flat[inside]
+        # Echoes join the match field only after ``field_delay`` steps: the newest wall
+        # points sit at the edge of what is mapped, and matching against them would pull
+        # every pose back along the track, towards where the wall is already drawn.
+        self._pending.append(flat[inside])
+        if len(self._pending) <= self.config.field_delay:
+            return
+        flat = self._pending.popleft()
         self.n_hits += int(flat.size)
         rows, cols = self.hits.shape
         hits = self.hits.reshape(-1)
@@ -198,9 +245,21 @@ class ScanMatchingMapper:
                 self.field[rr[ok], cc[ok]] += weight[ok]
             hits[cell] += 1.0
 
-    def match(self, predicted: np.ndarray, ranges: np.ndarray) -> np.ndarray:
-        """The pose near ``predicted`` whose echo points best fit the echo map."""
+    def match(
+        self, predicted: np.ndarray, ranges: np.ndarray, step: np.ndarray | None = None
+    ) -> np.ndarray:
+        """The pose near ``predicted`` whose echo points best fit the echo map.
+
+        Args:
+            predicted: The pose odometry predicts.
+            ranges: The scan.
+            step: The odometry increment behind the prediction, in the robot frame; the
+                search (and the motion prior) widen with it by ``scale_error``, since the
+                odometry's error grows with the motion (a fast turn on the spot is off by
+                degrees).
+        """
         cfg = self.config
+        self._matched = False
         points = self._echo_points(ranges)
         if len(points) < cfg.min_echoes or self.n_hits < cfg.min_support:
             return predicted
@@ -210,7 +269,16 @@ class ScanMatchingMapper:
         best, best_total = predicted, -math.inf
         base_score = 0.0
         c, s = math.cos(predicted[2]), math.sin(predicted[2])
-        for k_pass, (along, across, turn) in enumerate(self._passes):
+        # Widen the search (and the prior) with the motion: odometry errs in proportion.
+        grow_xy = grow_theta = 1.0
+        if step is not None:
+            moved = math.hypot(float(step[0]), float(step[1]))
+            grow_xy = max(1.0, cfg.scale_error * moved / cfg.search_along)
+            grow_theta = max(1.0, cfg.scale_error * abs(float(step[2])) / cfg.search_theta)
+        sigma_along = cfg.sigma_along * grow_xy
+        sigma_theta = cfg.sigma_theta * grow_theta
+        for k_pass, (along_unit, across, turn_unit) in enumerate(self._passes):
+            along, turn = along_unit * grow_xy, turn_unit * grow_theta
             # Offsets along and across the heading, and of the heading itself.
             candidates = np.stack(
                 [
@@ -226,9 +294,9 @@ class ScanMatchingMapper:
             # The motion prior: each correction costs, along the track most (odometry is
             # least wrong there per step, and the scan least informative in a corridor).
             penalty = (
-                (o_along / cfg.sigma_along) ** 2
+                (o_along / sigma_along) ** 2
                 + (o_across / cfg.sigma_across) ** 2
-                + (offset[:, 2] / cfg.sigma_theta) ** 2
+                + (offset[:, 2] / sigma_theta) ** 2
             )
             scores = self._scores(field, origin, res, points, candidates)
             if k_pass == 0:
@@ -238,6 +306,7 @@ class ScanMatchingMapper:
             k = int(np.argmax(total))
             if total[k] > best_total:
                 best, best_total = candidates[k], float(total[k])
+        self._matched = True
         if best_total < base_score + cfg.min_gain * n:
             return predicted
         best = best.copy()

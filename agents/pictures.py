@@ -66,16 +66,14 @@ def plot_explorer(
     extent = (x0, x1, y0, y1)
     belief = np.where(grid.explored, grid.probabilities, np.nan)
     fig, axes = plt.subplots(1, 2, figsize=(11, 5), constrained_layout=True)
-    grey = plt.get_cmap("gray_r").copy()
-    grey.set_bad("#c8d7e6")  # unexplored: pale blue
+    grey = plt.get_cmap("gray_r").with_extremes(bad="#c8d7e6")  # unexplored: pale blue
     axes[0].imshow(belief, origin="lower", extent=extent, cmap=grey, vmin=0.0, vmax=1.0)
     axes[0].set_title("belief grid p(occ) (blue: unexplored)")
 
     values = cost_matrix(explorer)
     if values is not None:
         shown = np.where(np.isfinite(values), values, np.nan)
-        heat = plt.get_cmap("viridis").copy()
-        heat.set_bad("white")  # infinite: walls, blocked or unreachable
+        heat = plt.get_cmap("viridis").with_extremes(bad="white")  # inf: walls, unreachable
         image = axes[1].imshow(shown, origin="lower", extent=extent, cmap=heat)
         fig.colorbar(image, ax=axes[1], shrink=0.8, label="cost V (white: infinite)")
         axes[1].set_title("cost matrix")

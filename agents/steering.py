@@ -14,6 +14,7 @@ import numpy as np
 __all__ = [
     "angle_difference",
     "avoidance_turn",
+    "drive",
     "free_heading",
     "free_travel",
     "heading_to_wheels",
@@ -227,3 +228,59 @@ def wheels(forward: float, turn: float) -> np.ndarray:
     left, right = forward - turn, forward + turn
     scale = max(1.0, abs(left), abs(right))
     return np.array([left / scale, right / scale], dtype=np.float32)
+
+
+def drive(
+    ranges: np.ndarray,
+    angles: np.ndarray,
+    body_radius: float,
+    max_range: float,
+    heading_error: float,
+    *,
+    speed: float = 0.8,
+    turn_gain: float = 1.5,
+    free_travel_min: float = 0.03,
+    stop_distance: float = 0.01,
+    slow_distance: float = 0.04,
+    avoid_gain: float = 0.0,
+    safe_distance: float = 0.05,
+) -> np.ndarray:
+    """Wheel speeds towards a direction, kept off the obstacles the sonars see.
+
+    With ``free_travel_min`` > 0 the robot heads for the free direction nearest the wanted
+    one (:func:`free_heading`); with ``avoid_gain`` > 0 close echoes in front add a turn
+    away from them (:func:`avoidance_turn`, the paper's way). Forward speed falls with the
+    free travel straight ahead (:func:`free_travel`) and with the heading error; beyond 90
+    degrees of error the robot turns on the spot.
+
+    Args:
+        ranges: One reading per beam (m from the body surface).
+        angles: Beam directions relative to the heading (rad).
+        body_radius: The robot's radius (m).
+        max_range: Readings at or beyond this are no echo.
+        heading_error: Wanted direction relative to the heading (rad; positive is left).
+        speed: Forward speed when aligned and free, as a fraction of the maximum.
+        turn_gain: Turn command per radian of error.
+        free_travel_min: Free distance a direction needs (m); 0 disables the search.
+        stop_distance: Free travel ahead below which the robot does not advance (m).
+        slow_distance: Free travel ahead below which it slows down (m).
+        avoid_gain: Weight of the avoidance turn (0: none).
+        safe_distance: Echoes closer than this count for the avoidance turn (m).
+
+    Returns:
+        ``float32`` (left, right) wheel speeds in [-1, 1].
+    """
+    error = wrap_angle(heading_error)
+    if free_travel_min > 0:
+        error, _ = free_heading(
+            ranges, angles, body_radius, max_range, error, free_travel_min, n_candidates=48
+        )
+    away = 0.0
+    if avoid_gain > 0:
+        away = avoidance_turn(ranges, angles, safe_distance, half_width=math.pi / 2)
+    travel = free_travel(ranges, angles, body_radius, max_range)
+    span = max(slow_distance - stop_distance, 1e-9)
+    slow = min(1.0, max(0.0, (travel - stop_distance) / span))
+    aligned = math.cos(error) if abs(error) < math.pi / 2 else 0.0
+    turn = min(1.0, max(-1.0, turn_gain * error + avoid_gain * away))
+    return wheels(speed * slow * aligned, turn)

@@ -28,12 +28,12 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from scipy import ndimage
 
 from agents.base import Explorer
 from agents.cost_map import SOLVERS, CostRule, solve
 from agents.localization import ScanMatchingMapper
-from agents.steering import avoidance_turn, free_heading, free_travel, wheels, wrap_angle
+from agents.planning import bounding_box, obstacle_costs, small_patches
+from agents.steering import drive, free_travel, wrap_angle
 from occgrid_env.mapping import OccupancyGrid
 
 __all__ = ["PRESETS", "ValueIterationConfig", "ValueIterationExplorer"]
@@ -54,8 +54,9 @@ class ValueIterationConfig:
         clearance: Cells closer than this to an occupied cell cost extra, rising linearly
             from 0 here to ``clearance_cost`` at ``inflation`` (keeps paths off walls).
         clearance_cost: The extra step cost at the inflation boundary.
-        min_goal_area: Unexplored patches smaller than this (m^2, 4-connected) are planned
-            as explored: the holes a sparse scan leaves are not worth a detour (0: none).
+        min_goal_area: Unexplored patches smaller than this (m^2, 4-connected) are blocked,
+            neither goals nor ways through: the holes a sparse scan leaves inside explored
+            space, or the inside of an obstacle, are not worth a detour (0: none).
         solver: ``"dijkstra"`` (exact, fast) or ``"sweep"`` (the faithful value iteration).
         update_interval: Control steps between total updates of V.
         box_size: Half side of the bounding box searched around the robot.
@@ -153,28 +154,6 @@ PRESETS: dict[str, ValueIterationConfig] = {
 }
 
 
-def _bounding_box(mask: np.ndarray, margin: int) -> tuple[slice, slice] | None:
-    """Slices of the smallest box holding ``mask``, grown by ``margin`` cells (clipped)."""
-    rows = np.flatnonzero(np.any(mask, axis=1))
-    if rows.size == 0:
-        return None
-    cols = np.flatnonzero(np.any(mask, axis=0))
-    r0, r1 = max(0, rows[0] - margin), min(mask.shape[0], rows[-1] + margin + 1)
-    c0, c1 = max(0, cols[0] - margin), min(mask.shape[1], cols[-1] + margin + 1)
-    return slice(int(r0), int(r1)), slice(int(c0), int(c1))
-
-
-def small_patches(mask: np.ndarray, min_cells: float) -> np.ndarray:
-    """The cells of ``mask`` in 4-connected patches of fewer than ``min_cells`` cells."""
-    labels, n = ndimage.label(mask)
-    if n == 0:
-        return np.zeros_like(mask)
-    sizes = np.bincount(labels.reshape(-1), minlength=n + 1)
-    small = sizes < min_cells
-    small[0] = False
-    return small[labels]
-
-
 class ValueIterationExplorer(Explorer):
     """The paper's value-iteration explorer.
 
@@ -217,6 +196,7 @@ class ValueIterationExplorer(Explorer):
         self._stuck = 0
         self._anchor = (0.0, 0.0, 0)
         self._wander: float | None = None
+        self._had_target = False
 
     @property
     def belief(self) -> OccupancyGrid:
@@ -244,6 +224,7 @@ class ValueIterationExplorer(Explorer):
         self._stuck = 0
         self._anchor = (0.0, 0.0, 0)
         self._wander = None
+        self._had_target = False
 
     # ------------------------------------------------------------------ V
 
@@ -261,27 +242,24 @@ class ValueIterationExplorer(Explorer):
         values = np.zeros(grid.shape)
         cost = p_full + cfg.eps
         blocked_full = np.zeros(grid.shape, dtype=bool)
-        box = _bounding_box(grid.explored | self.no_go, margin=2)
+        box = bounding_box(grid.explored | self.no_go, margin=2)
         if box is not None:
             p = p_full[box]
             explored = grid.explored[box]
             no_go = self.no_go[box]
-            if cfg.min_goal_area > 0:
-                explored = explored | small_patches(
-                    ~explored, cfg.min_goal_area / grid.resolution**2
-                )
             blocked = None
             extra = None
             if cfg.inflation > 0 or cfg.clearance > 0:
                 occupied = (explored & (p > 1.0 - cfg.delta)) | no_go
-                if np.any(occupied):
-                    distance = ndimage.distance_transform_edt(~occupied) * grid.resolution
-                    blocked = distance < cfg.inflation
-                    if cfg.clearance > cfg.inflation and cfg.clearance_cost > 0:
-                        ramp = (cfg.clearance - distance) / (cfg.clearance - cfg.inflation)
-                        extra = cfg.clearance_cost * np.clip(ramp, 0.0, 1.0)
+                blocked, extra = obstacle_costs(
+                    occupied, grid.resolution, cfg.inflation, cfg.clearance, cfg.clearance_cost
+                )
             elif np.any(no_go):
                 blocked = no_go.copy()
+            if cfg.min_goal_area > 0:
+                # Small unexplored holes are neither goals nor ways through.
+                holes = small_patches(~explored, cfg.min_goal_area / grid.resolution**2)
+                blocked = holes if blocked is None else blocked | holes
             values[box] = solve(p, explored, cfg.rule, blocked, cfg.solver, extra)
             if blocked is not None:
                 blocked_full[box] = blocked
@@ -392,23 +370,39 @@ class ValueIterationExplorer(Explorer):
         if self.values is None or self._since_update >= cfg.update_interval:
             self.update_values()
         self.target = self.choose_target(pose)
-        if self.target is None and self._since_update > 0:
+        if self.target is None and self._had_target and self._since_update > 0:
             # The plan ran out before the next total update (its goal got explored): redo it.
             self.update_values()
             self.target = self.choose_target(pose)
+        if self.target is None and np.any(self.no_go) and self._since_update == 0:
+            # Nothing reachable: the spots marked as blocked may be what shuts the way.
+            self.no_go[:] = False
+            self.update_values()
+            self.target = self.choose_target(pose)
+        self._had_target = self.target is not None
         self._steps += 1
         self._since_update += 1
         theta = float(pose[2])
+        sonar = observation["sonar"]
         if self.target is None:
-            # No direction from V (nothing reachable left, or the paper's flat V): wander.
-            if self._wander is None:
-                self._wander = theta
+            # No direction from V (nothing reachable is left unexplored): wander, in a
+            # random new direction now and then and whenever the way ahead is shut.
+            shut = self._wander is not None and (
+                free_travel(
+                    sonar,
+                    self.sonar_angles - (self._wander - theta),
+                    self.robot_radius,
+                    self.max_range,
+                )
+                < max(cfg.free_travel_min, 0.02)
+            )
+            if self._wander is None or shut or self.rng.random() < 0.02:
+                self._wander = theta + float(self.rng.uniform(-math.pi, math.pi))
             error = wrap_angle(self._wander - theta)
         else:
             self._wander = None
             bearing = math.atan2(self.target[1] - pose[1], self.target[0] - pose[0])
             error = wrap_angle(bearing - theta)
-        sonar = observation["sonar"]
         self._note_stuck(pose, sonar, error)
         return self._steer(sonar, error)
 
@@ -468,20 +462,17 @@ class ValueIterationExplorer(Explorer):
         straight ahead and with the heading error.
         """
         cfg = self.config
-        angles = self.sonar_angles
-        radius, max_range = self.robot_radius, self.max_range
-        if cfg.free_travel_min > 0:
-            error, _ = free_heading(
-                sonar, angles, radius, max_range, error, cfg.free_travel_min, n_candidates=48
-            )
-        away = 0.0
-        if cfg.avoid_gain > 0:
-            away = avoidance_turn(sonar, angles, cfg.safe_distance, half_width=math.pi / 2)
-        travel = free_travel(sonar, angles, radius, max_range)
-        slow = float(
-            np.clip((travel - cfg.stop_distance) / (cfg.slow_distance - cfg.stop_distance), 0, 1)
+        return drive(
+            sonar,
+            self.sonar_angles,
+            self.robot_radius,
+            self.max_range,
+            error,
+            speed=cfg.speed,
+            turn_gain=cfg.turn_gain,
+            free_travel_min=cfg.free_travel_min,
+            stop_distance=cfg.stop_distance,
+            slow_distance=cfg.slow_distance,
+            avoid_gain=cfg.avoid_gain,
+            safe_distance=cfg.safe_distance,
         )
-        aligned = max(0.0, math.cos(error)) if abs(error) < math.pi / 2 else 0.0
-        forward = cfg.speed * slow * aligned
-        turn = float(np.clip(cfg.turn_gain * error + cfg.avoid_gain * away, -1.0, 1.0))
-        return wheels(forward, turn)

@@ -1,0 +1,347 @@
+"""A frontier explorer in the manner of Yamauchi (1997) and ROS explore_lite.
+
+Every ``replan_interval`` steps (and whenever its goal is gone) the explorer
+
+1. runs Dijkstra from the robot's cell over the cells it has sensed as free, with obstacles
+   inflated by the robot's radius (:mod:`agents.planning`);
+2. finds the frontier: unexplored cells with a reachable free 4-neighbour, grouped
+   8-connected; groups smaller than ``min_frontier_size`` are dropped;
+3. scores each group by ``distance_weight * distance - size_weight * size`` (both in
+   metres, explore_lite's ``potential_scale`` and ``gain_scale``) and heads for the best one's
+   nearest reachable cell along the shortest path;
+4. blacklists a goal after ``progress_timeout`` seconds without getting closer to it.
+
+The path is followed by aiming ``lookahead`` metres along it with the shared sonar
+steering (:func:`agents.steering.drive`). Like the value-iteration explorer it plans by
+default on its own scan-matched map (:mod:`agents.localization`); ``localize=False`` plans on
+the env's belief grid.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from scipy import ndimage
+
+from agents.base import Explorer
+from agents.localization import ScanMatchingMapper
+from agents.planning import (
+    bounding_box,
+    distance_map,
+    extract_path,
+    nearest_cell,
+    obstacle_costs,
+    small_patches,
+)
+from agents.steering import drive, wrap_angle
+from occgrid_env.mapping import OccupancyGrid
+
+__all__ = ["FrontierConfig", "FrontierExplorer"]
+
+_FOUR = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], dtype=bool)
+_EIGHT = np.ones((3, 3), dtype=bool)
+
+
+@dataclass(frozen=True)
+class FrontierConfig:
+    """Settings of the frontier explorer (distances in m, times in s).
+
+    Attributes:
+        free_threshold: Explored cells with ``p(occ)`` below this are free.
+        occupied_threshold: Explored cells with ``p(occ)`` above this are obstacles.
+        inflation: Cells closer than this to an obstacle are not planned through.
+        clearance: Cells closer than this to an obstacle cost extra (see
+            :func:`agents.planning.obstacle_costs`).
+        clearance_cost: Relative extra cost of a step at the inflation boundary.
+        min_frontier_size: Frontier groups smaller than this (cells times resolution) are
+            ignored (explore_lite: ``min_frontier_size``).
+        min_hole_area: Unexplored patches smaller than this (m^2) are not frontiers: the
+            holes a sparse scan leaves inside explored space.
+        distance_weight: Cost per metre of path to a frontier (``potential_scale``).
+        size_weight: Gain per metre of frontier size (``gain_scale``).
+        replan_interval: Control steps between replans.
+        progress_timeout: Seconds without getting 1 cm closer before a goal is blacklisted.
+        blacklist_radius: Frontier cells this close to a blacklisted goal are ignored.
+        goal_tolerance: A goal this close is reached (a replan follows).
+        lookahead: How far along the path the explorer aims.
+        speed: Forward speed when aligned, as a fraction of the maximum.
+        turn_gain: Turn command per radian of heading error.
+        free_travel_min: Free distance a direction needs before the robot takes it.
+        localize: Plan on the explorer's own scan-matched map instead of the env's grid.
+    """
+
+    free_threshold: float = 0.45
+    occupied_threshold: float = 0.7
+    inflation: float = 0.025
+    clearance: float = 0.055
+    clearance_cost: float = 2.0
+    min_frontier_size: float = 0.1
+    min_hole_area: float = 0.002
+    distance_weight: float = 1e-3
+    size_weight: float = 1.0
+    replan_interval: int = 10
+    progress_timeout: float = 30.0
+    blacklist_radius: float = 0.05
+    goal_tolerance: float = 0.02
+    lookahead: float = 0.08
+    speed: float = 0.8
+    turn_gain: float = 1.5
+    free_travel_min: float = 0.03
+    localize: bool = True
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.free_threshold <= 0.5 <= self.occupied_threshold < 1.0:
+            raise ValueError(
+                "need 0 < free_threshold <= 0.5 <= occupied_threshold < 1, got "
+                f"{self.free_threshold}, {self.occupied_threshold}"
+            )
+        if self.replan_interval < 1:
+            raise ValueError(f"replan_interval must be >= 1, got {self.replan_interval}")
+        for name in ("inflation", "clearance", "clearance_cost", "min_frontier_size"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        for name in ("progress_timeout", "blacklist_radius", "goal_tolerance", "lookahead"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if not 0 < self.speed <= 1:
+            raise ValueError(f"speed must be in (0, 1], got {self.speed}")
+
+
+class FrontierExplorer(Explorer):
+    """Go to the best frontier by the shortest path on the belief grid.
+
+    Args:
+        env: The env to act in.
+        **overrides: Fields of :class:`FrontierConfig` (unknown names raise ``TypeError``).
+
+    Attributes:
+        distances: Path cost from the robot to every cell at the last replan (m, inf where
+            unreachable), or ``None``.
+        frontiers: Labels of the frontier groups kept at the last replan (0: none).
+        goal: The goal cell, or ``None``.
+        path: World points of the path to the goal.
+        target: The world point the explorer aims at.
+        blacklist: Goals given up on, as world points.
+    """
+
+    name = "frontier"
+
+    def __init__(self, env: gym.Env[Any, Any], **overrides: Any) -> None:
+        super().__init__(env)
+        fields = {f.name for f in dataclasses.fields(FrontierConfig)}
+        unknown = sorted(set(overrides) - fields)
+        if unknown:
+            raise TypeError(f"unknown setting(s) {unknown}; valid: {', '.join(sorted(fields))}")
+        self.config = FrontierConfig(**overrides)
+        self.mapper: ScanMatchingMapper | None = None
+        self.distances: np.ndarray | None = None
+        self.frontiers: np.ndarray | None = None
+        self.goal: tuple[int, int] | None = None
+        self.path: list[tuple[float, float]] = []
+        self.target: tuple[float, float] | None = None
+        self.pose: np.ndarray | None = None
+        self.blacklist: list[tuple[float, float]] = []
+        self._cells: list[tuple[int, int]] = []
+        self._steps = 0
+        self._since_plan = 0
+        self._best_distance = math.inf
+        self._last_progress = 0
+
+    @property
+    def belief(self) -> OccupancyGrid:
+        """The grid the explorer plans on: its own scan-matched map, or the env's grid."""
+        return self.mapper.grid if self.mapper is not None else self.grid
+
+    def reset(self, seed: int | None = None) -> None:
+        """Start a new episode: forget the map, the goal and the blacklist."""
+        super().reset(seed)
+        self.mapper = None
+        if self.config.localize:
+            self.mapper = ScanMatchingMapper(
+                self.grid, self.sonar_angles, self.robot_radius, self.max_range
+            )
+        self.distances = None
+        self.frontiers = None
+        self.goal = None
+        self.path = []
+        self.target = None
+        self.pose = None
+        self.blacklist = []
+        self._cells = []
+        self._steps = 0
+        self._since_plan = 0
+        self._best_distance = math.inf
+        self._last_progress = 0
+
+    # ------------------------------------------------------------ planning
+
+    def plan(self, pose: np.ndarray) -> tuple[int, int] | None:
+        """Choose the best frontier from ``pose`` and the path to it; returns the goal cell."""
+        cfg = self.config
+        grid = self.belief
+        res = grid.resolution
+        self._since_plan = 0
+        self.goal, self._cells, self.path = None, [], []
+        rows, cols = grid.shape
+        self.distances = np.full(grid.shape, np.inf)
+        self.frontiers = np.zeros(grid.shape, dtype=np.int32)
+        box = bounding_box(grid.explored, margin=2)
+        if box is None:
+            return None
+        p = grid.probabilities[box]
+        explored = grid.explored[box]
+        if cfg.min_hole_area > 0:
+            explored = explored | small_patches(~explored, cfg.min_hole_area / res**2)
+        free = explored & (p < cfg.free_threshold)
+        occupied = explored & (p > cfg.occupied_threshold)
+        blocked, extra = obstacle_costs(
+            occupied, res, cfg.inflation, cfg.clearance, cfg.clearance_cost
+        )
+        traversable = free & ~blocked
+        r0, c0 = box[0].start, box[1].start
+        row, col = grid.world_to_cell(float(pose[0]), float(pose[1]))
+        start = nearest_cell(traversable, (row - r0, col - c0), max_cells=int(0.05 / res) + 1)
+        if start is None:
+            return None
+        dist, pred = distance_map(traversable, start, res, extra)
+        self.distances[box] = dist
+        reachable = np.isfinite(dist)
+
+        # Frontier: unexplored cells with a reachable free 4-neighbour, grouped 8-connected.
+        unknown = ~explored
+        frontier = unknown & ndimage.binary_dilation(reachable, structure=_FOUR)
+        for bx, by in self.blacklist:
+            br, bc = grid.world_to_cell(bx, by)
+            rr, cc = np.ogrid[r0 : r0 + frontier.shape[0], c0 : c0 + frontier.shape[1]]
+            frontier &= (rr - br) ** 2 + (cc - bc) ** 2 > (cfg.blacklist_radius / res) ** 2
+        labels, n = ndimage.label(frontier, structure=_EIGHT)
+        if n == 0:
+            return None
+        sizes = np.bincount(labels.reshape(-1), minlength=n + 1).astype(np.float64)
+        # Each group's nearest reachable cell: the reachable 4-neighbours of its cells.
+        best_dist = np.full(n + 1, np.inf)
+        best_cell = np.full(n + 1, -1, dtype=np.int64)
+        flat_dist = dist.reshape(-1)
+        h, w = frontier.shape
+        index = np.arange(h * w).reshape(h, w)
+        for dr, dc in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+            src = (slice(max(0, dr), h + min(0, dr)), slice(max(0, dc), w + min(0, dc)))
+            nbr = (slice(max(0, -dr), h + min(0, -dr)), slice(max(0, -dc), w + min(0, -dc)))
+            lab = labels[src]
+            cand = index[nbr]
+            ok = (lab > 0) & reachable[nbr]
+            lab, cand = lab[ok], cand[ok]
+            d = flat_dist[cand]
+            order = np.argsort(d)[::-1]  # the smallest distance is written last and wins
+            lab, cand, d = lab[order], cand[order], d[order]
+            better = d < best_dist[lab]
+            best_dist[lab[better]] = d[better]
+            best_cell[lab[better]] = cand[better]
+        keep = (sizes * res >= cfg.min_frontier_size) & np.isfinite(best_dist)
+        keep[0] = False
+        if not np.any(keep):
+            return None
+        cost = cfg.distance_weight * best_dist - cfg.size_weight * sizes * res
+        cost[~keep] = np.inf
+        k = int(np.argmin(cost))
+        self.frontiers[box] = np.where(keep[labels], labels, 0)
+        goal_local = divmod(int(best_cell[k]), w)
+        cells = extract_path(pred, goal_local)
+        self._cells = [(r + r0, c + c0) for r, c in cells]
+        self.goal = self._cells[-1]
+        self.path = [grid.cell_to_world(r, c) for r, c in self._cells]
+        return self.goal
+
+    def _aim(self, pose: np.ndarray) -> tuple[float, float] | None:
+        """The point ``lookahead`` along the path past the path point nearest the robot."""
+        if not self.path:
+            return None
+        xy = np.asarray(self.path)
+        d = np.hypot(xy[:, 0] - pose[0], xy[:, 1] - pose[1])
+        i = int(np.argmin(d))
+        steps = np.hypot(*np.diff(xy[i:], axis=0).T) if len(xy) - i > 1 else np.zeros(0)
+        along = np.concatenate([[0.0], np.cumsum(steps)])
+        j = i + int(np.searchsorted(along, self.config.lookahead))
+        j = min(j, len(xy) - 1)
+        return float(xy[j, 0]), float(xy[j, 1])
+
+    # ----------------------------------------------------------------- act
+
+    def act(self, observation: dict[str, np.ndarray]) -> np.ndarray:
+        """Wheel speeds along the path to the chosen frontier."""
+        cfg = self.config
+        pose = np.asarray(observation["odometry"][:3], dtype=np.float64)
+        if cfg.localize:
+            if self.mapper is None:
+                raise RuntimeError("call reset(seed) after env.reset() before act()")
+            pose = self.mapper.update(pose, observation["sonar"])
+        self.pose = pose
+        grid = self.belief
+        reached = False
+        if self.goal is not None:
+            gx, gy = grid.cell_to_world(*self.goal)
+            reached = math.hypot(gx - pose[0], gy - pose[1]) < cfg.goal_tolerance
+        if self.goal is None or reached or self._since_plan >= cfg.replan_interval:
+            previous = self.goal
+            self.plan(pose)
+            # A goal that moved by more than the blacklist radius is a new goal.
+            if (
+                self.goal is None
+                or previous is None
+                or (
+                    math.hypot(self.goal[0] - previous[0], self.goal[1] - previous[1])
+                    * grid.resolution
+                    > cfg.blacklist_radius
+                )
+            ):
+                self._best_distance = math.inf
+                self._last_progress = self._steps
+        self._steps += 1
+        self._since_plan += 1
+        self._check_progress(pose)
+        self.target = self._aim(pose)
+        if self.target is None:
+            return np.zeros(2, dtype=np.float32)  # nothing left to explore
+        bearing = math.atan2(self.target[1] - pose[1], self.target[0] - pose[0])
+        return drive(
+            observation["sonar"],
+            self.sonar_angles,
+            self.robot_radius,
+            self.max_range,
+            wrap_angle(bearing - float(pose[2])),
+            speed=cfg.speed,
+            turn_gain=cfg.turn_gain,
+            free_travel_min=cfg.free_travel_min,
+        )
+
+    def _check_progress(self, pose: np.ndarray) -> None:
+        """Blacklist the goal after ``progress_timeout`` without getting closer."""
+        if self.goal is None or self.distances is None:
+            return
+        grid = self.belief
+        gx, gy = grid.cell_to_world(*self.goal)
+        remaining = self._path_remaining(pose)
+        if remaining < self._best_distance - 0.01:
+            self._best_distance = remaining
+            self._last_progress = self._steps
+        elif (self._steps - self._last_progress) * self.control_dt > self.config.progress_timeout:
+            self.blacklist.append((gx, gy))
+            self.goal = None
+            self.path = []
+            self._best_distance = math.inf
+            self._last_progress = self._steps
+
+    def _path_remaining(self, pose: np.ndarray) -> float:
+        """Length of the path from its point nearest the robot to the goal."""
+        if not self.path:
+            return math.inf
+        xy = np.asarray(self.path)
+        d = np.hypot(xy[:, 0] - pose[0], xy[:, 1] - pose[1])
+        i = int(np.argmin(d))
+        rest = np.hypot(*np.diff(xy[i:], axis=0).T).sum() if len(xy) - i > 1 else 0.0
+        return float(rest + d[i])

@@ -1,0 +1,150 @@
+"""Path planning on a belief grid: obstacle inflation, shortest paths and their extraction.
+
+Shared by the frontier explorer (which plans from the robot to a frontier) and the
+value-iteration explorer (which uses the inflation and clearance costs). Everything works on
+the robot's own belief: cells it has not sensed as free are never planned through.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import ndimage
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from agents.cost_map import grid_graph
+
+__all__ = [
+    "bounding_box",
+    "distance_map",
+    "extract_path",
+    "nearest_cell",
+    "obstacle_costs",
+    "small_patches",
+]
+
+
+def bounding_box(mask: np.ndarray, margin: int) -> tuple[slice, slice] | None:
+    """Slices of the smallest box holding ``mask``, grown by ``margin`` cells (clipped)."""
+    rows = np.flatnonzero(np.any(mask, axis=1))
+    if rows.size == 0:
+        return None
+    cols = np.flatnonzero(np.any(mask, axis=0))
+    r0, r1 = max(0, rows[0] - margin), min(mask.shape[0], rows[-1] + margin + 1)
+    c0, c1 = max(0, cols[0] - margin), min(mask.shape[1], cols[-1] + margin + 1)
+    return slice(int(r0), int(r1)), slice(int(c0), int(c1))
+
+
+def small_patches(mask: np.ndarray, min_cells: float) -> np.ndarray:
+    """The cells of ``mask`` in 4-connected patches of fewer than ``min_cells`` cells."""
+    labels, n = ndimage.label(mask)
+    if n == 0:
+        return np.zeros_like(mask)
+    sizes = np.bincount(labels.reshape(-1), minlength=n + 1)
+    small = sizes < min_cells
+    small[0] = False
+    return small[labels]
+
+
+def obstacle_costs(
+    occupied: np.ndarray,
+    resolution: float,
+    inflation: float,
+    clearance: float = 0.0,
+    clearance_cost: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Cells blocked by inflated obstacles, and an extra step cost near them.
+
+    Args:
+        occupied: Obstacle cells.
+        resolution: Cell side (m).
+        inflation: Cells whose centre is closer than this to an obstacle cell are blocked.
+        clearance: Cells closer than this cost extra, from 0 here rising linearly to
+            ``clearance_cost`` at ``inflation``.
+        clearance_cost: The extra cost at the inflation boundary.
+
+    Returns:
+        The blocked mask and the extra cost (``None`` when there is none).
+    """
+    if not np.any(occupied):
+        return np.zeros_like(occupied, dtype=bool), None
+    distance = ndimage.distance_transform_edt(~occupied) * resolution
+    blocked = distance < inflation
+    extra = None
+    if clearance > inflation and clearance_cost > 0:
+        ramp = (clearance - distance) / (clearance - inflation)
+        extra = clearance_cost * np.clip(ramp, 0.0, 1.0)
+    return blocked, extra
+
+
+def distance_map(
+    traversable: np.ndarray,
+    start: tuple[int, int],
+    resolution: float,
+    extra_cost: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Shortest 8-connected path lengths from ``start`` over traversable cells (Dijkstra).
+
+    A step between neighbouring cells costs its length (``resolution``, or ``sqrt(2)`` times
+    it diagonally) times ``1 + extra_cost`` of the cell stepped into.
+
+    Returns:
+        Path cost per cell (m, inf where unreachable) and the predecessor of each cell on
+        its shortest path (flat index, -9999 for none), both of the grid's shape.
+    """
+    rows, cols = traversable.shape
+    n = rows * cols
+    dist = np.full(n, np.inf)
+    pred = np.full(n, -9999, dtype=np.int64)
+    r, c = start
+    if not (0 <= r < rows and 0 <= c < cols and traversable[r, c]):
+        return dist.reshape(rows, cols), pred.reshape(rows, cols)
+    tails, heads, _ = grid_graph(rows, cols)
+    flat = traversable.reshape(-1)
+    keep = flat[tails] & flat[heads]
+    src, dst = tails[keep], heads[keep]
+    diagonal = (src // cols != dst // cols) & (src % cols != dst % cols)
+    weight = np.where(diagonal, math.sqrt(2.0) * resolution, resolution)
+    if extra_cost is not None:
+        weight = weight * (1.0 + extra_cost.reshape(-1)[dst])
+    counts = np.bincount(src, minlength=n)
+    indptr = np.concatenate([[0], np.cumsum(counts)])
+    graph = csr_matrix((weight, dst, indptr), shape=(n, n))
+    d, p = dijkstra(graph, directed=True, indices=r * cols + c, return_predecessors=True)
+    return np.asarray(d).reshape(rows, cols), np.asarray(p, dtype=np.int64).reshape(rows, cols)
+
+
+def extract_path(predecessors: np.ndarray, goal: tuple[int, int]) -> list[tuple[int, int]]:
+    """The cells from the start to ``goal`` along the predecessors of :func:`distance_map`."""
+    cols = predecessors.shape[1]
+    flat = predecessors.reshape(-1)
+    cell = goal[0] * cols + goal[1]
+    path = [goal]
+    for _ in range(flat.size):
+        cell = int(flat[cell])
+        if cell < 0:
+            break
+        path.append(divmod(cell, cols))
+    path.reverse()
+    return path
+
+
+def nearest_cell(mask: np.ndarray, cell: tuple[int, int], max_cells: int) -> tuple[int, int] | None:
+    """The cell of ``mask`` nearest to ``cell`` within ``max_cells`` (``cell`` itself if set)."""
+    rows, cols = mask.shape
+    row, col = cell
+    r0, r1 = max(0, row - max_cells), min(rows, row + max_cells + 1)
+    c0, c1 = max(0, col - max_cells), min(cols, col + max_cells + 1)
+    if r0 >= r1 or c0 >= c1:
+        return None
+    window = mask[r0:r1, c0:c1]
+    if not np.any(window):
+        return None
+    rr, cc = np.nonzero(window)
+    d = (rr + r0 - row) ** 2 + (cc + c0 - col) ** 2
+    k = int(np.argmin(d))
+    if d[k] > max_cells**2:
+        return None
+    return int(rr[k] + r0), int(cc[k] + c0)
