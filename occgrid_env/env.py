@@ -64,8 +64,10 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     ## Rewards
     Named terms, weighted by the ``reward`` config and reported in ``info["rewards"]``:
-    ``explore`` (newly explored belief cells divided by the number of reachable free cells,
-    so a whole world sums to about 1), ``collision`` (per new contact), ``time`` (per step).
+    ``explore`` (reachable free cells newly explored, divided by their number, so a whole
+    episode sums to its final coverage, at most 1; counted from the sensing at the true pose,
+    since belief cells would also pay for odometry drifting through a wall the robot pushes
+    against), ``collision`` (per new contact), ``time`` (per step).
 
     ## Starting State
     The world's start pose, ``world.start_pose`` if given, else (or with
@@ -235,7 +237,7 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.sim_time = 0.0
         self.steps = 0
         self.collisions = 0
-        self._covered = self._covered_belief = 0
+        self._covered = self._covered_belief = self._newly_covered = 0
         self.physics.contact_begins = 0
         self.true_trajectory = [start_pose[:2]]
         self.estimated_trajectory = [start_pose[:2]]
@@ -262,7 +264,8 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         new_cells = self.grid.integrate(belief_cells, values)
         self.true_pose_explored.mark_explored(true_cells)
         # Coverage counted incrementally from the newly explored cells only.
-        self._covered += self.truth.count_reachable(self.true_pose_explored.last_new_cells)
+        self._newly_covered = self.truth.count_reachable(self.true_pose_explored.last_new_cells)
+        self._covered += self._newly_covered
         self._covered_belief += self.truth.count_reachable(self.grid.last_new_cells)
         return new_cells
 
@@ -296,7 +299,9 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
         weights = cfg.reward
         rewards = {
-            "explore": weights.explore * new_cells * self._explore_scale,
+            # Newly sensed reachable cells (from the true pose): the belief grid's own count
+            # would also pay for odometry sliding through a wall the robot pushes against.
+            "explore": weights.explore * self._newly_covered * self._explore_scale,
             "collision": weights.collision * new_contacts,
             "time": weights.time,
         }

@@ -78,6 +78,7 @@ def test_random_worlds_differ_per_seed_and_repeat_per_seed() -> None:
 def test_info_and_reward_terms() -> None:
     env = make(reward={"time": -0.5, "explore": 2.0})
     _, info = env.reset(seed=0)
+    before = info["coverage"]
     for key in (
         "true_pose",
         "estimated_pose",
@@ -97,7 +98,8 @@ def test_info_and_reward_terms() -> None:
     assert reward == pytest.approx(sum(terms.values()))
     truth = env.unwrapped.truth
     scale = 1.0 / truth.n_reachable
-    assert terms["explore"] == pytest.approx(2.0 * info["new_cells"] * scale)
+    assert terms["explore"] == pytest.approx(2.0 * (info["coverage"] - before))
+    assert terms["explore"] > 0 and scale > 0
     assert info["sim_time"] == pytest.approx(0.1)
     # Incremental coverage equals a full recount from the masks.
     unwrapped = env.unwrapped
@@ -107,16 +109,16 @@ def test_info_and_reward_terms() -> None:
 
 def test_a_whole_episode_of_exploration_rewards_sums_to_about_one() -> None:
     env = make(odometry=OdometryConfig.ideal(), reward={"collision": 0.0})
-    env.reset(seed=0)
-    total = 0.0
+    _, info = env.reset(seed=0)
+    total = info["coverage"]  # what the first scan, at reset, already explored
     rng = np.random.default_rng(0)
     for _ in range(1500):
         _, reward, terminated, truncated, info = env.step(rng.uniform(-0.2, 1.0, 2))
         total += reward
         if terminated or truncated:
             break
-    # Explored cells include the walls seen, so a full episode sums to a bit above coverage.
-    assert 0.5 * info["coverage"] < total < 1.6
+    # The explore term sums to the final coverage exactly.
+    assert total == pytest.approx(info["coverage"])
 
 
 def test_terminates_at_the_coverage_target() -> None:
@@ -413,3 +415,21 @@ def test_map_observation_is_the_belief_north_up_with_the_robot() -> None:
         assert abs(int(image[0, row, c]) - int(255 * under.max())) <= 1
         assert (image[1, row, c] == 255) == bool(explored[r0 : r1 + 1, c0 : c1 + 1].any())
     assert image[0, row, col:].max() > 180  # the wall ahead is in the picture
+
+
+def test_pushing_against_a_wall_earns_no_exploration_reward() -> None:
+    """Encoders keep counting against a wall, so the estimate drifts through it; the reward
+    must not pay for the belief cells that drift paints."""
+    env = env_in(wall_world(), sonar={"noise_std": 0.0})
+    env.reset(seed=0)
+    for _ in range(60):  # reach the wall and settle
+        env.step(np.array([1.0, 1.0]))
+    total = 0.0
+    new_belief = 0
+    for _ in range(100):
+        _, _, _, _, info = env.step(np.array([1.0, 1.0]))
+        total += info["rewards"]["explore"]
+        new_belief += info["new_cells"]
+    assert info["in_contact"]
+    assert new_belief > 0  # the drifting estimate does paint new belief cells
+    assert total == pytest.approx(0.0, abs=1e-9)
