@@ -38,7 +38,7 @@ from agents.planning import (
     obstacle_costs,
     small_patches,
 )
-from agents.steering import drive, wrap_angle
+from agents.steering import drive, free_travel, wrap_angle
 from occgrid_env.mapping import OccupancyGrid
 
 __all__ = ["FrontierConfig", "FrontierExplorer"]
@@ -72,6 +72,8 @@ class FrontierConfig:
         speed: Forward speed when aligned, as a fraction of the maximum.
         turn_gain: Turn command per radian of heading error.
         free_travel_min: Free distance a direction needs before the robot takes it.
+        when_done: With no frontier in reach, ``"wander"`` (random directions, replanning as
+            the map changes) or ``"stop"`` (explore_lite's way).
         localize: Plan on the explorer's own scan-matched map instead of the env's grid.
     """
 
@@ -92,6 +94,7 @@ class FrontierConfig:
     speed: float = 0.8
     turn_gain: float = 1.5
     free_travel_min: float = 0.03
+    when_done: str = "wander"
     localize: bool = True
 
     def __post_init__(self) -> None:
@@ -110,6 +113,8 @@ class FrontierConfig:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
         if not 0 < self.speed <= 1:
             raise ValueError(f"speed must be in (0, 1], got {self.speed}")
+        if self.when_done not in ("wander", "stop"):
+            raise ValueError(f"when_done must be 'wander' or 'stop', got {self.when_done!r}")
 
 
 class FrontierExplorer(Explorer):
@@ -148,9 +153,10 @@ class FrontierExplorer(Explorer):
         self.blacklist: list[tuple[float, float]] = []
         self._cells: list[tuple[int, int]] = []
         self._steps = 0
-        self._since_plan = 0
+        self._since_plan = self.config.replan_interval  # plan at the first step
         self._best_distance = math.inf
         self._last_progress = 0
+        self._wander: float | None = None
 
     @property
     def belief(self) -> OccupancyGrid:
@@ -174,9 +180,10 @@ class FrontierExplorer(Explorer):
         self.blacklist = []
         self._cells = []
         self._steps = 0
-        self._since_plan = 0
+        self._since_plan = self.config.replan_interval
         self._best_distance = math.inf
         self._last_progress = 0
+        self._wander = None
 
     # ------------------------------------------------------------ planning
 
@@ -286,7 +293,9 @@ class FrontierExplorer(Explorer):
         if self.goal is not None:
             gx, gy = grid.cell_to_world(*self.goal)
             reached = math.hypot(gx - pose[0], gy - pose[1]) < cfg.goal_tolerance
-        if self.goal is None or reached or self._since_plan >= cfg.replan_interval:
+        if (self.goal is None and self._since_plan >= cfg.replan_interval) or (
+            self.goal is not None and (reached or self._since_plan >= cfg.replan_interval)
+        ):
             previous = self.goal
             self.plan(pose)
             # A goal that moved by more than the blacklist radius is a new goal.
@@ -305,15 +314,35 @@ class FrontierExplorer(Explorer):
         self._since_plan += 1
         self._check_progress(pose)
         self.target = self._aim(pose)
+        sonar = observation["sonar"]
+        theta = float(pose[2])
         if self.target is None:
-            return np.zeros(2, dtype=np.float32)  # nothing left to explore
-        bearing = math.atan2(self.target[1] - pose[1], self.target[0] - pose[0])
+            if cfg.when_done == "stop":
+                return np.zeros(2, dtype=np.float32)
+            # No frontier in reach: wander, a new random direction now and then or when the
+            # way is shut, until a frontier turns up again.
+            shut = self._wander is not None and (
+                free_travel(
+                    sonar,
+                    self.sonar_angles - (self._wander - theta),
+                    self.robot_radius,
+                    self.max_range,
+                )
+                < cfg.free_travel_min
+            )
+            if self._wander is None or shut or self.rng.random() < 0.02:
+                self._wander = theta + float(self.rng.uniform(-math.pi, math.pi))
+            error = wrap_angle(self._wander - theta)
+        else:
+            self._wander = None
+            bearing = math.atan2(self.target[1] - pose[1], self.target[0] - pose[0])
+            error = wrap_angle(bearing - theta)
         return drive(
-            observation["sonar"],
+            sonar,
             self.sonar_angles,
             self.robot_radius,
             self.max_range,
-            wrap_angle(bearing - float(pose[2])),
+            error,
             speed=cfg.speed,
             turn_gain=cfg.turn_gain,
             free_travel_min=cfg.free_travel_min,

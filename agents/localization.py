@@ -78,7 +78,7 @@ class MatcherConfig:
     search_theta: float = math.radians(1.5)
     step_theta: float = math.radians(0.75)
     min_echoes: int = 4
-    min_support: int = 60
+    min_support: int = 10
     blur: float = 0.8
     hit_cap: float = 4.0
     field_delay: int = 0

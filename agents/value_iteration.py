@@ -39,6 +39,7 @@ from occgrid_env.mapping import OccupancyGrid
 __all__ = ["PRESETS", "ValueIterationConfig", "ValueIterationExplorer"]
 
 _NEIGHBOURS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+_ANGLES = {(dr, dc): math.atan2(dr, dc) for dr, dc in _NEIGHBOURS}  # row is y, column is x
 
 
 @dataclass(frozen=True)
@@ -60,7 +61,8 @@ class ValueIterationConfig:
         solver: ``"dijkstra"`` (exact, fast) or ``"sweep"`` (the faithful value iteration).
         update_interval: Control steps between total updates of V.
         box_size: Half side of the bounding box searched around the robot.
-        heading_weight: Cost (in units of V) per radian between heading and direction.
+        heading_weight: Cost (in units of V) per radian between heading and direction: in
+            the bounding-box search (the paper's rule) and along the descent of V.
         lookahead: How far along the descent of V to aim; 0 aims at the bounding-box
             minimum, the paper's rule.
         speed: Forward speed when aligned, as a fraction of the maximum.
@@ -293,28 +295,37 @@ class ValueIterationExplorer(Explorer):
         k = int(np.argmin(score))
         return int(rr.flat[k]), int(cc.flat[k])
 
-    def _descend(self, row: int, col: int) -> list[tuple[int, int]]:
-        """Cells along the steepest descent of V from a cell, up to ``lookahead``."""
+    def _descend(self, row: int, col: int, heading: float) -> list[tuple[int, int]]:
+        """Cells along the descent of V from a cell, up to ``lookahead``.
+
+        Each step goes to the downhill neighbour of least ``V + step cost``, plus
+        ``heading_weight`` per radian of turn from the direction so far (the robot's
+        heading at the start): near-ties, as between two equally near openings, go the way
+        the robot already faces instead of flipping from one update to the next.
+        """
         values, cost = self.values, self._cost
         assert values is not None and cost is not None
         rows, cols = values.shape
+        weight = self.config.heading_weight
         n_steps = max(1, int(round(self.config.lookahead / self.belief.resolution)))
         cells = [(row, col)]
         current = values[row, col]
         for _ in range(n_steps):
             if current == 0.0:
                 break
-            # The next cell on a shortest path: least V + step cost, strictly downhill.
-            best, best_cell = math.inf, None
+            best, best_cell, best_angle = math.inf, None, heading
             for dr, dc in _NEIGHBOURS:
                 r, c = row + dr, col + dc
                 if 0 <= r < rows and 0 <= c < cols and values[r, c] < current:
-                    through = values[r, c] + cost[r, c]
+                    angle = _ANGLES[(dr, dc)]
+                    turn = abs((angle - heading + math.pi) % (2 * math.pi) - math.pi)
+                    through = values[r, c] + cost[r, c] + weight * turn
                     if through < best:
-                        best, best_cell = through, (r, c)
+                        best, best_cell, best_angle = through, (r, c), angle
             if best_cell is None:
                 break
             row, col = best_cell
+            heading = best_angle
             current = values[row, col]
             cells.append(best_cell)
         return cells
@@ -350,7 +361,7 @@ class ValueIterationExplorer(Explorer):
         start = self._start_cell(row, col)
         if start is None:
             return None
-        cells = self._descend(*start)
+        cells = self._descend(start[0], start[1], float(pose[2]))
         self.path = [grid.cell_to_world(r, c) for r, c in cells]
         if len(cells) < 2:
             return None
