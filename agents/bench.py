@@ -72,7 +72,7 @@ __all__ = [
 #: The built-in paper worlds of the default run.
 DEFAULT_WORLDS: tuple[str, ...] = ("open", "maze", "office")
 DEFAULT_SEEDS = 2
-DEFAULT_MAX_SIM_TIME_S = 300.0
+DEFAULT_MAX_SIM_TIME_S = 600.0
 DEFAULT_COVERAGE_TARGET = 0.99
 DEFAULT_OUT = "out/bench"
 #: Parallel runs by default: this machine's cores, at most 2.
