@@ -7,8 +7,8 @@ Every ``replan_interval`` steps (and whenever its goal is gone) the explorer
 2. finds the frontier: unexplored cells with a reachable free 4-neighbour, grouped
    8-connected; groups smaller than ``min_frontier_size`` are dropped;
 3. scores each group by ``distance_weight * distance - size_weight * size`` (both in
-   metres, explore_lite's ``potential_scale`` and ``gain_scale``) and heads for the best one's
-   nearest reachable cell along the shortest path;
+   metres, explore_lite's ``potential_scale`` and ``gain_scale``, 3 and 1 as in its launch
+   files) and heads for the best one's nearest reachable cell along the shortest path;
 4. blacklists a goal after ``progress_timeout`` seconds without getting closer to it.
 
 The path is followed by aiming ``lookahead`` metres along it with the shared sonar
@@ -62,8 +62,9 @@ class FrontierConfig:
             ignored (explore_lite: ``min_frontier_size``).
         min_hole_area: Unexplored patches smaller than this (m^2) are not frontiers: the
             holes a sparse scan leaves inside explored space.
-        distance_weight: Cost per metre of path to a frontier (``potential_scale``).
-        size_weight: Gain per metre of frontier size (``gain_scale``).
+        distance_weight: Cost per metre of path to a frontier (``potential_scale``; the
+            shipped launch files use 3, the code's default is 0.001).
+        size_weight: Gain per metre of frontier size (``gain_scale``; 1 in both).
         replan_interval: Control steps between replans.
         progress_timeout: Seconds without getting 1 cm closer before a goal is blacklisted.
         blacklist_radius: Frontier cells this close to a blacklisted goal are ignored.
@@ -72,6 +73,8 @@ class FrontierConfig:
         speed: Forward speed when aligned, as a fraction of the maximum.
         turn_gain: Turn command per radian of heading error.
         free_travel_min: Free distance a direction needs before the robot takes it.
+        walls_from_echoes: With ``localize``, occupied cells with no echo point within a
+            cell are not obstacles (the sensor model's sideways spill, which narrows doors).
         when_done: With no frontier in reach, ``"wander"`` (random directions, replanning as
             the map changes) or ``"stop"`` (explore_lite's way).
         localize: Plan on the explorer's own scan-matched map instead of the env's grid.
@@ -84,7 +87,7 @@ class FrontierConfig:
     clearance_cost: float = 2.0
     min_frontier_size: float = 0.1
     min_hole_area: float = 0.002
-    distance_weight: float = 1e-3
+    distance_weight: float = 3.0
     size_weight: float = 1.0
     replan_interval: int = 10
     progress_timeout: float = 30.0
@@ -94,6 +97,7 @@ class FrontierConfig:
     speed: float = 0.8
     turn_gain: float = 1.5
     free_travel_min: float = 0.03
+    walls_from_echoes: bool = True
     when_done: str = "wander"
     localize: bool = True
 
@@ -206,6 +210,12 @@ class FrontierExplorer(Explorer):
             explored = explored | small_patches(~explored, cfg.min_hole_area / res**2)
         free = explored & (p < cfg.free_threshold)
         occupied = explored & (p > cfg.occupied_threshold)
+        if cfg.walls_from_echoes and self.mapper is not None:
+            # Occupied cells far from every echo point are the broadened sensor model's
+            # sideways spill: passable (at the clearance cost), not walls.
+            spill = occupied & ~self.mapper.near_echoes(box)
+            occupied &= ~spill
+            free |= spill
         blocked, extra = obstacle_costs(
             occupied, res, cfg.inflation, cfg.clearance, cfg.clearance_cost
         )

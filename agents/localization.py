@@ -56,8 +56,10 @@ class MatcherConfig:
         step_theta: Heading step of the coarse search (rad).
         min_echoes: Scans with fewer echoes are not matched (the prediction is kept).
         min_support: Matching starts once the map holds this many echo points.
-        blur: Standard deviation of the Gaussian blur of the echo counts (cells): the field
-            the scans are matched against.
+        blur: Standard deviation of the Gaussian blur of the echo counts (cells), the field
+            the scans are matched against. Echo points sample a wall sparsely (beams 15
+            degrees apart); a blur much under their spacing leaves bumps along the wall
+            that hold each new scan back on the last one, so the match lags the motion.
         hit_cap: Echo counts are capped at this before blurring.
         field_delay: Steps an echo waits before it joins the field.
         sigma_along: Scale of the motion prior along the heading (m).
@@ -75,16 +77,16 @@ class MatcherConfig:
     search_along: float = 0.002
     search_across: float = 0.004
     step_xy: float = 0.002
-    search_theta: float = math.radians(1.5)
-    step_theta: float = math.radians(0.75)
+    search_theta: float = math.radians(0.5)
+    step_theta: float = math.radians(0.25)
     min_echoes: int = 4
     min_support: int = 10
-    blur: float = 0.8
+    blur: float = 1.5
     hit_cap: float = 4.0
     field_delay: int = 0
     sigma_along: float = 0.001
     sigma_across: float = 0.004
-    sigma_theta: float = math.radians(1.5)
+    sigma_theta: float = math.radians(0.5)
     scale_error: float = 0.15
     calibration_rate: float = 0.002
     scale_bounds: tuple[float, float] = (0.7, 1.3)
@@ -207,6 +209,17 @@ class ScanMatchingMapper:
         low, high = cfg.scale_bounds
         if self._turn_sums[1] > 0:
             self.scale[1] = float(np.clip(self._turn_sums[0] / self._turn_sums[1], low, high))
+
+    def near_echoes(self, box: tuple[slice, slice] | None = None, reach: int = 1) -> np.ndarray:
+        """Cells within ``reach`` cells of an echo point (in ``box`` if given).
+
+        The sensor model broadens a hit sideways up to the robot's size (the paper's
+        section 4.1), so a doorway seen from an angle is drawn narrower than it is, by up
+        to that much on each side. Echo points lie on the beam's centre line only: an
+        occupied cell far from every echo point is such a spill, not a wall.
+        """
+        hits = self.hits if box is None else self.hits[box]
+        return ndimage.maximum_filter(hits, size=2 * reach + 1) > 0
 
     # ------------------------------------------------------------ matching
 

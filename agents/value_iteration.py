@@ -77,6 +77,9 @@ class ValueIterationConfig:
         stuck_steps: Steps blocked ahead while facing the target before the spot ahead is
             marked as an obstacle the plan must avoid (0: never).
         no_go_radius: Radius of that mark.
+        walls_from_echoes: With ``localize``, occupied cells of the map with no echo point
+            within a cell count as uncertain (p = 0.5), not as walls: the sideways spill of
+            the broadened sensor model, which narrows doorways.
         localize: Plan on the explorer's own map, drawn at scan-matched poses
             (:mod:`agents.localization`), instead of the env's belief grid drawn at the raw
             odometry (the paper's way).
@@ -104,6 +107,7 @@ class ValueIterationConfig:
     free_travel_min: float = 0.0
     stuck_steps: int = 0
     no_go_radius: float = 0.03
+    walls_from_echoes: bool = False
     localize: bool = False
 
     def __post_init__(self) -> None:
@@ -151,6 +155,7 @@ PRESETS: dict[str, ValueIterationConfig] = {
         avoid_gain=0.0,
         free_travel_min=0.03,
         stuck_steps=8,
+        walls_from_echoes=True,
         localize=True,
     ),
 }
@@ -249,6 +254,12 @@ class ValueIterationExplorer(Explorer):
             p = p_full[box]
             explored = grid.explored[box]
             no_go = self.no_go[box]
+            if cfg.walls_from_echoes and self.mapper is not None:
+                # Occupied cells without an echo point near are the sensor model's sideways
+                # spill (a doorway drawn narrower than it is): uncertain, not walls.
+                spill = explored & (p > 1.0 - cfg.delta) & ~self.mapper.near_echoes(box)
+                p = np.where(spill, 0.5, p)
+                cost[box] = p + cfg.eps
             blocked = None
             extra = None
             if cfg.inflation > 0 or cfg.clearance > 0:

@@ -50,8 +50,8 @@ def parse_explorer(spec: str) -> tuple[str, dict[str, Any]]:
 
 def run_episode(
     world: str, spec: str, seed: int, seconds: float, env_kwargs: dict[str, Any]
-) -> dict[str, float]:
-    """One episode; returns coverage, time to 95 %, mean act time and collisions."""
+) -> dict[str, Any]:
+    """One episode: coverage, time to 95 %, mean act wall and CPU time, collisions, grid."""
     name, kwargs = parse_explorer(spec)
     env = gym.make("OccGrid-v0", world=world, max_episode_steps=None, **env_kwargs)
     explorer = make_explorer(name, env, **kwargs)
@@ -61,11 +61,13 @@ def run_episode(
     n_steps = int(round(seconds / dt))
     t95 = math.nan
     act_time = 0.0
+    act_cpu = 0.0
     steps = 0
     for _ in range(n_steps):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         action = explorer.act(obs)
         act_time += time.perf_counter() - start
+        act_cpu += time.process_time() - start_cpu
         obs, _, terminated, truncated, info = env.step(action)
         steps += 1
         if math.isnan(t95) and info["coverage"] >= 0.95:
@@ -77,8 +79,9 @@ def run_episode(
         "coverage": float(info["coverage"]),
         "t95": t95,
         "act_ms": 1e3 * act_time / max(steps, 1),
+        "act_cpu_ms": 1e3 * act_cpu / max(steps, 1),
         "collisions": float(info["collisions"]),
-        "grid": float(np.prod(explorer.grid.shape)),
+        "grid": f"{explorer.grid.shape[0]}x{explorer.grid.shape[1]}",
     }
 
 
@@ -110,9 +113,11 @@ def main(argv: list[str] | None = None) -> None:
             env_kwargs[section] = value
 
     print(
-        f"{'world':8} {'explorer':40} {'seed':>4} {'cov':>6} {'t95 s':>7} {'act ms':>7} {'coll':>5}"
+        f"{'world':8} {'explorer':40} {'seed':>4} {'cov':>6} {'t95 s':>7} {'act ms':>7} "
+        f"{'cpu ms':>7} {'coll':>5}"
     )
-    summary: list[tuple[str, str, list[dict[str, float]]]] = []
+    summary: list[tuple[str, str, list[dict[str, Any]]]] = []
+    grid_shape: dict[str, str] = {}
     for world in args.worlds:
         seconds = args.seconds or PAPER_SECONDS.get(world, DEFAULT_SECONDS)
         for spec in args.explorers:
@@ -120,16 +125,17 @@ def main(argv: list[str] | None = None) -> None:
             for seed in args.seeds:
                 r = run_episode(world, spec, seed, seconds, env_kwargs)
                 results.append(r)
+                grid_shape[world] = r["grid"]
                 print(
                     f"{world:8} {spec:40} {seed:4d} {r['coverage']:6.3f} {r['t95']:7.1f} "
-                    f"{r['act_ms']:7.3f} {int(r['collisions']):5d}",
+                    f"{r['act_ms']:7.3f} {r['act_cpu_ms']:7.3f} {int(r['collisions']):5d}",
                     flush=True,
                 )
             summary.append((world, spec, results))
     print("\nsummary (paper's times: open 480 s, maze 1320 s, office 1200 s)")
     print(
         f"{'world':8} {'explorer':40} {'min cov':>7} {'>=95% in':>8} {'mean t95':>8} "
-        f"{'max t95':>8} {'act ms':>7}"
+        f"{'max t95':>8} {'act ms':>7} {'cpu ms':>7} {'grid':>9}"
     )
     for world, spec, results in summary:
         cov = [r["coverage"] for r in results]
@@ -139,9 +145,10 @@ def main(argv: list[str] | None = None) -> None:
         mean_t = float(np.mean(done)) if done else math.nan
         max_t = float(np.max(done)) if done else math.nan
         ms = float(np.mean([r["act_ms"] for r in results]))
+        cpu = float(np.mean([r["act_cpu_ms"] for r in results]))
         print(
             f"{world:8} {spec:40} {min(cov):7.3f} {ok:4d}/{len(results):<3d} {mean_t:8.1f} "
-            f"{max_t:8.1f} {ms:7.3f}"
+            f"{max_t:8.1f} {ms:7.3f} {cpu:7.3f} {grid_shape[world]:>9}"
         )
 
 

@@ -1,0 +1,57 @@
+env_id: OccGrid-Random-v0
+env_kwargs:
+  observe_local_map: true
+  observe_map: true
+  world:
+    kind: mixed
+    size: 1.5
+    corridor_width: 0.15
+    clutter: 0.3
+  reward:
+    explore: 1.0
+    collision: -0.01
+    time: 0.0
+max_episode_steps: 3000
+explore_reward: coverage
+action_repeat: 4
+observation_keys:
+- sonar
+- odometry
+- local_map
+- map
+n_envs: 2
+vec_env: dummy
+ppo:
+  learning_rate: 0.0003
+  lr_schedule: linear
+  n_steps: 512
+  batch_size: 256
+  n_epochs: 4
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  target_kl: null
+  log_std_init: -0.5
+  cnn_output_dim: 64
+  net_arch:
+  - 64
+  - 64
+normalize:
+  norm_obs: true
+  norm_reward: true
+  clip_obs: 10.0
+  clip_reward: 10.0
+curriculum: []
+total_timesteps: 180000
+seed: 0
+eval_freq: 20000
+n_eval_episodes: 3
+checkpoint_freq: 20000
+out_dir: runs/ppo_random
+progress_bar: false
+device: cpu
+torch_threads: 1
+verbose: 1
