@@ -956,7 +956,9 @@ def plot_training_curve(out_dir: str | os.PathLike[str], path: str | os.PathLike
     out = Path(out_dir)
     with open(out / "episodes.csv", newline="", encoding="utf-8") as fh:
         rows = list(csv.DictReader(fh))
-    steps = np.array([int(r["timesteps"]) for r in rows])
+    config = yaml.safe_load((out / "config.yaml").read_text())
+    repeat = int(config.get("action_repeat", 1))  # num_timesteps counts decisions
+    steps = np.array([int(r["timesteps"]) for r in rows]) * repeat
     coverage = np.array([float(r["coverage"]) for r in rows])
     reward = np.array([float(r["reward"]) for r in rows])
     window = max(1, min(50, len(rows) // 10))
@@ -973,7 +975,7 @@ def plot_training_curve(out_dir: str | os.PathLike[str], path: str | os.PathLike
     if evaluations.exists():
         data = np.load(evaluations)
         ax.errorbar(
-            data["timesteps"],
+            data["timesteps"] * repeat,
             data["results"].mean(axis=1),
             yerr=data["results"].std(axis=1),
             fmt="o-",
@@ -987,7 +989,7 @@ def plot_training_curve(out_dir: str | os.PathLike[str], path: str | os.PathLike
     ax.set_ylim(0, 1)
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right")
-    ax.set_title(f"PPO on {yaml.safe_load((out / 'config.yaml').read_text())['env_id']}")
+    ax.set_title(f"PPO on {config['env_id']} (a decision every {repeat} env steps)")
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return Path(path)

@@ -9,6 +9,7 @@ each explorer's ratio to value iteration.
 Usage::
 
     python scripts/eval_ppo.py                                # shipped policy, 3 seeds
+    python scripts/eval_ppo.py --explorers ppo ppo-stochastic random --cache runs/eval.json
     python scripts/eval_ppo.py --policy runs/ppo_random/best_model.zip --seeds 0 1 2 3 4 \\
         --explorers ppo random value_iteration --jobs 2
 """
@@ -66,10 +67,19 @@ def run_one(run: Run) -> tuple[Run, float, float]:
     dt = 0.1
     steps = round(budget / dt)
     env = gym.make(
-        env_id, observe_local_map=True, max_episode_steps=steps, disable_env_checker=True, **kwargs
+        env_id,
+        observe_local_map=True,  # every explorer gets both maps; each reads what it needs
+        observe_map=True,
+        max_episode_steps=steps,
+        disable_env_checker=True,
+        **kwargs,
     )
-    extra = {"path": run.policy} if run.explorer == "ppo" and run.policy else {}
-    explorer = make_explorer(run.explorer, env, **extra)
+    name, extra = run.explorer, dict[str, Any]()
+    if name == "ppo-stochastic":  # the same policy, sampling its actions
+        name, extra = "ppo", {"deterministic": False}
+    if name == "ppo" and run.policy:
+        extra["path"] = run.policy
+    explorer = make_explorer(name, env, **extra)
     start = time.perf_counter()
     obs, info = env.reset(seed=offset + run.seed)
     explorer.reset(seed=offset + run.seed)
@@ -101,7 +111,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         cache = json.loads(Path(args.cache).read_text())
 
     def key(run: Run) -> str:
-        policy = (run.policy or "shipped") if run.explorer == "ppo" else ""
+        policy = (run.policy or "shipped") if run.explorer.startswith("ppo") else ""
         return f"{run.explorer}|{policy}|{run.world}|{run.seed}"
 
     results: dict[tuple[str, str], list[float]] = {}
