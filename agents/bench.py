@@ -379,9 +379,11 @@ def run_sweep(
     )
     out_dir = Path(out)
     (out_dir / "runs").mkdir(parents=True, exist_ok=True)
+    explorer_labels = list(dict.fromkeys(s.explorer.label for s in specs))
+    world_labels = list(dict.fromkeys(s.world.label for s in specs))
     sweep = {
-        "explorers": list(dict.fromkeys(s.explorer.label for s in specs)),
-        "worlds": list(dict.fromkeys(s.world.label for s in specs)),
+        "explorers": explorer_labels,
+        "worlds": world_labels,
         "seeds": seeds,
         "max_sim_time_s": float(max_sim_time_s),
         "coverage_target": float(coverage_target),
@@ -419,7 +421,13 @@ def run_sweep(
         bar.close()
     records, arrays = load_records(out_dir, specs)
     result.records = records
-    result.files = write_report(out_dir, records, arrays, plots=plots, title=title)
+    command = (
+        f"occgrid-bench --explorers {','.join(explorer_labels)} "
+        f"--worlds {','.join(world_labels)} --seeds {seeds} --max-sim-time {max_sim_time_s:g}"
+    )
+    if coverage_target != DEFAULT_COVERAGE_TARGET:
+        command += f" --coverage-target {coverage_target:g}"
+    result.files = write_report(out_dir, records, arrays, plots=plots, title=title, command=command)
     result.wall_s = time.perf_counter() - started
     return result
 

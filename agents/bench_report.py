@@ -106,13 +106,17 @@ def _overview(records: Sequence[dict[str, Any]]) -> list[str]:
     return lines
 
 
-def summary_markdown(records: Sequence[dict[str, Any]], title: str = "Benchmark") -> str:
+def summary_markdown(
+    records: Sequence[dict[str, Any]], title: str = "Benchmark", command: str | None = None
+) -> str:
     """One Markdown table per world: mean ± sample standard deviation over seeds per explorer.
 
     Times to a coverage level are averaged over the runs that reached it; ``(k/n)`` says how
     many did, ``—`` that none did.
     """
     lines = [f"# {title}", ""]
+    if command:
+        lines += [f"`{command}`", ""]
     if not records:
         return "\n".join([*lines, "No finished runs.", ""])
     budget = sorted({r["max_sim_time_s"] for r in records})
@@ -194,7 +198,7 @@ def plot_coverage(records: Sequence[dict[str, Any]], world: str, path: Path) -> 
     _coverage_axes(ax, records, world)
     ax.legend(fontsize=8, loc="lower right")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight", pad_inches=0.08)
     plt.close(fig)
 
 
@@ -219,7 +223,7 @@ def plot_coverage_grid(records: Sequence[dict[str, Any]], path: Path) -> None:
         frameon=False,
     )
     fig.tight_layout(rect=(0, 0.07, 1, 1))
-    fig.savefig(path, dpi=100)
+    fig.savefig(path, dpi=100, bbox_inches="tight", pad_inches=0.08)
     plt.close(fig)
 
 
@@ -275,7 +279,7 @@ def plot_maps(
     for ax in axes:
         ax.set_xticks([])
         ax.set_yticks([])
-    fig.savefig(path, dpi=100)
+    fig.savefig(path, dpi=100, bbox_inches="tight", pad_inches=0.08)
     plt.close(fig)
 
 
@@ -312,7 +316,7 @@ def plot_trajectories(
         ax.set_yticks([])
     axes[0][0].legend(fontsize=7, loc="upper right")
     fig.suptitle(f"{world}: true vs estimated trajectory", fontsize=9)
-    fig.savefig(path, dpi=100)
+    fig.savefig(path, dpi=100, bbox_inches="tight", pad_inches=0.08)
     plt.close(fig)
 
 
@@ -323,6 +327,7 @@ def write_report(
     *,
     plots: bool = True,
     title: str = "Benchmark",
+    command: str | None = None,
 ) -> list[Path]:
     """Write every output of a sweep into ``out`` and return the paths written.
 
@@ -332,9 +337,10 @@ def write_report(
         arrays: The matching run arrays (None where a run's ``.npz`` is missing).
         plots: Also draw the PNGs.
         title: Heading of ``summary.md``.
+        command: The command that reproduces the sweep, quoted under the heading.
     """
     write_results(out, records)
-    _atomic_text(out / "summary.md", summary_markdown(records, title))
+    _atomic_text(out / "summary.md", summary_markdown(records, title, command))
     written = [out / "results.json", out / "results.csv", out / "summary.md"]
     if not plots or not records:
         return written
