@@ -2,9 +2,10 @@
 
 Every ``replan_interval`` steps (and whenever its goal is gone) the explorer
 
-1. runs Dijkstra from the robot's cell over the cells it has sensed as free, with obstacles
-   inflated by the robot's radius (:mod:`agents.planning`);
-2. finds the frontier: unexplored cells with a reachable free 4-neighbour, grouped
+1. runs Dijkstra from the robot's cell over the cells it has sensed and not found occupied
+   (clearly free ones cheap, uncertain ones dear), with obstacles inflated by the robot's
+   radius (:mod:`agents.planning`);
+2. finds the frontier: unexplored cells with a reachable 4-neighbour, grouped
    8-connected; groups smaller than ``min_frontier_size`` are dropped;
 3. scores each group by ``distance_weight * distance - size_weight * size`` (both in
    metres, explore_lite's ``potential_scale`` and ``gain_scale``, 3 and 1 as in its launch
@@ -54,6 +55,8 @@ class FrontierConfig:
     Attributes:
         free_threshold: Explored cells with ``p(occ)`` below this are free.
         occupied_threshold: Explored cells with ``p(occ)`` above this are obstacles.
+        uncertain_cost: Relative extra cost of a step into an explored cell between free
+            and occupied (at the occupied threshold; 0 at the free one).
         inflation: Cells closer than this to an obstacle are not planned through.
         clearance: Cells closer than this to an obstacle cost extra (see
             :func:`agents.planning.obstacle_costs`).
@@ -82,6 +85,7 @@ class FrontierConfig:
 
     free_threshold: float = 0.45
     occupied_threshold: float = 0.7
+    uncertain_cost: float = 3.0
     inflation: float = 0.025
     clearance: float = 0.055
     clearance_cost: float = 2.0
@@ -208,18 +212,21 @@ class FrontierExplorer(Explorer):
         explored = grid.explored[box]
         if cfg.min_hole_area > 0:
             explored = explored | small_patches(~explored, cfg.min_hole_area / res**2)
-        free = explored & (p < cfg.free_threshold)
         occupied = explored & (p > cfg.occupied_threshold)
         if cfg.walls_from_echoes and self.mapper is not None:
             # Occupied cells far from every echo point are the broadened sensor model's
             # sideways spill: passable (at the clearance cost), not walls.
-            spill = occupied & ~self.mapper.near_echoes(box)
-            occupied &= ~spill
-            free |= spill
+            occupied &= self.mapper.near_echoes(box)
         blocked, extra = obstacle_costs(
             occupied, res, cfg.inflation, cfg.clearance, cfg.clearance_cost
         )
-        traversable = free & ~blocked
+        # Sensed cells that are not obstacles are passable; those not clearly free (a wall
+        # smeared by a small pose error, a spill) cost extra, rising with p(occ).
+        traversable = explored & ~occupied & ~blocked
+        if cfg.uncertain_cost > 0:
+            span = max(cfg.occupied_threshold - cfg.free_threshold, 1e-6)
+            doubt = cfg.uncertain_cost * np.clip((p - cfg.free_threshold) / span, 0.0, 1.0)
+            extra = doubt if extra is None else extra + doubt
         r0, c0 = box[0].start, box[1].start
         row, col = grid.world_to_cell(float(pose[0]), float(pose[1]))
         start = nearest_cell(traversable, (row - r0, col - c0), max_cells=int(0.05 / res) + 1)
@@ -229,7 +236,7 @@ class FrontierExplorer(Explorer):
         self.distances[box] = dist
         reachable = np.isfinite(dist)
 
-        # Frontier: unexplored cells with a reachable free 4-neighbour, grouped 8-connected.
+        # Frontier: unexplored cells with a reachable 4-neighbour, grouped 8-connected.
         unknown = ~explored
         frontier = unknown & ndimage.binary_dilation(reachable, structure=_FOUR)
         for bx, by in self.blacklist:

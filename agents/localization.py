@@ -69,7 +69,7 @@ class MatcherConfig:
             heading searches cover at least this fraction of the step's motion.
         calibration_rate: Forgetting rate of the learned odometry factors per sample
             (0: no forgetting).
-        scale_bounds: Range of the learned factors.
+        scale_bounds: Range of the learned turn factor.
         prior_weight: Score lost per echo point and squared unit of the prior.
         min_gain: Score gain per echo point a correction must bring.
     """
@@ -196,19 +196,21 @@ class ScanMatchingMapper:
     def _calibrate(self, raw: np.ndarray, matched: np.ndarray) -> None:
         """Learn the odometry's turn factor from the matched motion.
 
-        Odometry errs systematically (wheel diameters, wheelbase): its turns are off by a
+        Odometry errs systematically (wheel scale, wheelbase): its turns are off by a
         near-constant factor (here about 10 %), and the heading is matched well wherever
         walls are in view, so every matched turn measures it: a least-squares ratio with
-        forgetting. (The distance factor is left at 1: along a corridor the match drags
-        behind the motion, and learning from it would feed that back.)
+        forgetting. The factor then predicts the heading in open space, where no wall is in
+        view. (The distance is left unscaled, and so is the slight curve of a straight
+        drive: along a corridor the match lags the motion, and learning from it would feed
+        that back.)
         """
         cfg = self.config
+        if not self._matched or abs(raw[2]) < 1e-3:
+            return
         keep = 1.0 - cfg.calibration_rate
-        if abs(raw[2]) > 0.02 and self._matched:
-            self._turn_sums = keep * self._turn_sums + np.array([matched[2] * raw[2], raw[2] ** 2])
+        self._turn_sums = keep * self._turn_sums + np.array([matched[2] * raw[2], raw[2] ** 2])
         low, high = cfg.scale_bounds
-        if self._turn_sums[1] > 0:
-            self.scale[1] = float(np.clip(self._turn_sums[0] / self._turn_sums[1], low, high))
+        self.scale[1] = float(np.clip(self._turn_sums[0] / self._turn_sums[1], low, high))
 
     def near_echoes(self, box: tuple[slice, slice] | None = None, reach: int = 1) -> np.ndarray:
         """Cells within ``reach`` cells of an echo point (in ``box`` if given).

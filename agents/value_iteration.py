@@ -10,13 +10,23 @@ Each step the explorer
 2. picks a direction from V around its estimated pose: the paper's rule is the minimum of
    V inside a bounding box, traded off against turning away from the current heading; the
    default instead follows the descent of V (the shortest path to the nearest unexplored
-   cell) for ``lookahead`` metres;
-3. turns away from close front sonar echoes and converts the direction into wheel speeds.
+   cell) for ``lookahead`` metres, preferring the way it already faces;
+3. turns away from close front sonar echoes and converts the direction into wheel speeds
+   (:func:`agents.steering.drive`).
 
-Two presets (:data:`PRESETS`): ``"paper"``, the rule exactly as published (V capped at 1,
-occupied cells cost 1, bounding-box minimum), and ``"default"``, which keeps V uncapped so it
-stays informative far from unexplored cells, treats occupied cells inflated by the robot's
-radius as walls, and follows the path.
+Two presets (:data:`PRESETS`):
+
+* ``"paper"``: the rule exactly as published, on the env's belief grid at the raw odometry
+  pose: V capped at 1 (flat far from unexplored cells), occupied cells cost 1, the
+  bounding-box minimum, a turn away from close front echoes.
+* ``"default"``: what works better. V uncapped, so it stays informative anywhere; occupied
+  cells inflated by the robot's radius are walls, with a clearance cost near them; small
+  unexplored holes (between beams, inside obstacles) are neither goals nor ways through; the
+  path is followed with a free-direction search on the sonars; a spot the plan keeps pushing
+  into while the sonars say it is shut is marked as blocked; with nothing reachable left it
+  wanders. And it plans on its own map drawn at scan-matched poses
+  (:mod:`agents.localization`): dead reckoning alone bends the env's belief grid within a
+  minute or two (position error near 10 % of the route, as in the paper's Fig. 9).
 """
 
 from __future__ import annotations

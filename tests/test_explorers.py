@@ -209,10 +209,11 @@ def test_the_shortcut_check_catches_an_explorer_that_reads_the_true_map(
         steps_before_the_gap_is_sensed(explorer, env)
 
 
-def test_ros_map_world_is_explored(tmp_path: Path) -> None:
-    """Worlds the explorers never saw: a ROS map loads and the default explorer covers it."""
+@pytest.mark.parametrize("name", ["value_iteration", "frontier"])
+def test_ros_map_world_is_explored(tmp_path: Path, name: str) -> None:
+    """Worlds the explorers never saw: a ROS map loads and the explorer covers it."""
     env = gym.make("OccGrid-v0", world=str(shortcut_world(tmp_path)), max_episode_steps=None)
-    explorer = make_explorer("value_iteration", env)
+    explorer = make_explorer(name, env)
     obs, info = env.reset(seed=1, options={"start_pose": [0.08, 0.10, 0.0]})
     explorer.reset(1)
     for _ in range(1500):
