@@ -210,8 +210,10 @@ class FrontierExplorer(Explorer):
             return None
         p = grid.probabilities[box]
         explored = grid.explored[box]
+        unknown = ~explored
         if cfg.min_hole_area > 0:
-            explored = explored | small_patches(~explored, cfg.min_hole_area / res**2)
+            # Small holes are not frontiers; being unsensed, they are not passable either.
+            unknown &= ~small_patches(unknown, cfg.min_hole_area / res**2)
         occupied = explored & (p > cfg.occupied_threshold)
         if cfg.walls_from_echoes and self.mapper is not None:
             # Occupied cells far from every echo point are the broadened sensor model's
@@ -237,7 +239,6 @@ class FrontierExplorer(Explorer):
         reachable = np.isfinite(dist)
 
         # Frontier: unexplored cells with a reachable 4-neighbour, grouped 8-connected.
-        unknown = ~explored
         frontier = unknown & ndimage.binary_dilation(reachable, structure=_FOUR)
         for bx, by in self.blacklist:
             br, bc = grid.world_to_cell(bx, by)
