@@ -112,6 +112,9 @@ def main(argv: list[str] | None = None) -> None:
         else:
             env_kwargs[section] = value
 
+    # The env settings the numbers hold for (defaults unless --env overrides them).
+    config = gym.make("OccGrid-v0", world="open", **env_kwargs).unwrapped.config
+    print(f"odometry: {config.odometry}\nsonar: {config.sonar}\n")
     print(
         f"{'world':8} {'explorer':40} {'seed':>4} {'cov':>6} {'t95 s':>7} {'act ms':>7} "
         f"{'cpu ms':>7} {'coll':>5}"

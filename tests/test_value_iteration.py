@@ -208,7 +208,10 @@ def test_pose_composition_round_trip() -> None:
 
 
 def test_scan_matching_keeps_the_heading_that_odometry_loses() -> None:
-    env = gym.make("OccGrid-Maze-v0")
+    # Odometry that overstates every turn (wheel scale error without the matching wheelbase
+    # error) loses its heading within 1,000 steps.
+    drifting = {"wheelbase_ratio": 1.01, "wheel_diameter_ratio": 1.001, "slip_std": 0.005}
+    env = gym.make("OccGrid-Maze-v0", odometry=drifting)
     explorer = make_explorer("wall_follower", env)
     obs, info = env.reset(seed=1)
     explorer.reset(1)
