@@ -168,12 +168,16 @@ class OdometryConfig:
     """
 
     # Calibrated with scripts/odometry_figures.py to the paper's Fig. 9: a 3 m weaving drive
-    # ends with a few degrees of heading error and position error near 8 % of the route.
+    # ends with position error near 8 % of the route, along the direction of travel. The
+    # wheelbase error nearly matches the wheel scale error, so the scale error stays in
+    # translation: the heading error alternates with the turns, a degree or two on that
+    # drive and about 10 degrees after a 5-minute maze exploration (with the wheelbase
+    # ratio at 1.0 instead, the wheel scale alone would overstate every turn by 8 %).
     encoder_resolution: float = 0.0314
     wheel_scale: float = 0.92
-    wheel_diameter_ratio: float = 1.001
-    wheelbase_ratio: float = 1.01
-    slip_std: float = 0.005
+    wheel_diameter_ratio: float = 1.0003
+    wheelbase_ratio: float = 0.925
+    slip_std: float = 0.003
 
     def __post_init__(self) -> None:
         _finite_nonneg("odometry.encoder_resolution", self.encoder_resolution)

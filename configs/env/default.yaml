@@ -28,9 +28,9 @@ sonar:
 odometry:                  # calibrated to the paper's Fig. 9 (scripts/odometry_figures.py)
   encoder_resolution: 0.0314   # rad per tick (Webots Khepera); 0 = exact
   wheel_scale: 0.92            # actual / nominal mean wheel diameter (systematic)
-  wheel_diameter_ratio: 1.001  # E_d = D_right / D_left (systematic)
-  wheelbase_ratio: 1.01        # E_b = actual / nominal axle (systematic)
-  slip_std: 0.005              # relative slip per wheel per step (non-systematic)
+  wheel_diameter_ratio: 1.0003 # E_d = D_right / D_left (systematic)
+  wheelbase_ratio: 0.925       # E_b = actual / nominal axle (systematic; ~ wheel_scale)
+  slip_std: 0.003              # relative slip per wheel per step (non-systematic)
 grid:                      # the paper's occupancy grid
   resolution: 0.01
   margin: 0.25             # belief grid beyond the world's bounds, room for drift (m)

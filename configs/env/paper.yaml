@@ -6,9 +6,9 @@ sonar:
   max_range: 0.15
 odometry:
   wheel_scale: 0.92
-  wheel_diameter_ratio: 1.001
-  wheelbase_ratio: 1.01
-  slip_std: 0.005
+  wheel_diameter_ratio: 1.0003
+  wheelbase_ratio: 0.925
+  slip_std: 0.003
 grid:
   gamma: 1.0
 coverage_target: 0.99
