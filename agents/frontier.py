@@ -62,7 +62,8 @@ class FrontierConfig:
             :func:`agents.planning.obstacle_costs`).
         clearance_cost: Relative extra cost of a step at the inflation boundary.
         min_frontier_size: Frontier groups smaller than this (cells times resolution) are
-            ignored (explore_lite: ``min_frontier_size``).
+            ignored while bigger ones are left (explore_lite: ``min_frontier_size``); when
+            none is, the small ones are taken too rather than giving up.
         min_hole_area: Unexplored patches smaller than this (m^2) are not frontiers: the
             holes a sparse scan leaves inside explored space.
         distance_weight: Cost per metre of path to a frontier (``potential_scale``; the
@@ -267,8 +268,12 @@ class FrontierExplorer(Explorer):
             better = d < best_dist[lab]
             best_dist[lab[better]] = d[better]
             best_cell[lab[better]] = cand[better]
-        keep = (sizes * res >= cfg.min_frontier_size) & np.isfinite(best_dist)
-        keep[0] = False
+        reachable_groups = np.isfinite(best_dist)
+        reachable_groups[0] = False
+        keep = reachable_groups & (sizes * res >= cfg.min_frontier_size)
+        if not np.any(keep):
+            # Only small frontiers left: a door the map shows ajar can hide a whole room.
+            keep = reachable_groups
         if not np.any(keep):
             return None
         cost = cfg.distance_weight * best_dist - cfg.size_weight * sizes * res
