@@ -250,15 +250,19 @@ class ScanMatchingMapper:
         self.n_hits += int(flat.size)
         rows, cols = self.hits.shape
         hits = self.hits.reshape(-1)
-        for cell in flat.tolist():
-            if hits[cell] < self.config.hit_cap:
-                # Below the cap each echo adds one blurred unit to the field.
-                r, c = divmod(cell, cols)
-                dr, dc, weight = self._stamp
-                rr, cc = r + dr, c + dc
-                ok = (rr >= 0) & (rr < rows) & (cc >= 0) & (cc < cols)
-                self.field[rr[ok], cc[ok]] += weight[ok]
-            hits[cell] += 1.0
+        # Below the cap each echo adds one blurred unit to the field.
+        cells, counts = np.unique(flat, return_counts=True)
+        room = np.clip(self.config.hit_cap - hits[cells], 0.0, None)
+        units = np.minimum(counts, room)
+        np.add.at(hits, flat, 1.0)
+        cells, units = cells[units > 0], units[units > 0]
+        if cells.size:
+            dr, dc, weight = self._stamp
+            rr = (cells // cols)[:, None] + dr[None, :]
+            cc = (cells % cols)[:, None] + dc[None, :]
+            ok = (rr >= 0) & (rr < rows) & (cc >= 0) & (cc < cols)
+            w = units[:, None] * weight[None, :]
+            np.add.at(self.field, (rr[ok], cc[ok]), w[ok])
 
     def match(
         self, predicted: np.ndarray, ranges: np.ndarray, step: np.ndarray | None = None
