@@ -32,7 +32,7 @@ def test_notebook_runs(path: Path, tmp_path: Path) -> None:
     notebook = nbformat.read(path, as_version=4)
     client = nbclient.NotebookClient(
         notebook,
-        timeout=120,
+        timeout=600,  # per cell; generous: it timed out once at 120 s on 2 loaded cores
         kernel_name="python3",
         resources={"metadata": {"path": str(tmp_path)}},  # run outside the repository
     )
