@@ -29,8 +29,7 @@ import gymnasium as gym
 import numpy as np
 from scipy import ndimage
 
-from agents.base import Explorer
-from agents.localization import ScanMatchingMapper
+from agents.localization import MappingExplorer
 from agents.planning import (
     bounding_box,
     distance_map,
@@ -40,7 +39,6 @@ from agents.planning import (
     small_patches,
 )
 from agents.steering import drive, free_travel, wrap_angle
-from occgrid_env.mapping import OccupancyGrid
 
 __all__ = ["FrontierConfig", "FrontierExplorer"]
 
@@ -126,7 +124,7 @@ class FrontierConfig:
             raise ValueError(f"when_done must be 'wander' or 'stop', got {self.when_done!r}")
 
 
-class FrontierExplorer(Explorer):
+class FrontierExplorer(MappingExplorer):
     """Go to the best frontier by the shortest path on the belief grid.
 
     Args:
@@ -152,7 +150,6 @@ class FrontierExplorer(Explorer):
         if unknown:
             raise TypeError(f"unknown setting(s) {unknown}; valid: {', '.join(sorted(fields))}")
         self.config = FrontierConfig(**overrides)
-        self.mapper: ScanMatchingMapper | None = None
         self.distances: np.ndarray | None = None
         self.frontiers: np.ndarray | None = None
         self.goal: tuple[int, int] | None = None
@@ -167,19 +164,10 @@ class FrontierExplorer(Explorer):
         self._last_progress = 0
         self._wander: float | None = None
 
-    @property
-    def belief(self) -> OccupancyGrid:
-        """The grid the explorer plans on: its own scan-matched map, or the env's grid."""
-        return self.mapper.grid if self.mapper is not None else self.grid
-
     def reset(self, seed: int | None = None) -> None:
         """Start a new episode: forget the map, the goal and the blacklist."""
         super().reset(seed)
-        self.mapper = None
-        if self.config.localize:
-            self.mapper = ScanMatchingMapper(
-                self.grid, self.sonar_angles, self.robot_radius, self.max_range
-            )
+        self.reset_mapper(self.config.localize)
         self.distances = None
         self.frontiers = None
         self.goal = None
@@ -305,11 +293,7 @@ class FrontierExplorer(Explorer):
     def act(self, observation: dict[str, np.ndarray]) -> np.ndarray:
         """Wheel speeds along the path to the chosen frontier."""
         cfg = self.config
-        pose = np.asarray(observation["odometry"][:3], dtype=np.float64)
-        if cfg.localize:
-            if self.mapper is None:
-                raise RuntimeError("call reset(seed) after env.reset() before act()")
-            pose = self.mapper.update(pose, observation["sonar"])
+        pose = self.localized_pose(observation, cfg.localize)
         self.pose = pose
         grid = self.belief
         reached = False

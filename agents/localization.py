@@ -23,9 +23,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
+from agents.base import Explorer
 from occgrid_env.mapping import BeamModel, OccupancyGrid
 
-__all__ = ["MatcherConfig", "ScanMatchingMapper", "compose", "relative"]
+__all__ = ["MappingExplorer", "MatcherConfig", "ScanMatchingMapper", "compose", "relative"]
 
 
 def relative(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -362,3 +363,35 @@ def _gaussian_stamp(sigma: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def _steps(half_width: float, step: float) -> np.ndarray:
     n = int(round(half_width / step))
     return np.arange(-n, n + 1) * step
+
+
+class MappingExplorer(Explorer):
+    """An explorer that may plan on its own scan-matched map instead of the env's grid.
+
+    Subclasses call :meth:`reset_mapper` in ``reset`` and :meth:`localized_pose` at the top
+    of ``act``; :attr:`belief` is the grid to plan on.
+    """
+
+    mapper: ScanMatchingMapper | None = None
+
+    @property
+    def belief(self) -> OccupancyGrid:
+        """The grid the explorer plans on: its own scan-matched map, or the env's grid."""
+        return self.mapper.grid if self.mapper is not None else self.grid
+
+    def reset_mapper(self, localize: bool) -> None:
+        """Forget the own map; start a new one if ``localize``."""
+        self.mapper = None
+        if localize:
+            self.mapper = ScanMatchingMapper(
+                self.grid, self.sonar_angles, self.robot_radius, self.max_range
+            )
+
+    def localized_pose(self, observation: dict[str, np.ndarray], localize: bool) -> np.ndarray:
+        """The odometry pose, corrected by scan matching if ``localize``."""
+        pose = np.asarray(observation["odometry"][:3], dtype=np.float64)
+        if localize:
+            if self.mapper is None:
+                raise RuntimeError("call reset(seed) after env.reset() before act()")
+            pose = self.mapper.update(pose, observation["sonar"])
+        return pose

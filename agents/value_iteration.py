@@ -39,12 +39,10 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from agents.base import Explorer
 from agents.cost_map import SOLVERS, CostRule, solve
-from agents.localization import ScanMatchingMapper
+from agents.localization import MappingExplorer
 from agents.planning import bounding_box, obstacle_costs, small_patches
 from agents.steering import drive, free_travel, wrap_angle
-from occgrid_env.mapping import OccupancyGrid
 
 __all__ = ["PRESETS", "ValueIterationConfig", "ValueIterationExplorer"]
 
@@ -171,7 +169,7 @@ PRESETS: dict[str, ValueIterationConfig] = {
 }
 
 
-class ValueIterationExplorer(Explorer):
+class ValueIterationExplorer(MappingExplorer):
     """The paper's value-iteration explorer.
 
     Args:
@@ -206,7 +204,6 @@ class ValueIterationExplorer(Explorer):
         self.path: list[tuple[float, float]] = []
         self.pose: np.ndarray | None = None
         self.no_go = np.zeros((0, 0), dtype=bool)  # sized to the grid at the first update
-        self.mapper: ScanMatchingMapper | None = None
         self._steps = 0
         self._since_update = 0
         self._cost: np.ndarray | None = None
@@ -215,21 +212,10 @@ class ValueIterationExplorer(Explorer):
         self._wander: float | None = None
         self._had_target = False
 
-    @property
-    def belief(self) -> OccupancyGrid:
-        """The grid the explorer plans on: its own scan-matched map, or the env's grid."""
-        if self.mapper is not None:
-            return self.mapper.grid
-        return self.grid
-
     def reset(self, seed: int | None = None) -> None:
         """Start a new episode: forget V, the map and the spots marked as blocked."""
         super().reset(seed)
-        self.mapper = None
-        if self.config.localize:
-            self.mapper = ScanMatchingMapper(
-                self.grid, self.sonar_angles, self.robot_radius, self.max_range
-            )
+        self.reset_mapper(self.config.localize)
         self.values = None
         self.blocked = None
         self.no_go = np.zeros((0, 0), dtype=bool)
@@ -393,11 +379,7 @@ class ValueIterationExplorer(Explorer):
     def act(self, observation: dict[str, np.ndarray]) -> np.ndarray:
         """Wheel speeds towards the chosen direction, turned away from close echoes."""
         cfg = self.config
-        pose = np.asarray(observation["odometry"][:3], dtype=np.float64)
-        if cfg.localize:
-            if self.mapper is None:
-                raise RuntimeError("call reset(seed) after env.reset() before act()")
-            pose = self.mapper.update(pose, observation["sonar"])
+        pose = self.localized_pose(observation, cfg.localize)
         self.pose = pose
         if self.values is None or self._since_update >= cfg.update_interval:
             self.update_values()
