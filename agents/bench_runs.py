@@ -108,12 +108,6 @@ GENERATOR_KINDS = ("maze", "rooms", "mixed")
 _GEN_DEFAULTS: dict[str, float] = {"size": 1.0, "corridor": 0.15, "clutter": 0.3}
 
 
-#: Env options of explorers without an ``env_kwargs`` hook.
-_OBSERVATION_NEEDS: dict[str, dict[str, Any]] = {
-    "ppo": {"observe_local_map": True, "observe_map": True},
-}
-
-
 class BenchSpecError(ValueError):
     """A benchmark input (explorer, world, option) is invalid; the message names it."""
 
@@ -213,8 +207,7 @@ def explorer_env_kwargs(spec: ExplorerSpec) -> dict[str, Any]:
     """
     hook = getattr(_explorer_class(spec), "env_kwargs", None)
     if hook is None:
-        # A learned policy picks the keys it was trained on and ignores the others.
-        return dict(_OBSERVATION_NEEDS.get(spec.base, {}))
+        return {}
     kwargs = dict(spec.kwargs)
     if spec.path:
         kwargs.setdefault("path", spec.path)

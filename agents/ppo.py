@@ -28,6 +28,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.base import Explorer
+from occgrid_env.env import MAP_OBSERVATION_FLAGS
 
 __all__ = [
     "DEFAULT_POLICY",
@@ -253,8 +254,8 @@ class PPOExplorer(Explorer):
         assert isinstance(env_space, spaces.Dict)
         for key, space in policy_space.spaces.items():
             if key not in env_space.spaces:
-                hint = {"local_map": "observe_local_map=True", "map": "observe_map=True"}
-                how = f" (build the env with {hint[key]})" if key in hint else ""
+                flag = MAP_OBSERVATION_FLAGS.get(key)
+                how = f" (build the env with {flag}=True)" if flag else ""
                 raise ValueError(
                     f"PPO model {str(self.path)!r} needs observation key {key!r}, which the env "
                     f"does not provide{how}; env keys: {', '.join(env_space.spaces)}"
@@ -267,7 +268,7 @@ class PPOExplorer(Explorer):
 
     @staticmethod
     def env_kwargs(path: str | os.PathLike[str] | None = None, **_: Any) -> dict[str, Any]:
-        """The env options the policy needs (``observe_local_map`` / ``observe_map``).
+        """The env options the policy needs (``observe_local_map``, ``observe_ego_map``...).
 
         Args:
             path: The model, as for the constructor (None: the shipped policy).
@@ -275,7 +276,7 @@ class PPOExplorer(Explorer):
         """
         space = load_policy(path if path is not None else DEFAULT_POLICY).observation_space
         keys = set(space.spaces) if isinstance(space, spaces.Dict) else set()
-        return {"observe_local_map": "local_map" in keys, "observe_map": "map" in keys}
+        return {flag: key in keys for key, flag in MAP_OBSERVATION_FLAGS.items()}
 
     def reset(self, seed: int | None = None) -> None:
         """Start a new episode; seeds torch's sampling when acting stochastically."""

@@ -55,6 +55,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv,
 import occgrid_env  # noqa: F401  (registers the env ids)
 from agents.ppo import ActionRepeat, CoverageReward, load_vecnormalize
 from occgrid_env.config import ConfigError, load_yaml
+from occgrid_env.env import MAP_OBSERVATION_FLAGS
 
 __all__ = [
     "CurriculumStage",
@@ -426,8 +427,11 @@ class EnvFactory:
         assert isinstance(space, spaces.Dict)
         missing = [k for k in self.observation_keys if k not in space.spaces]
         if missing:
-            hint = {"local_map": "observe_local_map: true", "map": "observe_map: true"}
-            how = "; ".join(f"set env_kwargs {hint[k]} for {k}" for k in missing if k in hint)
+            how = "; ".join(
+                f"set env_kwargs {MAP_OBSERVATION_FLAGS[k]}: true for {k}"
+                for k in missing
+                if k in MAP_OBSERVATION_FLAGS
+            )
             raise ConfigError(
                 f"observation_keys {list(missing)} are not in {self.env_id}'s observation "
                 f"(keys: {', '.join(space.spaces)}){'; ' + how if how else ''}"
@@ -516,7 +520,7 @@ def validate(config: TrainConfig) -> None:
         if not image_keys(space):
             raise ConfigError(
                 f"observation_keys {list(config.observation_keys)} hold no map image for the "
-                "CNN: add 'local_map' (env_kwargs observe_local_map: true) or 'map'"
+                "CNN: add 'local_map' (env_kwargs observe_local_map: true), 'ego_map' or 'map'"
             )
 
 

@@ -1,15 +1,19 @@
 # The shipped policy (agents/policies/ppo_random.zip): PPO on procedural layouts.
 #   nice -n 10 occgrid-train configs/ppo_random.yaml --no-progress-bar
 # The robot sees its sonar ring, its odometry (estimated x, y, heading and their last change), a
-# 64 x 64 cell (0.64 m) egocentric crop of its belief grid (heading up) and the whole belief grid
-# at 64 x 64 (north up, robot marked). Each image goes to its own NatureCNN (64 features); the
-# vectors go through VecNormalize. Without the whole map, a memoryless policy that has explored
-# its 0.64 m window sees nothing left to explore and circles (tried first, 150k steps: 0.55
-# coverage of 1 m worlds in 5 min against the random walk's 0.83).
+# 64 x 64 cell (0.64 m) egocentric crop of its belief grid (heading up) and a coarse egocentric
+# view (64 x 64 pixels of 5 cm: 3.2 m, the whole world from anywhere, heading up). Each image
+# goes to its own NatureCNN (64 features); the vectors go through VecNormalize.
+# Tried before: the fine crop alone (150k steps: a memoryless policy that has explored its
+# 0.64 m window sees nothing left to explore and circles; 0.55 coverage of 1 m worlds in 5 min
+# against the random walk's 0.83); the fine crop and the whole map north up with the robot
+# marked (720k env steps: deterministic actions stalled, 0.22 coverage of the maze in 22 min
+# against the random walk's 0.52: the way to unexplored cells must be read off a north-up
+# image and the heading, which the policy did not learn; in the robot's frame it is direct).
 env_id: OccGrid-Random-v0
 env_kwargs:
   observe_local_map: true
-  observe_map: true
+  observe_ego_map: true
   # A new 1.5 m x 1.5 m layout (maze, rooms or both) at every reset: the size of the paper's
   # maze and office (so odometry x, y stay in range there), never their layouts.
   world: {kind: mixed, size: 1.5, corridor_width: 0.15, clutter: 0.3}
@@ -29,7 +33,7 @@ max_episode_steps: 3000
 # decisions. Tried first without it: the deterministic policy stopped still once the rooms near
 # it were explored (0.47 coverage of 1.5 m worlds in 5 min; the random walk 0.48).
 action_repeat: 4
-observation_keys: [sonar, odometry, local_map, map]
+observation_keys: [sonar, odometry, local_map, ego_map]
 n_envs: 2
 # Measured here (2 shared cores): 1 process with 2 envs trains faster than 2 subprocesses
 # (the env steps at ~2,500/s; the gradient phase dominates). vec_env: auto picks subproc.
@@ -50,7 +54,7 @@ ppo:
   cnn_output_dim: 64
   net_arch: [64, 64]
 normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, clip_reward: 10.0}
-total_timesteps: 180000
+total_timesteps: 300000
 seed: 0
 eval_freq: 20000
 n_eval_episodes: 3

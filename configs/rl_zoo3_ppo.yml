@@ -1,7 +1,7 @@
 # rl-zoo3 hyperparameters (keyed by env id), the same as configs/ppo_random.yaml / ppo_tiny.yaml:
 #   python -m rl_zoo3.train --algo ppo --env OccGrid-Random-v0 --gym-packages occgrid_env \
 #       --conf-file configs/rl_zoo3_ppo.yml --vec-env dummy
-# Each map image (local_map, map) goes to its own SB3 NatureCNN (MultiInputPolicy's
+# Each map image (local_map, ego_map) goes to its own SB3 NatureCNN (MultiInputPolicy's
 # CombinedExtractor, 64 features); VecNormalize normalises the vector keys only.
 # tests/test_ppo.py checks that these entries match the occgrid-train configs. A result loads with
 #   agents.make_explorer("ppo", env, path="logs/ppo/OccGrid-Random-v0_1/OccGrid-Random-v0.zip",
@@ -10,16 +10,16 @@
 # save the action repeat in the model, so pass it).
 OccGrid-Random-v0:
   n_envs: 2
-  n_timesteps: !!float 1.8e5
+  n_timesteps: !!float 3e5
   policy: MultiInputPolicy
   env_kwargs:
     observe_local_map: true
-    observe_map: true
+    observe_ego_map: true
     world: {kind: mixed, size: 1.5, corridor_width: 0.15, clutter: 0.3}
     reward: {explore: 1.0, collision: -0.01, time: 0.0}
   env_wrapper:
     - gymnasium.wrappers.FilterObservation:
-        filter_keys: [sonar, odometry, local_map, map]
+        filter_keys: [sonar, odometry, local_map, ego_map]
     - gymnasium.wrappers.TimeLimit:
         max_episode_steps: 3000
     - agents.ppo.CoverageReward

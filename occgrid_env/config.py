@@ -353,6 +353,10 @@ class EnvConfig:
         observe_local_map: Add an egocentric crop as observation key ``local_map``.
         local_map_size: Side of the ``local_map`` crop in cells (>= 36 for SB3's CNN).
         map_obs_size: Side of the ``map`` observation (the belief grid resampled to it).
+        observe_ego_map: Add a coarse egocentric view as observation key ``ego_map``.
+        ego_map_size: Side of the ``ego_map`` view in pixels (>= 36 for SB3's CNN).
+        ego_map_pitch: Pixel side of ``ego_map`` (m), rounded to a whole number of grid cells;
+            the default 64 x 5 cm view spans 3.2 m, so a 1.5 m world is in sight from anywhere.
     """
 
     world: WorldConfig = field(default_factory=WorldConfig)
@@ -366,6 +370,9 @@ class EnvConfig:
     observe_local_map: bool = False
     local_map_size: int = 64
     map_obs_size: int = 64
+    observe_ego_map: bool = False
+    ego_map_size: int = 64
+    ego_map_pitch: float = 0.05
 
     def __post_init__(self) -> None:
         _check(
@@ -374,7 +381,7 @@ class EnvConfig:
             self.coverage_target,
             "in (0, 1]",
         )
-        for name in ("local_map_size", "map_obs_size"):
+        for name in ("local_map_size", "map_obs_size", "ego_map_size"):
             value = getattr(self, name)
             _check(
                 isinstance(value, int) and 36 <= value <= 512,
@@ -382,6 +389,14 @@ class EnvConfig:
                 value,
                 "an integer in [36, 512] (SB3's CNN needs at least 36 x 36)",
             )
+        _check(
+            isinstance(self.ego_map_pitch, (int, float))
+            and math.isfinite(self.ego_map_pitch)
+            and self.ego_map_pitch >= 0.5 * self.grid.resolution,
+            "ego_map_pitch",
+            self.ego_map_pitch,
+            f"a finite pixel side in m >= half the grid resolution ({0.5 * self.grid.resolution})",
+        )
         _check(
             self.grid.beam_max_half_width <= 2 * self.robot.radius,
             "grid.beam_max_half_width",

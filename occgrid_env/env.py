@@ -38,6 +38,14 @@ def _border(
     ]
 
 
+#: The env option that adds each map image to the observation.
+MAP_OBSERVATION_FLAGS: dict[str, str] = {
+    "map": "observe_map",
+    "local_map": "observe_local_map",
+    "ego_map": "observe_ego_map",
+}
+
+
 class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     """Exploration with a Khepera-like robot that maps with sonar and dead reckoning.
 
@@ -61,6 +69,7 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     | ``odometry`` | (6,) | float32 | estimated x, y, theta and its last increment dx, dy, dth |
     | ``map`` | (3, S, S) | uint8 | if ``observe_map``: occupancy, explored, robot |
     | ``local_map`` | (2, L, L) | uint8 | if ``observe_local_map``: egocentric, heading up |
+    | ``ego_map`` | (2, E, E) | uint8 | if ``observe_ego_map``: the same, coarser and wider |
 
     ## Rewards
     Named terms, weighted by the ``reward`` config and reported in ``info["rewards"]``:
@@ -131,6 +140,9 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         )
         self._local_map = LocalMapObservation(cfg.local_map_size)
         self._global_map = GlobalMapObservation(cfg.map_obs_size)
+        self._ego_map = LocalMapObservation(
+            cfg.ego_map_size, max(1, round(cfg.ego_map_pitch / cfg.grid.resolution))
+        )
 
         self.action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
         obs_spaces: dict[str, spaces.Space[Any]] = {
@@ -146,6 +158,8 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             obs_spaces["map"] = self._global_map.space()
         if cfg.observe_local_map:
             obs_spaces["local_map"] = self._local_map.space()
+        if cfg.observe_ego_map:
+            obs_spaces["ego_map"] = self._ego_map.space()
         self.observation_space = spaces.Dict(obs_spaces)  # type: ignore[assignment]
 
         # Set by reset().
@@ -254,11 +268,10 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         rng = self.np_random
         ranges = self.sonar.read(self.physics, rng)
         self.last_ranges = ranges
-        readings = self.beam_model.readings(ranges)  # robot frame, shared by both grids
         estimate = self.odometry.pose
         poses = [(float(estimate[0]), float(estimate[1]), float(estimate[2])), self.physics.pose]
-        (belief_cells, values), (true_cells, _) = self.beam_model.place_many(
-            self.grid, poses, readings
+        (belief_cells, values), (true_cells, _) = self.beam_model.scan_cells(
+            self.grid, poses, ranges
         )
         self.grid.decay()
         new_cells = self.grid.integrate(belief_cells, values)
@@ -323,6 +336,8 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             obs["map"] = self._global_map.observe(self.grid, pose)
         if self.config.observe_local_map:
             obs["local_map"] = self._local_map.observe(self.grid, pose)
+        if self.config.observe_ego_map:
+            obs["ego_map"] = self._ego_map.observe(self.grid, pose)
         return obs
 
     def _info(self, new_cells: int, rewards: dict[str, float]) -> dict[str, Any]:

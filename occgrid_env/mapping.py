@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from occgrid_env import kernels
 from occgrid_env.config import GridConfig
 
 __all__ = ["BeamModel", "OccupancyGrid", "logit"]
@@ -77,7 +78,11 @@ class OccupancyGrid:
         self.explored = np.zeros(self.shape, dtype=bool)
         self.n_explored = 0
         self.last_new_cells = np.zeros(0, dtype=np.intp)
-        self._scratch = np.zeros(rows * cols, dtype=np.intp)
+        # The kernels' float32 constants (None: no clamp).
+        cfg = self.config
+        self._prior32 = np.float32(self.prior_log_odds)
+        self._clamp_min32 = np.float32(-np.inf if cfg.clamp_min is None else cfg.clamp_min)
+        self._clamp_max32 = np.float32(np.inf if cfg.clamp_max is None else cfg.clamp_max)
         # Scratch for the per-scan maximum; -inf everywhere between scans.
         self._scan_max = np.full(rows * cols, -np.inf, dtype=np.float32)
 
@@ -152,41 +157,35 @@ class OccupancyGrid:
         Returns:
             The number of cells explored for the first time.
         """
-        if cells.size == 0:
-            self.last_new_cells = cells
-            return 0
-        scan_max = self._scan_max
-        np.maximum.at(scan_max, cells, readings.astype(np.float32, copy=False))
-        flat_log_odds = self.log_odds.reshape(-1)
-        updated = flat_log_odds[cells] + (scan_max[cells] - self.prior_log_odds)
-        cfg = self.config
-        if cfg.clamp_min is not None:
-            np.maximum(updated, cfg.clamp_min, out=updated)
-        if cfg.clamp_max is not None:
-            np.minimum(updated, cfg.clamp_max, out=updated)
-        # Repeated indices write the same value, so every cell changes exactly once.
-        flat_log_odds[cells] = updated
-        scan_max[cells] = -np.inf
-        return self.mark_explored(cells)
+        cells = np.ascontiguousarray(cells, dtype=np.intp)
+        readings = np.ascontiguousarray(readings, dtype=np.float32)
+        new = np.empty(cells.size, dtype=np.intp)
+        n = kernels.fuse_scan(
+            self.log_odds.reshape(-1),
+            self.explored.reshape(-1),
+            self._scan_max,
+            cells,
+            readings,
+            self._prior32,
+            self._clamp_min32,
+            self._clamp_max32,
+            new,
+        )
+        self.n_explored += n
+        self.last_new_cells = new[:n]
+        return n
 
     def mark_explored(self, cells: np.ndarray) -> int:
         """Mark cells as explored; returns how many were not explored before.
 
-        The flat indices of those cells are kept in :attr:`last_new_cells`.
+        The flat indices of those cells (each once) are kept in :attr:`last_new_cells`.
         """
-        explored = self.explored.reshape(-1)
-        candidates = cells[~explored[cells]]
-        if candidates.size > 1:
-            # Distinct candidates without a sort: where an index repeats, the last write wins,
-            # so exactly one of its copies reads back its own position.
-            order = np.arange(candidates.size)
-            self._scratch[candidates] = order
-            candidates = candidates[self._scratch[candidates] == order]
-        new = candidates
-        explored[new] = True
-        self.n_explored += new.size
-        self.last_new_cells = new
-        return int(new.size)
+        cells = np.ascontiguousarray(cells, dtype=np.intp)
+        new = np.empty(cells.size, dtype=np.intp)
+        n = kernels.mark_explored(self.explored.reshape(-1), cells, new)
+        self.n_explored += n
+        self.last_new_cells = new[:n]
+        return n
 
     def save_ros_map(self, yaml_path: str | os.PathLike[str], **kwargs: Any) -> None:
         """Write the belief as a ROS map_server map (unexplored cells as unknown)."""
@@ -270,7 +269,13 @@ class BeamModel:
                 np.hypot(self._echo_x, self._echo_y).max(),
             )
         )
-        self._blocks: dict[int, np.ndarray] = {}
+        # Each beam's samples for each tabulated range, built on first use, kept in one pool:
+        # block ``key = beam * n_ranges + range_row`` is pool[:, start : start + length].
+        n_keys = self.n_beams * self._lut.shape[0]
+        self._block_start = np.full(n_keys, -1, dtype=np.intp)
+        self._block_length = np.zeros(n_keys, dtype=np.intp)
+        self._pool = np.empty((3, 4096))
+        self._pool_used = 0
 
     def exact_profile(self, ranges: np.ndarray) -> np.ndarray:
         """``logit(p(occ|s))`` per beam and along-beam sample, NaN where a beam says nothing.
@@ -312,6 +317,17 @@ class BeamModel:
         q, echo = self._quantise(ranges)
         return self._lut[np.where(echo, q, self._lut.shape[0] - 1)]
 
+    def _block_keys(self, ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Pool offsets and lengths of each beam's block for this scan (built if new)."""
+        q, echo = self._quantise(ranges)
+        keys = np.where(echo, q, self._lut.shape[0] - 1) + self._row_offset
+        starts = self._block_start[keys]
+        if starts.min() < 0:
+            for key in np.unique(keys[starts < 0]).tolist():
+                self._store_block(key, self._build_block(key))
+            starts = self._block_start[keys]
+        return starts, self._block_length[keys]
+
     def readings(self, ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The informed samples of one scan: robot-frame points ``(2, n)`` and ``logit(p)``.
 
@@ -319,11 +335,12 @@ class BeamModel:
         (``1 - eps``) across it at the echo. Each beam's block depends only on its quantised
         range, so blocks are built once and reused.
         """
-        q, echo = self._quantise(ranges)
-        rows = np.where(echo, q, self._lut.shape[0] - 1) + self._row_offset
-        blocks = self._blocks
-        parts = [blocks[k] if k in blocks else self._build_block(k) for k in rows.tolist()]
-        stacked = np.concatenate(parts, axis=1)
+        starts, lengths = self._block_keys(ranges)
+        pool = self._pool
+        stacked = np.concatenate(
+            [pool[:, a : a + n] for a, n in zip(starts.tolist(), lengths.tolist(), strict=True)],
+            axis=1,
+        )
         return stacked[:2], stacked[2]
 
     def _build_block(self, key: int) -> np.ndarray:
@@ -340,9 +357,38 @@ class BeamModel:
             ex, ey = self._echo_x[beam, row][valid], self._echo_y[beam, row][valid]
             xs, ys = np.concatenate([xs, ex]), np.concatenate([ys, ey])
             vs = np.concatenate([vs, np.full(ex.size, self.l_hit)])
-        block = np.stack([xs, ys, vs])
-        self._blocks[key] = block
-        return block
+        return np.stack([xs, ys, vs])
+
+    def _store_block(self, key: int, block: np.ndarray) -> None:
+        """Append a block to the pool (which doubles when full)."""
+        size = block.shape[1]
+        if self._pool_used + size > self._pool.shape[1]:
+            grown = np.empty((3, max(2 * self._pool.shape[1], self._pool_used + size)))
+            grown[:, : self._pool_used] = self._pool[:, : self._pool_used]
+            self._pool = grown
+        self._pool[:, self._pool_used : self._pool_used + size] = block
+        self._block_start[key] = self._pool_used
+        self._block_length[key] = size
+        self._pool_used += size
+
+    def scan_cells(
+        self,
+        grid: OccupancyGrid,
+        poses: Sequence[tuple[float, float, float]],
+        ranges: np.ndarray,
+    ) -> list[tuple[np.ndarray, np.ndarray]]:
+        """One scan's informed cells seen from several poses (the same readings each).
+
+        Equal to :meth:`place_many` of :meth:`readings`, without building the samples: the
+        compiled pass reads each beam's block straight from the pool.
+
+        Returns:
+            Per pose: flat cell indices (repeating where samples share a cell) and
+            ``logit(p)`` for each sample inside the grid.
+        """
+        starts, lengths = self._block_keys(ranges)
+        pool = self._pool
+        return self._place(grid, poses, pool[0], pool[1], pool[2], starts, lengths)
 
     def place_many(
         self,
@@ -350,7 +396,7 @@ class BeamModel:
         poses: Sequence[tuple[float, float, float]] | np.ndarray,
         readings: tuple[np.ndarray, np.ndarray],
     ) -> list[tuple[np.ndarray, np.ndarray]]:
-        """Move one scan's readings to several poses at once (one matrix product).
+        """Move one scan's readings to several poses (one compiled pass per pose).
 
         Args:
             grid: Gives the lattice (every grid with the same geometry gets the same cells).
@@ -361,31 +407,51 @@ class BeamModel:
             Per pose: flat cell indices and ``logit(p)`` for each sample inside the grid.
         """
         local, values = readings
+        values = np.ascontiguousarray(values, dtype=np.float64)
+        whole = (np.zeros(1, np.intp), np.full(1, values.size, np.intp))
+        return self._place(
+            grid,
+            poses,
+            np.ascontiguousarray(local[0], dtype=np.float64),
+            np.ascontiguousarray(local[1], dtype=np.float64),
+            values,
+            *whole,
+        )
+
+    @staticmethod
+    def _place(
+        grid: OccupancyGrid,
+        poses: Sequence[tuple[float, float, float]] | np.ndarray,
+        xs: np.ndarray,
+        ys: np.ndarray,
+        vs: np.ndarray,
+        starts: np.ndarray,
+        lengths: np.ndarray,
+    ) -> list[tuple[np.ndarray, np.ndarray]]:
         inv = 1.0 / grid.resolution
         ox, oy = grid.origin
         rows, cols = grid.shape
-        # Samples reach at most this many cells from the robot: a pose that far inside the
-        # grid needs no per-sample bounds check.
-        reach = self.reach * inv + 1.0
-        rotation, offset, contained = [], [], []
-        for x, y, theta in poses:
-            c, s = math.cos(theta) * inv, math.sin(theta) * inv
-            col0, row0 = (x - ox) * inv, (y - oy) * inv
-            rotation += [(c, -s), (s, c)]
-            offset += [col0, row0]
-            contained.append(reach <= col0 <= cols - reach and reach <= row0 <= rows - reach)
-        # Rows col0, row0, col1, row1, ...: cell coordinates of every sample for every pose.
-        cells = np.floor(np.array(rotation) @ local + np.array(offset)[:, None]).astype(np.intp)
+        total = int(lengths.sum())
         out = []
-        for i, whole in enumerate(contained):
-            col, row = cells[2 * i], cells[2 * i + 1]
-            flat = row * cols + col
-            if whole:
-                out.append((flat, values))
-                continue
-            # One unsigned comparison per axis also rejects negative indices.
-            inside = (col.view(np.uintp) < cols) & (row.view(np.uintp) < rows)
-            out.append((flat[inside], values[inside]))
+        for x, y, theta in poses:
+            cells = np.empty(total, dtype=np.intp)
+            values = np.empty(total, dtype=np.float64)
+            n = kernels.place_blocks(
+                xs,
+                ys,
+                vs,
+                starts,
+                lengths,
+                math.cos(theta) * inv,
+                math.sin(theta) * inv,
+                (x - ox) * inv,
+                (y - oy) * inv,
+                rows,
+                cols,
+                cells,
+                values,
+            )
+            out.append((cells[:n], values[:n]))
         return out
 
     def place(
@@ -407,7 +473,7 @@ class BeamModel:
         Returns:
             Flat cell indices (repeating where samples share a cell) and ``logit(p)`` for each.
         """
-        return self.place(grid, pose, self.readings(ranges))
+        return self.scan_cells(grid, [(float(pose[0]), float(pose[1]), float(pose[2]))], ranges)[0]
 
     def update(
         self, grid: OccupancyGrid, pose: tuple[float, float, float] | np.ndarray, ranges: np.ndarray

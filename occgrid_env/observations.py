@@ -1,8 +1,10 @@
-"""Map observations: the whole belief grid and an egocentric crop, as uint8 images.
+"""Map observations: the whole belief grid and egocentric crops, as uint8 images.
 
 Each is channel-first uint8 in 0..255 (what SB3's CNN takes): channel 0 is the occupancy
 probability (unexplored cells read 0.5, i.e. 127), channel 1 the explored mask. The whole map
-has a third channel marking the estimated robot position.
+has a third channel marking the estimated robot position. An egocentric crop is either at the
+grid's resolution (``local_map``) or coarser (``ego_map``: each pixel shows the most occupied
+cell under it, explored if any is), so one image can span the whole world around the robot.
 """
 
 from __future__ import annotations
@@ -32,13 +34,18 @@ class LocalMapObservation:
     """An egocentric crop of the belief grid: robot at the centre, heading up.
 
     Args:
-        size: Side of the crop in cells of the grid's resolution.
+        size: Side of the crop in pixels.
+        cells_per_pixel: Pixel side in grid cells; above 1 the grid is max-pooled in blocks
+            of that many cells first (walls thinner than a pixel stay visible).
     """
 
     channels = 2
 
-    def __init__(self, size: int) -> None:
+    def __init__(self, size: int, cells_per_pixel: int = 1) -> None:
+        if cells_per_pixel < 1:
+            raise ValueError(f"cells_per_pixel must be an integer >= 1, got {cells_per_pixel}")
         self.size = size
+        self.cells_per_pixel = cells_per_pixel
         offsets = size / 2 - np.arange(size) - 0.5
         self._ahead = np.repeat(offsets[:, None], size, axis=1)  # rows: ahead at the top
         self._left = np.repeat(offsets[None, :], size, axis=0)  # columns: left on the left
@@ -49,6 +56,8 @@ class LocalMapObservation:
 
     def observe(self, grid: OccupancyGrid, pose: np.ndarray) -> np.ndarray:
         """The crop around ``pose`` (x, y, theta); image row 0 is ahead of the robot."""
+        if self.cells_per_pixel > 1:
+            grid = _pooled(grid, self.cells_per_pixel)
         res = grid.resolution
         c, s = math.cos(float(pose[2])) * res, math.sin(float(pose[2])) * res
         x = float(pose[0]) + c * self._ahead - s * self._left
@@ -56,6 +65,44 @@ class LocalMapObservation:
         flat, inside = grid.flat_cells(x, y)
         occupancy, explored = _gather(grid, flat, inside)
         return np.stack([occupancy, explored])
+
+
+class _PooledGrid:
+    """A block-max view of an occupancy grid (the parts :func:`_gather` reads)."""
+
+    def __init__(
+        self, log_odds: np.ndarray, explored: np.ndarray, origin: tuple[float, float], res: float
+    ) -> None:
+        self.log_odds = log_odds
+        self.explored = explored
+        self.origin = origin
+        self.resolution = res
+        self.shape = log_odds.shape
+
+    flat_cells = OccupancyGrid.flat_cells
+
+
+def _block_max(a: np.ndarray, k: int, fill: float) -> np.ndarray:
+    """Max over ``k`` x ``k`` blocks of a 2-D array (padded with ``fill`` to whole blocks)."""
+    rows, cols = a.shape
+    prows, pcols = -(-rows // k), -(-cols // k)
+    if (prows * k, pcols * k) != a.shape:
+        padded = np.full((prows * k, pcols * k), fill, dtype=a.dtype)
+        padded[:rows, :cols] = a
+        a = padded
+    # Two single-axis reductions: much faster than one over axes (1, 3).
+    return a.reshape(prows, k, pcols * k).max(axis=1).reshape(prows, pcols, k).max(axis=2)
+
+
+def _pooled(grid: OccupancyGrid, k: int) -> OccupancyGrid:
+    """``grid`` in blocks of ``k`` x ``k`` cells: the highest log-odds, explored if any is."""
+    pooled = _PooledGrid(
+        _block_max(grid.log_odds, k, grid.prior_log_odds),
+        _block_max(grid.explored.view(np.uint8), k, 0).view(bool),
+        (float(grid.origin[0]), float(grid.origin[1])),
+        grid.resolution * k,
+    )
+    return pooled  # type: ignore[return-value]
 
 
 class GlobalMapObservation:

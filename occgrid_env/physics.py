@@ -1,10 +1,16 @@
 """The Pymunk world: static walls, the robot's dynamic disc, stepping and ray casts.
 
-Two traps are avoided here (see REFERENCE.md): the robot's velocity is set inside the body's
-``velocity_func`` so the contact solver still sees the wall in the same step (setting
-``body.velocity`` before ``space.step`` tunnels), and every ray is filtered to the wall
-category, which is exactly what the robot's own shape collides with, so rays never hit the
-robot and never miss a wall it would bump into.
+Two traps are avoided here (see REFERENCE.md): the robot's commanded velocity comes into
+being inside ``space.step``, after positions are integrated and before contacts are solved, so
+the solver still sees the wall in the same step (setting ``body.velocity`` before
+``space.step`` tunnels), and every ray is filtered to the wall category, which is exactly what
+the robot's own shape collides with, so rays never hit the robot and never miss a wall it
+would bump into.
+
+The velocity is set the way a ``velocity_func`` callback would set it, without the Python
+callback: with the space's damping at 0, Chipmunk's own velocity update is
+``v = force / mass * dt``, so a force of ``mass * v / dt`` applied before the substep makes
+the velocity ``v`` at exactly that point of the step.
 """
 
 from __future__ import annotations
@@ -52,6 +58,7 @@ class PhysicsWorld:
     ) -> None:
         space = pymunk.Space()
         space.gravity = (0.0, 0.0)
+        space.damping = 0.0  # the velocity update is then v = force / mass * dt (see above)
         space.iterations = 10
         space.collision_slop = 1e-4  # the default 0.1 is meant for pixel units
         space.solver_mode = (
@@ -76,7 +83,6 @@ class PhysicsWorld:
         shape.friction = 0.3
         space.add(body, shape)
 
-        body.velocity_func = self._apply_command
         space.on_collision(
             _ROBOT_TYPE, _WALL_TYPE, begin=self._on_contact_begin, separate=self._on_separate
         )
@@ -89,26 +95,12 @@ class PhysicsWorld:
         self.contact_begins = 0
         self._touching = 0
         self._cp_body = body._body
-        self._chord_speed = self._half_turn = self._turn_rate = 0.0
+        self._mass = float(robot_mass)
+        # Angular velocity of the substep under way: the command's from the second substep
+        # of a step on (see step()).
+        self._turn_rate = 0.0
         self._pose: tuple[float, float, float] | None = None
         self._stepped = False
-
-    def _apply_command(
-        self, body: pymunk.Body, gravity: tuple[float, float], damping: float, dt: float
-    ) -> None:
-        # Runs inside space.step, after positions are integrated and before contacts are
-        # solved. Move along the chord of the arc of this substep, so that (free of contacts)
-        # the position after each substep is on the closed-form arc, not an Euler step.
-        speed, half_turn = self._chord_speed, self._half_turn
-        if _lib is None:
-            heading = body.angle + half_turn
-            body.velocity = (speed * math.cos(heading), speed * math.sin(heading))
-            body.angular_velocity = self._turn_rate
-            return
-        cp_body = self._cp_body
-        heading = _lib.cpBodyGetAngle(cp_body) + half_turn
-        _lib.cpBodySetVelocity(cp_body, (speed * math.cos(heading), speed * math.sin(heading)))
-        _lib.cpBodySetAngularVelocity(cp_body, self._turn_rate)
 
     def _on_contact_begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
         self.contact_begins += 1
@@ -131,33 +123,78 @@ class PhysicsWorld:
         return self._touching > 0
 
     def step(self, forward_speed: float, turn_rate: float, duration: float, substeps: int) -> None:
-        """Drive the body at a forward speed (m/s) and turn rate (rad/s) for ``duration`` s."""
+        """Drive the body at a forward speed (m/s) and turn rate (rad/s) for ``duration`` s.
+
+        Each substep first integrates positions with the velocities the last one left (so a
+        new command acts from the second substep on), then sets the velocity to move along
+        the chord of this substep's arc (free of contacts, the position after each substep is
+        on the closed-form arc, not an Euler step), then solves contacts.
+        """
         dt = duration / substeps
         half_turn = 0.5 * turn_rate * dt
-        self._half_turn = half_turn
-        self._chord_speed = forward_speed * (
+        chord_speed = forward_speed * (
             math.sin(half_turn) / half_turn if abs(half_turn) > 1e-9 else 1.0
         )
-        self._turn_rate = turn_rate
+        push = self._mass * chord_speed / dt  # force that makes the velocity chord_speed
         self._pose = None
-        if _lib is None:
-            for _ in range(substeps):
-                self.space.step(dt)
-            return
-        if not self._stepped:
-            # The public step validates bodies on first use; later substeps skip its
-            # bookkeeping (nothing is ever added or removed while stepping here).
-            self.space.step(dt)
-            self._stepped = True
-            substeps -= 1
+        body = self.body
+        cp_body = self._cp_body
         cp_space = self.space._space
         for _ in range(substeps):
-            _lib.cpSpaceStep(cp_space, dt)
+            spin = self._turn_rate  # integrates this substep's heading
+            if _lib is None:
+                heading = body.angle + spin * dt + half_turn
+                body.force = (push * math.cos(heading), push * math.sin(heading))
+                body.angular_velocity = spin
+                self.space.step(dt)
+            else:
+                heading = _lib.cpBodyGetAngle(cp_body) + spin * dt + half_turn
+                _lib.cpBodySetForce(cp_body, (push * math.cos(heading), push * math.sin(heading)))
+                _lib.cpBodySetAngularVelocity(cp_body, spin)
+                if self._stepped:
+                    _lib.cpSpaceStep(cp_space, dt)
+                else:
+                    # The public step validates bodies on first use; later substeps skip
+                    # its bookkeeping (nothing is added or removed while stepping here).
+                    self.space.step(dt)
+                    self._stepped = True
+            self._turn_rate = turn_rate
 
     def cast(self, start: tuple[float, float], end: tuple[float, float]) -> float | None:
         """Fraction of the segment start -> end at which it first hits a wall, or None."""
         hit = self.space.segment_query_first(start, end, 0.0, self.ray_filter)
         return None if hit is None else hit.alpha
+
+    def cast_ring(
+        self, directions: list[tuple[float, float]], inner: float, outer: float
+    ) -> list[float]:
+        """``cast_many`` for rays from the robot, ``inner`` to ``outer`` m from its centre.
+
+        ``directions`` are ``(cos, sin)`` of each ray relative to the robot's heading.
+        """
+        x, y, theta = self.pose
+        ct, st = math.cos(theta), math.sin(theta)
+        if _lib is None:
+            segments = []
+            for cb, sb in directions:
+                c, s = ct * cb - st * sb, st * cb + ct * sb
+                segments.append((x + inner * c, y + inner * s, x + outer * c, y + outer * s))
+            return self.cast_many(segments)
+        info = self._query_info
+        space, query, null, shape_filter = (
+            self.space._space,
+            _lib.cpSpaceSegmentQueryFirst,
+            _ffi.NULL,
+            self.ray_filter,
+        )
+        alphas = []
+        for cb, sb in directions:  # rotate each ray direction by the heading
+            c, s = ct * cb - st * sb, st * cb + ct * sb
+            start = (x + inner * c, y + inner * s)
+            end = (x + outer * c, y + outer * s)
+            hit = query(space, start, end, 0.0, shape_filter, info)
+            alphas.append(1.0 if hit == null else info.alpha)
+        return alphas
 
     def cast_many(self, segments: list[tuple[float, float, float, float]]) -> list[float]:
         """``cast`` for many segments ``(x0, y0, x1, y1)``; 1.0 where nothing is hit."""

@@ -40,14 +40,9 @@ class SonarRing:
 
     def true_ranges(self, physics: PhysicsWorld) -> np.ndarray:
         """Noise-free range per beam (m), ``max_range`` where nothing is within range."""
-        x, y, theta = physics.pose
         r0, r1 = self.body_radius, self.body_radius + self.config.max_range
-        ct, st = math.cos(theta), math.sin(theta)
-        segments = []
-        for cb, sb in self._ray_directions:  # rotate each ray direction by the heading
-            c, s = ct * cb - st * sb, st * cb + ct * sb
-            segments.append((x + r0 * c, y + r0 * s, x + r1 * c, y + r1 * s))
-        ranges = np.array(physics.cast_many(segments)) * self.config.max_range
+        alphas = physics.cast_ring(self._ray_directions, r0, r1)
+        ranges = np.array(alphas) * self.config.max_range
         if self._ray_beam.size != self.config.n_beams:  # a cone: the nearest ray per beam
             ranges = ranges.reshape(self.config.n_beams, -1).min(axis=1)
         return ranges

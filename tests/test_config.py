@@ -43,6 +43,8 @@ def test_default_world_is_kept_unless_named() -> None:
         ({"world": {"kind": "castle"}}, r"world\.kind"),
         ({"coverage_target": 1.5}, "coverage_target"),
         ({"local_map_size": 20}, "local_map_size"),
+        ({"ego_map_pitch": 0.001}, "ego_map_pitch"),
+        ({"ego_map_size": 600}, "ego_map_size"),
         ({"observe_map": "yes"}, "observe_map"),
         ({"grid": 3}, "grid must be a mapping"),
         ({"odometry": {"wheel_scale": float("nan")}}, r"odometry\.wheel_scale"),

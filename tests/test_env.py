@@ -27,7 +27,7 @@ def make(env_id: str = "OccGrid-Tiny-v0", **kwargs: object) -> gym.Env:
 
 @pytest.mark.parametrize("env_id", IDS)
 def test_gymnasium_check_env_passes_without_warnings(env_id: str) -> None:
-    env = make(env_id, observe_local_map=True, observe_map=True)
+    env = make(env_id, observe_local_map=True, observe_map=True, observe_ego_map=True)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         gym_check_env(env.unwrapped, skip_render_check=True)
@@ -415,6 +415,32 @@ def test_map_observation_is_the_belief_north_up_with_the_robot() -> None:
         assert abs(int(image[0, row, c]) - int(255 * under.max())) <= 1
         assert (image[1, row, c] == 255) == bool(explored[r0 : r1 + 1, c0 : c1 + 1].any())
     assert image[0, row, col:].max() > 180  # the wall ahead is in the picture
+
+
+def test_ego_map_is_the_pooled_belief_around_the_robot_heading_up() -> None:
+    env = env_in(wall_world(), observe_ego_map=True, ego_map_pitch=0.05, sonar={"noise_std": 0.0})
+    obs, _ = env.reset(seed=0)
+    image = obs["ego_map"]
+    assert image.shape == (2, 64, 64) and env.observation_space["ego_map"].shape == (2, 64, 64)
+    grid = env.grid
+    probabilities, explored = grid.probabilities, grid.explored
+    x0, y0 = grid.origin
+    # Heading 0 (east): image up is +x, image left is +y. Every pixel shows the 5 x 5 cell
+    # block its centre falls in: the most occupied cell, explored if any is.
+    for r in range(64):
+        for c in range(64):
+            x = 0.30 + (32 - r - 0.5) * 0.05
+            y = 0.30 + (32 - c - 0.5) * 0.05
+            br, bc = math.floor((y - y0) / 0.05), math.floor((x - x0) / 0.05)
+            block = np.s_[5 * br : 5 * br + 5, 5 * bc : 5 * bc + 5]
+            if not (0 <= 5 * br < grid.shape[0] and 0 <= 5 * bc < grid.shape[1]):
+                assert image[0, r, c] == 127 and image[1, r, c] == 0
+                continue
+            assert abs(int(image[0, r, c]) - int(255 * probabilities[block].max())) <= 1
+            assert (image[1, r, c] == 255) == bool(explored[block].any())
+    # The wall 10 cm ahead: two pixels above the centre, occupied; nothing behind.
+    assert image[0, 29:32, 31:33].max() > 180
+    assert image[0, 33:, :].max() < 180
 
 
 def test_pushing_against_a_wall_earns_no_exploration_reward() -> None:

@@ -176,6 +176,23 @@ def test_placing_near_and_far_from_the_grid_edge_agree() -> None:
     np.testing.assert_array_equal(v_big[inside], v_small)
 
 
+def test_scan_cells_places_the_same_samples_as_readings_then_place_many() -> None:
+    """The env's fused path (blocks straight from the pool) equals the two-step API."""
+    config = GridConfig()
+    model = BeamModel(np.arange(24) * (2 * np.pi / 24), 0.0275, 0.15, config)
+    grid = OccupancyGrid((60, 80), 0.01, (0.1, -0.2), config)
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        ranges = np.where(rng.random(24) < 0.3, 0.15, rng.uniform(0.0, 0.15, 24))
+        poses = [(rng.uniform(0, 1), rng.uniform(-0.4, 0.6), rng.uniform(-4, 4)) for _ in range(2)]
+        fused = model.scan_cells(grid, poses, ranges)
+        two_step = model.place_many(grid, poses, model.readings(ranges))
+        for (cells_a, values_a), (cells_b, values_b) in zip(fused, two_step, strict=True):
+            np.testing.assert_array_equal(cells_a, cells_b)
+            np.testing.assert_array_equal(values_a, values_b)
+            assert cells_a.size == 0 or (0 <= cells_a.min() and cells_a.max() < 60 * 80)
+
+
 def test_mark_explored_counts_each_new_cell_once() -> None:
     grid = OccupancyGrid((4, 4), 0.01, (0.0, 0.0), GridConfig())
     assert grid.mark_explored(np.array([3, 3, 5, 3, 7, 5])) == 3

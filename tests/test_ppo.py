@@ -23,6 +23,7 @@ import agents  # noqa: E402
 from agents import ppo as ppo_module  # noqa: E402
 from agents.train import PPOConfig, latest_checkpoint, load_train_config, main, train  # noqa: E402
 from occgrid_env.config import ConfigError  # noqa: E402
+from occgrid_env.env import MAP_OBSERVATION_FLAGS  # noqa: E402
 
 th.set_num_threads(1)
 
@@ -283,7 +284,7 @@ def test_ppo_explorer_errors_name_the_path(tmp_path: Path, trained: tuple[Path, 
     with pytest.raises(ValueError, match="observe_local_map=True"):
         agents.make_explorer("ppo", gym.make("OccGrid-Tiny-v0"), path=out / "final_model.zip")
     needs = ppo_module.PPOExplorer.env_kwargs(path=out / "final_model.zip")
-    assert needs == {"observe_local_map": True, "observe_map": False}
+    assert needs == {"observe_local_map": True, "observe_map": False, "observe_ego_map": False}
 
 
 def test_ppo_explorer_runs_an_episode_through_make_explorer(trained: tuple[Path, Any]) -> None:
@@ -362,7 +363,7 @@ def test_rl_zoo3_file_matches_the_train_configs(env_id: str, name: str) -> None:
     assert policy_kwargs.get("log_std_init", 0.0) == p.log_std_init
     assert policy_kwargs["features_extractor_kwargs"] == {"cnn_output_dim": p.cnn_output_dim}
     normalize = eval(zoo["normalize"], {"dict": dict})
-    images = {"local_map", "map"}
+    images = set(MAP_OBSERVATION_FLAGS)
     assert normalize["norm_obs_keys"] == [k for k in config.observation_keys if k not in images]
     assert normalize["norm_reward"] == config.normalize.norm_reward
 
