@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["fuse_scan", "mark_explored", "place_blocks"]
+__all__ = ["block_max", "egocentric_gather", "fuse_scan", "mark_explored", "place_blocks"]
 
 
 @njit(cache=True, nogil=True)
@@ -104,3 +104,60 @@ def mark_explored(explored: np.ndarray, cells: np.ndarray, new_cells: np.ndarray
             new_cells[n] = k
             n += 1
     return n
+
+
+@njit(cache=True, nogil=True)
+def block_max(
+    log_odds: np.ndarray,
+    explored: np.ndarray,
+    k: int,
+    out_log_odds: np.ndarray,
+    out_explored: np.ndarray,
+) -> None:
+    """Max-pool 2-D grids in ``k`` x ``k`` blocks into pre-filled outputs (prior / False)."""
+    rows, cols = log_odds.shape
+    for r in range(rows):
+        pr = r // k
+        for pc in range(out_log_odds.shape[1]):
+            best = out_log_odds[pr, pc]
+            seen = out_explored[pr, pc]
+            for c in range(pc * k, min(pc * k + k, cols)):
+                best = max(best, log_odds[r, c])
+                seen |= explored[r, c]
+            out_log_odds[pr, pc] = best
+            out_explored[pr, pc] = seen
+
+
+@njit(cache=True, nogil=True)
+def egocentric_gather(
+    log_odds: np.ndarray,
+    explored: np.ndarray,
+    origin_x: float,
+    origin_y: float,
+    inv_res: float,
+    x: float,
+    y: float,
+    c: float,
+    s: float,
+    offsets: np.ndarray,
+    out_log_odds: np.ndarray,
+    out_explored: np.ndarray,
+) -> None:
+    """Log-odds (0 outside the grid) and explored (0 / 255) of the cells under each pixel.
+
+    Pixel ``(i, j)`` samples the world point
+    ``(x, y) + offsets[i] * (c, s) + offsets[j] * (-s, c)`` (``c, s``: the heading's cosine
+    and sine times the pixel side): row 0 ahead, column 0 on the left.
+    """
+    rows, cols = log_odds.shape
+    for i in range(offsets.size):
+        ax, ay = x + c * offsets[i], y + s * offsets[i]
+        for j in range(offsets.size):
+            col = math.floor((ax - s * offsets[j] - origin_x) * inv_res)
+            row = math.floor((ay + c * offsets[j] - origin_y) * inv_res)
+            if 0 <= col < cols and 0 <= row < rows:
+                out_log_odds[i, j] = log_odds[row, col]
+                out_explored[i, j] = 255 if explored[row, col] else 0
+            else:
+                out_log_odds[i, j] = 0.0
+                out_explored[i, j] = 0

@@ -14,20 +14,10 @@ import math
 import numpy as np
 from gymnasium import spaces
 
+from occgrid_env import kernels
 from occgrid_env.mapping import OccupancyGrid
 
 __all__ = ["GlobalMapObservation", "LocalMapObservation"]
-
-
-def _gather(
-    grid: OccupancyGrid, flat: np.ndarray, inside: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Occupancy (uint8) and explored (uint8) at flat cells; outside reads unexplored."""
-    flat = np.where(inside, flat, 0)
-    log_odds = grid.log_odds.reshape(-1)[flat]
-    occupancy = np.where(inside, 0.5 + 0.5 * np.tanh(0.5 * log_odds), 0.5)
-    explored = grid.explored.reshape(-1)[flat] & inside
-    return (occupancy * 255.0).astype(np.uint8), explored.astype(np.uint8) * 255
 
 
 class LocalMapObservation:
@@ -46,9 +36,8 @@ class LocalMapObservation:
             raise ValueError(f"cells_per_pixel must be an integer >= 1, got {cells_per_pixel}")
         self.size = size
         self.cells_per_pixel = cells_per_pixel
-        offsets = size / 2 - np.arange(size) - 0.5
-        self._ahead = np.repeat(offsets[:, None], size, axis=1)  # rows: ahead at the top
-        self._left = np.repeat(offsets[None, :], size, axis=0)  # columns: left on the left
+        # Pixel centres in pixels from the robot: rows ahead (at the top), columns left.
+        self._offsets = size / 2 - np.arange(size) - 0.5
 
     def space(self) -> spaces.Box:
         """The observation space of the crop."""
@@ -56,53 +45,36 @@ class LocalMapObservation:
 
     def observe(self, grid: OccupancyGrid, pose: np.ndarray) -> np.ndarray:
         """The crop around ``pose`` (x, y, theta); image row 0 is ahead of the robot."""
-        if self.cells_per_pixel > 1:
-            grid = _pooled(grid, self.cells_per_pixel)
-        res = grid.resolution
-        c, s = math.cos(float(pose[2])) * res, math.sin(float(pose[2])) * res
-        x = float(pose[0]) + c * self._ahead - s * self._left
-        y = float(pose[1]) + s * self._ahead + c * self._left
-        flat, inside = grid.flat_cells(x, y)
-        occupancy, explored = _gather(grid, flat, inside)
-        return np.stack([occupancy, explored])
-
-
-class _PooledGrid:
-    """A block-max view of an occupancy grid (the parts :func:`_gather` reads)."""
-
-    def __init__(
-        self, log_odds: np.ndarray, explored: np.ndarray, origin: tuple[float, float], res: float
-    ) -> None:
-        self.log_odds = log_odds
-        self.explored = explored
-        self.origin = origin
-        self.resolution = res
-        self.shape = log_odds.shape
-
-    flat_cells = OccupancyGrid.flat_cells
-
-
-def _block_max(a: np.ndarray, k: int, fill: float) -> np.ndarray:
-    """Max over ``k`` x ``k`` blocks of a 2-D array (padded with ``fill`` to whole blocks)."""
-    rows, cols = a.shape
-    prows, pcols = -(-rows // k), -(-cols // k)
-    if (prows * k, pcols * k) != a.shape:
-        padded = np.full((prows * k, pcols * k), fill, dtype=a.dtype)
-        padded[:rows, :cols] = a
-        a = padded
-    # Two single-axis reductions: much faster than one over axes (1, 3).
-    return a.reshape(prows, k, pcols * k).max(axis=1).reshape(prows, pcols, k).max(axis=2)
-
-
-def _pooled(grid: OccupancyGrid, k: int) -> OccupancyGrid:
-    """``grid`` in blocks of ``k`` x ``k`` cells: the highest log-odds, explored if any is."""
-    pooled = _PooledGrid(
-        _block_max(grid.log_odds, k, grid.prior_log_odds),
-        _block_max(grid.explored.view(np.uint8), k, 0).view(bool),
-        (float(grid.origin[0]), float(grid.origin[1])),
-        grid.resolution * k,
-    )
-    return pooled  # type: ignore[return-value]
+        log_odds, explored, pitch = grid.log_odds, grid.explored, grid.resolution
+        k = self.cells_per_pixel
+        if k > 1:
+            shape = (-(-grid.shape[0] // k), -(-grid.shape[1] // k))
+            pooled = np.full(shape, grid.prior_log_odds, dtype=np.float32)
+            pooled_explored = np.zeros(shape, dtype=bool)
+            kernels.block_max(log_odds, explored, k, pooled, pooled_explored)
+            log_odds, explored, pitch = pooled, pooled_explored, pitch * k
+        n = self.size
+        gathered = np.empty((n, n), dtype=np.float32)
+        out = np.empty((2, n, n), dtype=np.uint8)
+        theta = float(pose[2])
+        kernels.egocentric_gather(
+            log_odds,
+            explored,
+            grid.origin[0],
+            grid.origin[1],
+            1.0 / pitch,
+            float(pose[0]),
+            float(pose[1]),
+            math.cos(theta) * pitch,
+            math.sin(theta) * pitch,
+            self._offsets,
+            gathered,
+            out[1],
+        )
+        # p = 1 / (1 + exp(-L)) through one vectorised tanh (outside the grid L = 0: 127).
+        np.tanh(np.multiply(gathered, 0.5, out=gathered), out=gathered)
+        out[0] = (0.5 + 0.5 * gathered) * 255.0
+        return out
 
 
 class GlobalMapObservation:

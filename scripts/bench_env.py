@@ -82,9 +82,16 @@ def main() -> None:
         env_steps_per_second(args.env, args.steps // 4, observe_local_map=True)
         for _ in range(args.repeats)
     )
+    both = max(
+        env_steps_per_second(
+            args.env, args.steps // 4, observe_local_map=True, observe_ego_map=True
+        )
+        for _ in range(args.repeats)
+    )
     print(f"floor (pymunk step + 24 rays + 1 scatter): {floor:8.0f} steps/s")
     print(f"{args.env} (random actions):          {full:8.0f} steps/s")
     print(f"{args.env} + local_map observation:   {local:8.0f} steps/s")
+    print(f"{args.env} + local_map + ego_map:     {both:8.0f} steps/s")
     print(f"ratio floor / env:                      {floor / full:8.2f}x (target <= 2)")
 
 
