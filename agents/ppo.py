@@ -14,6 +14,7 @@ stable-baselines3; ``import agents`` and ``import occgrid_env`` stay torch-free.
 
 from __future__ import annotations
 
+import math
 import os
 import pickle
 import zipfile
@@ -34,6 +35,7 @@ __all__ = [
     "DEFAULT_POLICY",
     "ActionRepeat",
     "CoverageReward",
+    "DiscreteWheels",
     "PPOExplorer",
     "load_policy",
     "load_vecnormalize",
@@ -78,6 +80,49 @@ class ActionRepeat(gym.Wrapper[Any, Any, Any, Any]):
                 break
         info = dict(info, new_cells=new_cells, env_steps=steps)
         return obs, total, bool(terminated), bool(truncated), info
+
+
+def check_wheel_actions(actions: Any) -> tuple[tuple[float, float], ...]:
+    """``actions`` as a tuple of (left, right) wheel speeds in [-1, 1], or ValueError."""
+    try:
+        table = tuple((float(left), float(right)) for left, right in actions)
+    except (TypeError, ValueError):
+        table = ()
+    if len(table) < 2 or not all(
+        math.isfinite(v) and -1.0 <= v <= 1.0 for pair in table for v in pair
+    ):
+        raise ValueError(
+            f"wheel actions must be a list of at least 2 [left, right] pairs of wheel speeds in "
+            f"[-1, 1], got {actions!r}"
+        )
+    return table
+
+
+class DiscreteWheels(gym.ActionWrapper[Any, int, np.ndarray]):
+    """Choose among a few wheel commands instead of two continuous wheel speeds.
+
+    A Gaussian policy over wheel speeds that is unsure whether to turn left or right around an
+    obstacle averages the two: its mean action, which deterministic evaluation takes, is to
+    stand still, and with the same observation next time it stands still for good. A choice
+    among discrete commands (argmax when deterministic) commits to one.
+
+    Args:
+        env: The env (its action: left and right wheel speeds in [-1, 1]).
+        actions: ``[left, right]`` per discrete action.
+    """
+
+    def __init__(self, env: gym.Env[Any, Any], actions: Any) -> None:
+        super().__init__(env)
+        self.actions = check_wheel_actions(actions)
+        self._table = np.array(self.actions, dtype=np.float32)
+        self.action_space = spaces.Discrete(len(self.actions))  # type: ignore[assignment]
+
+    def action(self, action: int) -> np.ndarray:
+        """The wheel speeds of discrete action ``action``."""
+        index = int(action)
+        if not 0 <= index < len(self.actions):
+            raise ValueError(f"discrete action must be in [0, {len(self.actions)}), got {action!r}")
+        return self._table[index].copy()
 
 
 class CoverageReward(gym.Wrapper[Any, Any, Any, Any]):
@@ -200,6 +245,9 @@ class PPOExplorer(Explorer):
         deterministic: Act with the mean action (True, the default) or sample from the policy.
         action_repeat: Env steps each decision is held for; None takes the value the model was
             trained with (``occgrid-train`` saves it in the model; 1 if absent, e.g. rl-zoo3).
+        wheel_actions: For a policy with discrete actions (:class:`DiscreteWheels`), the
+            ``[left, right]`` wheel speeds of each; None takes those saved in the model
+            (``occgrid-train`` saves them; pass them for an rl-zoo3 model).
         device: Torch device for inference.
 
     Raises:
@@ -216,6 +264,7 @@ class PPOExplorer(Explorer):
         vecnormalize_path: str | os.PathLike[str] | bool | None = None,
         deterministic: bool = True,
         action_repeat: int | None = None,
+        wheel_actions: Any = None,
         device: str = "cpu",
     ) -> None:
         super().__init__(env)
@@ -226,6 +275,22 @@ class PPOExplorer(Explorer):
         if not (isinstance(repeat, int) and repeat >= 1):
             raise ValueError(f"action_repeat must be an integer >= 1, got {repeat!r}")
         self.action_repeat = repeat
+        self.wheel_actions: np.ndarray | None = None
+        if isinstance(self.model.action_space, spaces.Discrete):
+            table = getattr(self.model, "wheel_actions", None) if wheel_actions is None else None
+            table = wheel_actions if wheel_actions is not None else table
+            if table is None:
+                raise ValueError(
+                    f"PPO model {str(self.path)!r} chooses among {self.model.action_space.n} "
+                    "discrete actions but does not say which wheel speeds they are; pass "
+                    "wheel_actions=[[left, right], ...] as in its training's DiscreteWheels"
+                )
+            self.wheel_actions = np.array(check_wheel_actions(table), dtype=np.float32)
+            if len(self.wheel_actions) != self.model.action_space.n:
+                raise ValueError(
+                    f"PPO model {str(self.path)!r} has {self.model.action_space.n} discrete "
+                    f"actions, wheel_actions lists {len(self.wheel_actions)}"
+                )
         self._held: np.ndarray | None = None
         self._held_for = 0
 
@@ -308,6 +373,9 @@ class PPOExplorer(Explorer):
             self.policy_observation(observation),  # type: ignore[arg-type]
             deterministic=self.deterministic,
         )
-        self._held = np.clip(np.asarray(action, dtype=np.float32).reshape(2), -1.0, 1.0)
+        if self.wheel_actions is not None:
+            self._held = self.wheel_actions[int(np.asarray(action).reshape(()))].copy()
+        else:
+            self._held = np.clip(np.asarray(action, dtype=np.float32).reshape(2), -1.0, 1.0)
         self._held_for = 1
         return self._held.copy()

@@ -53,7 +53,13 @@ from stable_baselines3.common.preprocessing import is_image_space
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 
 import occgrid_env  # noqa: F401  (registers the env ids)
-from agents.ppo import ActionRepeat, CoverageReward, load_vecnormalize
+from agents.ppo import (
+    ActionRepeat,
+    CoverageReward,
+    DiscreteWheels,
+    check_wheel_actions,
+    load_vecnormalize,
+)
 from occgrid_env.config import ConfigError, load_yaml
 from occgrid_env.env import MAP_OBSERVATION_FLAGS
 
@@ -162,6 +168,9 @@ class TrainConfig:
             the step counts below (``n_steps``, ``total_timesteps``, ``eval_freq``,
             ``checkpoint_freq``) are then in decisions, each ``action_repeat`` env steps. Saved
             in the model, so :class:`~agents.ppo.PPOExplorer` repeats the same way.
+        wheel_actions: ``[[left, right], ...]``: the policy chooses among these wheel
+            commands (:class:`agents.ppo.DiscreteWheels`, saved in the model) instead of
+            setting both wheel speeds; None (the default) for continuous wheel speeds.
         observation_keys: The observation keys the policy sees; at least one map key
             (``local_map`` or ``map``), which goes to the CNN.
         n_envs: Parallel envs.
@@ -187,6 +196,7 @@ class TrainConfig:
     max_episode_steps: int | None = None
     explore_reward: str = "env"
     action_repeat: int = 1
+    wheel_actions: tuple[tuple[float, float], ...] | None = None
     observation_keys: tuple[str, ...] = ("sonar", "local_map")
     n_envs: int = 2
     vec_env: str = "auto"
@@ -235,6 +245,12 @@ class TrainConfig:
         )
         positive_int("n_envs", self.n_envs)
         positive_int("action_repeat", self.action_repeat)
+        if self.wheel_actions is not None:
+            try:
+                table = check_wheel_actions(self.wheel_actions)
+            except ValueError as exc:
+                raise ConfigError(f"wheel_actions: {exc}") from None
+            object.__setattr__(self, "wheel_actions", table)
         check(
             self.explore_reward in ("env", "coverage"),
             "explore_reward",
@@ -407,6 +423,7 @@ class EnvFactory:
         max_episode_steps: Episode length, or None for the registered one.
         action_repeat: Env steps per action.
         explore_reward: ``"env"`` or ``"coverage"`` (wrap in CoverageReward).
+        wheel_actions: Discrete wheel commands (wrap in DiscreteWheels), or None.
     """
 
     env_id: str
@@ -415,6 +432,7 @@ class EnvFactory:
     max_episode_steps: int | None = None
     action_repeat: int = 1
     explore_reward: str = "env"
+    wheel_actions: tuple[tuple[float, float], ...] | None = None
 
     def __call__(self) -> gym.Env[Any, Any]:
         """Build the env: make, keep the keys, reward source, action repeat, Monitor."""
@@ -439,6 +457,8 @@ class EnvFactory:
         env = FilterObservation(env, filter_keys=list(self.observation_keys))
         if self.explore_reward == "coverage":
             env = CoverageReward(env)
+        if self.wheel_actions is not None:
+            env = DiscreteWheels(env, self.wheel_actions)
         if self.action_repeat > 1:
             env = ActionRepeat(env, self.action_repeat)
         return Monitor(env)
@@ -467,6 +487,7 @@ def make_vec_env(
         config.max_episode_steps,
         config.action_repeat,
         config.explore_reward,
+        config.wheel_actions,
     )
     fns: list[Callable[[], gym.Env[Any, Any]]] = [factory] * n
     return SubprocVecEnv(fns) if kind == "subproc" else DummyVecEnv(fns)
@@ -776,6 +797,7 @@ def build_model(config: TrainConfig, venv: VecEnv) -> PPO:
         verbose=config.verbose,
     )
     model.action_repeat = config.action_repeat  # type: ignore[attr-defined]  # saved in the zip
+    model.wheel_actions = config.wheel_actions  # type: ignore[attr-defined]  # likewise
     return model
 
 

@@ -33,6 +33,12 @@ max_episode_steps: 3000
 # decisions. Tried first without it: the deterministic policy stopped still once the rooms near
 # it were explored (0.47 coverage of 1.5 m worlds in 5 min; the random walk 0.48).
 action_repeat: 4
+# The policy chooses among 5 wheel commands: ahead, arcs left and right (7.8 cm radius), spins
+# left and right at half speed (35 deg per decision). Tried first with continuous wheel speeds
+# (the same config otherwise, 130k decisions): deterministic actions stood still for good in
+# the maze after a minute (0.18 coverage of the maze in 22 min, the random walk 0.52): unsure
+# whether to turn left or right, a Gaussian policy's mean action is the average, standing still.
+wheel_actions: [[1.0, 1.0], [0.5, 1.0], [1.0, 0.5], [-0.5, 0.5], [0.5, -0.5]]
 observation_keys: [sonar, odometry, local_map, ego_map]
 n_envs: 2
 # Measured here (2 shared cores): 1 process with 2 envs trains faster than 2 subprocesses
@@ -47,10 +53,9 @@ ppo:
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2
-  ent_coef: 0.0
+  ent_coef: 0.01
   vf_coef: 0.5
   max_grad_norm: 0.5
-  log_std_init: -0.5
   cnn_output_dim: 64
   net_arch: [64, 64]
 normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, clip_reward: 10.0}

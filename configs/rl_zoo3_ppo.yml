@@ -5,9 +5,10 @@
 # CombinedExtractor, 64 features); VecNormalize normalises the vector keys only.
 # tests/test_ppo.py checks that these entries match the occgrid-train configs. A result loads with
 #   agents.make_explorer("ppo", env, path="logs/ppo/OccGrid-Random-v0_1/OccGrid-Random-v0.zip",
-#       action_repeat=4)
+#       action_repeat=4,
+#       wheel_actions=[[1.0, 1.0], [0.5, 1.0], [1.0, 0.5], [-0.5, 0.5], [0.5, -0.5]])
 # (PPOExplorer finds the run's OccGrid-Random-v0/vecnormalize.pkl beside it; rl-zoo3 does not
-# save the action repeat in the model, so pass it).
+# save the action repeat or the wheel commands in the model, so pass them).
 OccGrid-Random-v0:
   n_envs: 2
   n_timesteps: !!float 3e5
@@ -23,6 +24,8 @@ OccGrid-Random-v0:
     - gymnasium.wrappers.TimeLimit:
         max_episode_steps: 3000
     - agents.ppo.CoverageReward
+    - agents.ppo.DiscreteWheels:
+        actions: [[1.0, 1.0], [0.5, 1.0], [1.0, 0.5], [-0.5, 0.5], [0.5, -0.5]]
     - agents.ppo.ActionRepeat:
         repeat: 4
   normalize: "dict(norm_obs=True, norm_reward=True, clip_obs=10.0, clip_reward=10.0, norm_obs_keys=['sonar', 'odometry'])"
@@ -33,10 +36,10 @@ OccGrid-Random-v0:
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2
-  ent_coef: 0.0
+  ent_coef: 0.01
   vf_coef: 0.5
   max_grad_norm: 0.5
-  policy_kwargs: "dict(net_arch=[64, 64], log_std_init=-0.5, features_extractor_kwargs=dict(cnn_output_dim=64))"
+  policy_kwargs: "dict(net_arch=[64, 64], features_extractor_kwargs=dict(cnn_output_dim=64))"
 
 OccGrid-Tiny-v0:
   n_envs: 2

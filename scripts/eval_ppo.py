@@ -31,6 +31,7 @@ import numpy as np
 
 import occgrid_env  # noqa: F401  (registers the env ids)
 from agents import make_explorer
+from occgrid_env.env import MAP_OBSERVATION_FLAGS
 
 # world label -> (env id, extra env kwargs, simulated seconds, seed offset)
 WORLDS: dict[str, tuple[str, dict[str, Any], float, int]] = {
@@ -68,8 +69,8 @@ def run_one(run: Run) -> tuple[Run, float, float]:
     steps = round(budget / dt)
     env = gym.make(
         env_id,
-        observe_local_map=True,  # every explorer gets both maps; each reads what it needs
-        observe_map=True,
+        # Every explorer gets every map; each reads what it needs.
+        **{flag: True for flag in MAP_OBSERVATION_FLAGS.values()},
         max_episode_steps=steps,
         disable_env_checker=True,
         **kwargs,

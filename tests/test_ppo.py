@@ -349,6 +349,11 @@ def test_rl_zoo3_file_matches_the_train_configs(env_id: str, name: str) -> None:
     assert wrappers["gymnasium.wrappers.TimeLimit"]["max_episode_steps"] == config.max_episode_steps
     repeat = wrappers.get("agents.ppo.ActionRepeat", {"repeat": 1})["repeat"]
     assert repeat == config.action_repeat
+    wheels = wrappers.get("agents.ppo.DiscreteWheels", {"actions": None})["actions"]
+    assert (wheels and tuple(tuple(pair) for pair in wheels)) == config.wheel_actions
+    names = [next(iter(w)) if isinstance(w, dict) else w for w in zoo["env_wrapper"]]
+    if wheels and repeat > 1:  # the repeat holds the chosen wheel speeds, as in EnvFactory
+        assert names.index("agents.ppo.DiscreteWheels") < names.index("agents.ppo.ActionRepeat")
     lr = zoo["learning_rate"]
     if p.lr_schedule == "linear":
         assert lr.startswith("lin_") and float(lr[4:]) == p.learning_rate
@@ -463,3 +468,44 @@ def test_action_repeat_is_saved_and_the_explorer_holds_its_actions(tmp_path: Pat
     for _ in range(7):
         obs, *_ = env.step(explorer.act(obs))
     assert len(calls) == 3  # decisions at calls 1, 4 and 7
+
+
+def test_discrete_wheels_maps_each_choice_to_its_wheel_speeds() -> None:
+    table = [[1.0, 1.0], [-0.5, 0.5], [0.5, -0.5]]
+    env = ppo_module.DiscreteWheels(tiny_env(), table)
+    assert env.action_space == gym.spaces.Discrete(3)
+    np.testing.assert_array_equal(env.action(1), np.array([-0.5, 0.5], np.float32))
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(0)
+    assert info["true_pose"][0] != pytest.approx(env.unwrapped.world.start_pose[0], abs=1e-4)
+    with pytest.raises(ValueError, match=r"in \[0, 3\)"):
+        env.action(3)
+    for bad in ([[1.0, 1.0]], [[1.0, 2.0], [0.0, 0.0]], [[1.0], [0.0, 0.0]], "ab"):
+        with pytest.raises(ValueError, match="wheel actions"):
+            ppo_module.DiscreteWheels(tiny_env(), bad)
+
+
+def test_discrete_policy_trains_saves_its_table_and_drives_through_the_explorer(
+    tmp_path: Path,
+) -> None:
+    table = [[1.0, 1.0], [0.5, 1.0], [1.0, 0.5], [-0.5, 0.5], [0.5, -0.5]]
+    out = tmp_path / "run"
+    with pytest.raises(ConfigError, match="wheel_actions"):
+        tiny_config(out, wheel_actions=[[1.0, 3.0], [0.0, 0.0]])
+    model = train(
+        tiny_config(out, total_timesteps=256, eval_freq=0, checkpoint_freq=0, wheel_actions=table)
+    )
+    assert model.action_space == gym.spaces.Discrete(5)
+    env = tiny_env()
+    explorer = agents.make_explorer("ppo", env, path=out / "final_model.zip")
+    assert isinstance(explorer, ppo_module.PPOExplorer)
+    obs, _ = env.reset(seed=0)
+    for _ in range(5):
+        action = explorer.act(obs)
+        assert action.dtype == np.float32 and action.shape == (2,)
+        assert any(np.array_equal(action, np.array(row, np.float32)) for row in table)
+        obs, *_ = env.step(action)
+    with pytest.raises(ValueError, match="wheel_actions lists 2"):
+        agents.make_explorer(
+            "ppo", env, path=out / "final_model.zip", wheel_actions=[[1, 1], [0, 0]]
+        )
