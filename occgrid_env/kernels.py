@@ -58,39 +58,29 @@ def place_blocks(
 @njit(cache=True, nogil=True)
 def fuse_scan(
     log_odds: np.ndarray,
-    explored: np.ndarray,
     scan_max: np.ndarray,
     cells: np.ndarray,
     readings: np.ndarray,
     prior: np.float32,
     clamp_min: np.float32,
     clamp_max: np.float32,
-    new_cells: np.ndarray,
-) -> int:
+) -> None:
     """Eq. (1) for one scan: each listed cell once, with its highest reading.
 
     ``scan_max`` is scratch of the grid's size holding -inf everywhere, and is left so.
-    Cells explored for the first time go to the front of ``new_cells``; returns how many.
     """
     for i in range(cells.size):
         k = cells[i]
         if readings[i] > scan_max[k]:
             scan_max[k] = readings[i]
-    n = 0
     for i in range(cells.size):
         k = cells[i]
         best = scan_max[k]
         if best == -np.inf:  # a repeat of a cell already updated
             continue
         value = log_odds[k] + (best - prior)
-        value = min(max(value, clamp_min), clamp_max)
-        log_odds[k] = value
+        log_odds[k] = min(max(value, clamp_min), clamp_max)
         scan_max[k] = -np.inf
-        if not explored[k]:
-            explored[k] = True
-            new_cells[n] = k
-            n += 1
-    return n
 
 
 @njit(cache=True, nogil=True)

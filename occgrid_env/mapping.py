@@ -159,21 +159,16 @@ class OccupancyGrid:
         """
         cells = np.ascontiguousarray(cells, dtype=np.intp)
         readings = np.ascontiguousarray(readings, dtype=np.float32)
-        new = np.empty(cells.size, dtype=np.intp)
-        n = kernels.fuse_scan(
+        kernels.fuse_scan(
             self.log_odds.reshape(-1),
-            self.explored.reshape(-1),
             self._scan_max,
             cells,
             readings,
             self._prior32,
             self._clamp_min32,
             self._clamp_max32,
-            new,
         )
-        self.n_explored += n
-        self.last_new_cells = new[:n]
-        return n
+        return self.mark_explored(cells)
 
     def mark_explored(self, cells: np.ndarray) -> int:
         """Mark cells as explored; returns how many were not explored before.

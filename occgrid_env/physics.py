@@ -168,51 +168,32 @@ class PhysicsWorld:
     def cast_ring(
         self, directions: list[tuple[float, float]], inner: float, outer: float
     ) -> list[float]:
-        """``cast_many`` for rays from the robot, ``inner`` to ``outer`` m from its centre.
+        """``cast`` for rays from the robot, ``inner`` to ``outer`` m from its centre.
 
-        ``directions`` are ``(cos, sin)`` of each ray relative to the robot's heading.
+        Args:
+            directions: ``(cos, sin)`` of each ray relative to the robot's heading.
+
+        Returns:
+            Per ray, the fraction of its length at which it first hits a wall; 1.0 if none.
         """
         x, y, theta = self.pose
         ct, st = math.cos(theta), math.sin(theta)
-        if _lib is None:
-            segments = []
-            for cb, sb in directions:
-                c, s = ct * cb - st * sb, st * cb + ct * sb
-                segments.append((x + inner * c, y + inner * s, x + outer * c, y + outer * s))
-            return self.cast_many(segments)
-        info = self._query_info
-        space, query, null, shape_filter = (
-            self.space._space,
-            _lib.cpSpaceSegmentQueryFirst,
-            _ffi.NULL,
-            self.ray_filter,
-        )
+        if _lib is not None:
+            info, space, query, null = (
+                self._query_info,
+                self.space._space,
+                _lib.cpSpaceSegmentQueryFirst,
+                _ffi.NULL,
+            )
         alphas = []
         for cb, sb in directions:  # rotate each ray direction by the heading
             c, s = ct * cb - st * sb, st * cb + ct * sb
             start = (x + inner * c, y + inner * s)
             end = (x + outer * c, y + outer * s)
-            hit = query(space, start, end, 0.0, shape_filter, info)
-            alphas.append(1.0 if hit == null else info.alpha)
-        return alphas
-
-    def cast_many(self, segments: list[tuple[float, float, float, float]]) -> list[float]:
-        """``cast`` for many segments ``(x0, y0, x1, y1)``; 1.0 where nothing is hit."""
-        if _lib is None:
-            out = []
-            for x0, y0, x1, y1 in segments:
-                alpha = self.cast((x0, y0), (x1, y1))
-                out.append(1.0 if alpha is None else alpha)
-            return out
-        info = self._query_info
-        space, query, null, shape_filter = (
-            self.space._space,
-            _lib.cpSpaceSegmentQueryFirst,
-            _ffi.NULL,
-            self.ray_filter,
-        )
-        alphas = []
-        for x0, y0, x1, y1 in segments:
-            hit = query(space, (x0, y0), (x1, y1), 0.0, shape_filter, info)
-            alphas.append(1.0 if hit == null else info.alpha)
+            if _lib is None:
+                alpha = self.cast(start, end)
+                alphas.append(1.0 if alpha is None else alpha)
+            else:  # the same query through pymunk's cffi layer, 3x cheaper
+                hit = query(space, start, end, 0.0, self.ray_filter, info)
+                alphas.append(1.0 if hit == null else info.alpha)
         return alphas
