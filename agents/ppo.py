@@ -14,6 +14,7 @@ stable-baselines3; ``import agents`` and ``import occgrid_env`` stay torch-free.
 
 from __future__ import annotations
 
+import collections
 import math
 import os
 import pickle
@@ -45,6 +46,12 @@ __all__ = [
 POLICY_DIR = Path(__file__).resolve().parent / "policies"
 DEFAULT_POLICY = POLICY_DIR / "ppo_random.zip"
 """The shipped policy, trained on procedural ``OccGrid-Random-v0`` layouts."""
+
+#: PPOExplorer's stall recovery: stalled when the estimated position stayed within this
+#: distance (m) for this long (simulated s); then sample actions for RECOVERY_TIME_S.
+STALL_DISTANCE_M = 0.02
+STALL_TIME_S = 10.0
+RECOVERY_TIME_S = 5.0
 
 
 class ActionRepeat(gym.Wrapper[Any, Any, Any, Any]):
@@ -242,7 +249,14 @@ class PPOExplorer(Explorer):
         vecnormalize_path: The VecNormalize statistics; None looks beside the model (see
             :func:`vecnormalize_path_for`); False means the model was trained without
             VecNormalize.
-        deterministic: Act with the mean action (True, the default) or sample from the policy.
+        deterministic: Act with the most likely action (True, the default) or sample from the
+            policy.
+        stall_recovery: A deterministic memoryless policy can fall into a cycle that goes
+            nowhere (turn left, turn right, ...) and repeat it for good. With this on (the
+            default), when the estimated position has stayed within ``STALL_DISTANCE_M`` for
+            ``STALL_TIME_S`` simulated seconds, the explorer samples the policy's actions for
+            ``RECOVERY_TIME_S`` seconds, then goes back to deterministic actions (a recovery
+            behaviour, as navigation stacks have; sampling is seeded by :meth:`reset`).
         action_repeat: Env steps each decision is held for; None takes the value the model was
             trained with (``occgrid-train`` saves it in the model; 1 if absent, e.g. rl-zoo3).
         wheel_actions: For a policy with discrete actions (:class:`DiscreteWheels`), the
@@ -265,6 +279,7 @@ class PPOExplorer(Explorer):
         deterministic: bool = True,
         action_repeat: int | None = None,
         wheel_actions: Any = None,
+        stall_recovery: bool = True,
         device: str = "cpu",
     ) -> None:
         super().__init__(env)
@@ -293,6 +308,15 @@ class PPOExplorer(Explorer):
                 )
         self._held: np.ndarray | None = None
         self._held_for = 0
+        self.stall_recovery = bool(stall_recovery)
+        decision_s = self.action_repeat * float(env.unwrapped.config.robot.control_dt)  # type: ignore[attr-defined]
+        self._stall_decisions = max(2, math.ceil(STALL_TIME_S / decision_s))
+        self._recovery_decisions = max(1, math.ceil(RECOVERY_TIME_S / decision_s))
+        self._recent: collections.deque[tuple[float, float]] = collections.deque(
+            maxlen=self._stall_decisions
+        )
+        self._recovering = 0
+        self.recoveries = 0  # recoveries this episode
 
         self.vecnormalize: VecNormalize | None = None
         if vecnormalize_path is None or vecnormalize_path is True:
@@ -344,12 +368,34 @@ class PPOExplorer(Explorer):
         return {flag: key in keys for key, flag in MAP_OBSERVATION_FLAGS.items()}
 
     def reset(self, seed: int | None = None) -> None:
-        """Start a new episode; seeds torch's sampling when acting stochastically."""
+        """Start a new episode; seeds torch's sampling (stochastic actions, recoveries)."""
         super().reset(seed)
         self._held = None
         self._held_for = 0
-        if seed is not None and not self.deterministic:
+        self._recent.clear()
+        self._recovering = 0
+        self.recoveries = 0
+        if seed is not None and (self.stall_recovery or not self.deterministic):
             th.manual_seed(seed)
+
+    def _stalled(self, observation: dict[str, np.ndarray]) -> bool:
+        """Whether this decision is part of a recovery (see ``stall_recovery``)."""
+        if not self.stall_recovery:
+            return False
+        if self._recovering > 0:
+            self._recovering -= 1
+            return True
+        x, y = (float(v) for v in np.asarray(observation["odometry"])[:2])
+        recent = self._recent
+        recent.append((x, y))
+        if len(recent) == recent.maxlen and all(
+            math.hypot(x - px, y - py) < STALL_DISTANCE_M for px, py in recent
+        ):
+            recent.clear()
+            self._recovering = self._recovery_decisions - 1
+            self.recoveries += 1
+            return True
+        return False
 
     def policy_observation(self, observation: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """The observation as the policy saw it in training: its keys only, normalised."""
@@ -371,7 +417,7 @@ class PPOExplorer(Explorer):
             return self._held.copy()
         action, _ = self.model.predict(
             self.policy_observation(observation),  # type: ignore[arg-type]
-            deterministic=self.deterministic,
+            deterministic=self.deterministic and not self._stalled(observation),
         )
         if self.wheel_actions is not None:
             self._held = self.wheel_actions[int(np.asarray(action).reshape(()))].copy()

@@ -77,10 +77,11 @@ def vec_env_rate(venv: Any, steps: int) -> float:
     """Env steps per second of a vec env with random actions."""
     venv.reset()
     n = venv.num_envs
-    rng = np.random.default_rng(0)
+    venv.action_space.seed(0)
+    actions = [np.array([venv.action_space.sample() for _ in range(n)]) for _ in range(64)]
     start = time.perf_counter()
-    for _ in range(max(steps // n, 1)):
-        venv.step(rng.uniform(-1, 1, size=(n, 2)).astype(np.float32))
+    for i in range(max(steps // n, 1)):
+        venv.step(actions[i % 64])
     return (max(steps // n, 1) * n) / (time.perf_counter() - start)
 
 

@@ -78,6 +78,8 @@ def run_one(run: Run) -> tuple[Run, float, float]:
     name, extra = run.explorer, dict[str, Any]()
     if name == "ppo-stochastic":  # the same policy, sampling its actions
         name, extra = "ppo", {"deterministic": False}
+    if name == "ppo-argmax":  # the same policy, deterministic, without the stall recovery
+        name, extra = "ppo", {"stall_recovery": False}
     if name == "ppo" and run.policy:
         extra["path"] = run.policy
     explorer = make_explorer(name, env, **extra)

@@ -509,3 +509,36 @@ def test_discrete_policy_trains_saves_its_table_and_drives_through_the_explorer(
         agents.make_explorer(
             "ppo", env, path=out / "final_model.zip", wheel_actions=[[1, 1], [0, 0]]
         )
+
+
+@pytest.mark.parametrize("recovery", [True, False])
+def test_stall_recovery_samples_for_a_while_when_the_robot_stays_put(
+    trained: tuple[Path, Any], recovery: bool
+) -> None:
+    out, _ = trained
+    env = tiny_env()
+    explorer = agents.make_explorer(
+        "ppo", env, path=out / "final_model.zip", stall_recovery=recovery
+    )
+    assert isinstance(explorer, ppo_module.PPOExplorer)
+    modes: list[bool] = []
+
+    def stand_still_when_deterministic(obs: Any, deterministic: bool = False) -> Any:
+        modes.append(deterministic)
+        return np.zeros(2, np.float32) if deterministic else np.ones(2, np.float32), None
+
+    explorer.model.predict = stand_still_when_deterministic  # type: ignore[method-assign]
+    obs, _ = env.reset(seed=0)
+    explorer.reset(seed=0)
+    stall = round(ppo_module.STALL_TIME_S / 0.1)  # decisions (tiny config: no action repeat)
+    recover = round(ppo_module.RECOVERY_TIME_S / 0.1)
+    for _ in range(stall + recover + 5):
+        obs, *_ = env.step(explorer.act(obs))
+    if recovery:
+        # Deterministic until the window of standing still is full, then sampled (driving
+        # ahead here) for the recovery time, then deterministic again.
+        assert modes[: stall - 1] == [True] * (stall - 1)
+        assert modes[stall - 1 : stall - 1 + recover] == [False] * recover
+        assert all(modes[stall - 1 + recover :]) and explorer.recoveries == 1
+    else:
+        assert all(modes) and explorer.recoveries == 0
