@@ -46,6 +46,13 @@ WORLDS: dict[str, tuple[str, dict[str, Any], float, int]] = {
         10 * 60.0,
         8_000_000,
     ),
+    # Other new 1.5 m layouts, for choosing between checkpoints (not for reporting).
+    "validation": (
+        "OccGrid-Random-v0",
+        {"world": {"size": 1.5, "kind": "mixed"}},
+        10 * 60.0,
+        9_000_000,
+    ),
 }
 
 
@@ -98,7 +105,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--policy", help="PPO model .zip (default: the shipped policy)")
     parser.add_argument("--explorers", nargs="+", default=["ppo", "random", "value_iteration"])
-    parser.add_argument("--worlds", nargs="+", default=list(WORLDS), choices=list(WORLDS))
+    parser.add_argument(
+        "--worlds",
+        nargs="+",
+        default=[w for w in WORLDS if w != "validation"],
+        choices=list(WORLDS),
+    )
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--jobs", type=int, default=1, help="worker processes (this machine: 2)")
     parser.add_argument(

@@ -1,7 +1,7 @@
 env_id: OccGrid-Random-v0
 env_kwargs:
   observe_local_map: true
-  observe_map: true
+  observe_ego_map: true
   world:
     kind: mixed
     size: 1.5
@@ -14,11 +14,22 @@ env_kwargs:
 max_episode_steps: 3000
 explore_reward: coverage
 action_repeat: 4
+wheel_actions:
+- - 1.0
+  - 1.0
+- - 0.5
+  - 1.0
+- - 1.0
+  - 0.5
+- - -0.5
+  - 0.5
+- - 0.5
+  - -0.5
 observation_keys:
 - sonar
 - odometry
 - local_map
-- map
+- ego_map
 n_envs: 2
 vec_env: dummy
 ppo:
@@ -30,11 +41,11 @@ ppo:
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2
-  ent_coef: 0.0
+  ent_coef: 0.01
   vf_coef: 0.5
   max_grad_norm: 0.5
   target_kl: null
-  log_std_init: -0.5
+  log_std_init: 0.0
   cnn_output_dim: 64
   net_arch:
   - 64
@@ -45,7 +56,7 @@ normalize:
   clip_obs: 10.0
   clip_reward: 10.0
 curriculum: []
-total_timesteps: 180000
+total_timesteps: 300000
 seed: 0
 eval_freq: 20000
 n_eval_episodes: 3
