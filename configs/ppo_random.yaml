@@ -36,7 +36,7 @@ action_repeat: 4
 # The policy chooses among 5 wheel commands: ahead, arcs left and right (7.8 cm radius), spins
 # left and right at half speed (35 deg per decision). Tried first with continuous wheel speeds
 # (the same config otherwise, 130k decisions): deterministic actions stood still for good in
-# the maze after a minute (0.18 coverage of the maze in 22 min, the random walk 0.52): unsure
+# the maze after a minute (0.18 coverage of the maze in 22 min, the random walk 0.60): unsure
 # whether to turn left or right, a Gaussian policy's mean action is the average, standing still.
 wheel_actions: [[1.0, 1.0], [0.5, 1.0], [1.0, 0.5], [-0.5, 0.5], [0.5, -0.5]]
 observation_keys: [sonar, odometry, local_map, ego_map]
