@@ -159,7 +159,7 @@ def test_tabulated_profile_matches_the_exact_model() -> None:
 
 
 def test_placing_near_and_far_from_the_grid_edge_agree() -> None:
-    """The bounds-check shortcut for poses well inside the grid changes nothing."""
+    """Near the grid edge, placing drops exactly the samples that fall outside."""
     config = GridConfig()
     model = BeamModel(np.arange(24) * (2 * np.pi / 24), 0.0275, 0.15, config)
     ranges = np.random.default_rng(1).uniform(0.02, 0.15, 24)
