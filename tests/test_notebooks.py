@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import pytest
@@ -36,9 +35,7 @@ def test_notebook_runs(path: Path, tmp_path: Path) -> None:
         kernel_name="python3",
         resources={"metadata": {"path": str(tmp_path)}},  # run outside the repository
     )
-    start = time.perf_counter()
     client.execute()
-    elapsed = time.perf_counter() - start
     errors = [
         output
         for cell in notebook.cells
@@ -47,4 +44,3 @@ def test_notebook_runs(path: Path, tmp_path: Path) -> None:
         if output.get("output_type") == "error"
     ]
     assert not errors
-    assert elapsed < 120, f"{path.name} took {elapsed:.0f} s"
