@@ -25,8 +25,11 @@ env_kwargs:
 # wall and the belief grid gains cells never seen (training return 1.0 for 0.42 coverage; 0.47
 # coverage of new 1.5 m worlds in 5 min against the random walk's 0.45).
 explore_reward: coverage
-# 300 s episodes (the registered 5 min), long enough to need more than the first room.
-max_episode_steps: 3000
+# 600 s episodes, long enough to need more than the first rooms and to learn the end of an
+# exploration, when what is left lies behind doors. Tried first with 300 s episodes and
+# 300k decisions (24.9 min): 0.935 coverage of 5 validation layouts in 10 min against 0.986
+# (0.827 of the office in 20 min, hardly above the random walk's 0.809).
+max_episode_steps: 6000
 # The policy decides every 4 env steps (0.4 s, up to 32 mm of travel): gamma 0.99 then looks
 # about 3.2 m ahead instead of 0.8 m, and a simulated second costs 4 times fewer forward and
 # backward passes. Step counts below (n_steps, total_timesteps, eval/checkpoint_freq) are in
@@ -59,7 +62,7 @@ ppo:
   cnn_output_dim: 64
   net_arch: [64, 64]
 normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, clip_reward: 10.0}
-total_timesteps: 300000
+total_timesteps: 600000
 seed: 0
 eval_freq: 20000
 n_eval_episodes: 3

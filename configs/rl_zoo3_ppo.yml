@@ -11,7 +11,7 @@
 # save the action repeat or the wheel commands in the model, so pass them).
 OccGrid-Random-v0:
   n_envs: 2
-  n_timesteps: !!float 3e5
+  n_timesteps: !!float 6e5
   policy: MultiInputPolicy
   env_kwargs:
     observe_local_map: true
@@ -22,7 +22,7 @@ OccGrid-Random-v0:
     - gymnasium.wrappers.FilterObservation:
         filter_keys: [sonar, odometry, local_map, ego_map]
     - gymnasium.wrappers.TimeLimit:
-        max_episode_steps: 3000
+        max_episode_steps: 6000
     - agents.ppo.CoverageReward
     - agents.ppo.DiscreteWheels:
         actions: [[1.0, 1.0], [0.5, 1.0], [1.0, 0.5], [-0.5, 0.5], [0.5, -0.5]]

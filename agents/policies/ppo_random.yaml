@@ -11,7 +11,7 @@ env_kwargs:
     explore: 1.0
     collision: -0.01
     time: 0.0
-max_episode_steps: 3000
+max_episode_steps: 6000
 explore_reward: coverage
 action_repeat: 4
 wheel_actions:
@@ -56,7 +56,7 @@ normalize:
   clip_obs: 10.0
   clip_reward: 10.0
 curriculum: []
-total_timesteps: 300000
+total_timesteps: 600000
 seed: 0
 eval_freq: 20000
 n_eval_episodes: 3
