@@ -257,13 +257,6 @@ class BeamModel:
         self._echo_x = d_echo * ca3 - w_echo * sa3
         self._echo_y = d_echo * sa3 + w_echo * ca3
         self._row_offset = np.arange(self.n_beams) * self._lut.shape[0]
-        # Farthest any sample lies from the robot centre (m).
-        self.reach = float(
-            max(
-                np.hypot(self._local[0], self._local[1]).max(),
-                np.hypot(self._echo_x, self._echo_y).max(),
-            )
-        )
         # Each beam's samples for each tabulated range, built on first use, kept in one pool:
         # block ``key = beam * n_ranges + range_row`` is pool[:, start : start + length].
         n_keys = self.n_beams * self._lut.shape[0]
