@@ -292,8 +292,11 @@ class PPOExplorer(Explorer):
         self.action_repeat = repeat
         self.wheel_actions: np.ndarray | None = None
         if isinstance(self.model.action_space, spaces.Discrete):
-            table = getattr(self.model, "wheel_actions", None) if wheel_actions is None else None
-            table = wheel_actions if wheel_actions is not None else table
+            table = (
+                wheel_actions
+                if wheel_actions is not None
+                else getattr(self.model, "wheel_actions", None)
+            )
             if table is None:
                 raise ValueError(
                     f"PPO model {str(self.path)!r} chooses among {self.model.action_space.n} "
