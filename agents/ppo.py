@@ -8,7 +8,7 @@ and acts deterministically by default::
     explorer = agents.make_explorer("ppo", env)                      # the shipped policy
     explorer = agents.make_explorer("ppo", env, path="runs/x/best_model.zip")
 
-This module is the only place in ``agents`` (with ``agents.train``) that imports torch and
+This module is the only place in ``agents`` (with ``agents.training.train``) that imports torch and
 stable-baselines3; ``import agents`` and ``import occgrid_env`` stay torch-free.
 """
 

@@ -29,7 +29,7 @@ import numpy as np
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
-from agents.train import (
+from agents.training.train import (
     EnvFactory,
     build_model,
     load_train_config,

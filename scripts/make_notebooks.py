@@ -128,7 +128,7 @@ import numpy as np
 import occgrid_env
 from agents.base import make_explorer
 from agents.cost_map import CostRule, solve, sweep_values
-from agents.pictures import plot_explorer
+from agents.bench.pictures import plot_explorer
 from occgrid_env.config import GridConfig
 from occgrid_env.mapping import BeamModel, OccupancyGrid""",
     ),

@@ -13,7 +13,7 @@ import pytest
 from PIL import Image
 
 from agents import bench
-from agents.bench_runs import (
+from agents.bench.runs import (
     RECORD_KEYS,
     WALL_CLOCK_KEYS,
     BenchSpecError,
@@ -223,7 +223,7 @@ def test_run_one_is_a_pure_function_of_its_spec(tmp_path: Path) -> None:
 
 
 def test_paper_table(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from agents import paper
+    from agents.bench import paper
 
     argv = ["--explorers", "random", "--worlds", "tiny,open", "--seeds", "1"]
     argv += ["--max-sim-time", "5", "--out", str(tmp_path), "--quiet"]

@@ -56,7 +56,7 @@ def test_unknown_preset_is_an_error() -> None:
 def test_classic_explorers_import_no_torch() -> None:
     code = (
         "import sys, agents, agents.value_iteration, agents.frontier, agents.reactive, "
-        "agents.pictures; assert 'torch' not in sys.modules, 'torch imported'; "
+        "agents.bench.pictures; assert 'torch' not in sys.modules, 'torch imported'; "
         "assert 'matplotlib' not in sys.modules, 'matplotlib imported'"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
@@ -224,7 +224,7 @@ def test_ros_map_world_is_explored(tmp_path: Path, name: str) -> None:
 
 
 def test_pictures_of_each_explorer(tmp_path: Path) -> None:
-    from agents.pictures import plot_explorer
+    from agents.bench.pictures import plot_explorer
 
     env = gym.make("OccGrid-Tiny-v0")
     for name in ("value_iteration", "frontier", "random"):

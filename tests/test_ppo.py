@@ -1,4 +1,4 @@
-"""Tests for agents.train and agents.ppo: tiny PPO runs on OccGrid-Tiny-v0, CPU, seconds each."""
+"""Tests for agents.training.train and agents.ppo: tiny PPO runs on OccGrid-Tiny-v0, CPU."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ import torch as th  # noqa: E402
 
 import agents  # noqa: E402
 from agents import ppo as ppo_module  # noqa: E402
-from agents.train import PPOConfig, latest_checkpoint, load_train_config, main, train  # noqa: E402
+from agents.training.train import PPOConfig, latest_checkpoint, load_train_config, main, train  # noqa: E402
 from occgrid_env.config import ConfigError  # noqa: E402
 from occgrid_env.env import MAP_OBSERVATION_FLAGS  # noqa: E402
 
@@ -153,7 +153,7 @@ def test_sigterm_saves_a_checkpoint_and_the_run_resumes(tmp_path: Path) -> None:
     cmd = [
         sys.executable,
         "-m",
-        "agents.train",
+        "agents.training",
         str(TINY),
         "--out",
         str(out),
@@ -247,7 +247,7 @@ def test_reward_and_world_parameters_come_from_the_yaml(tmp_path: Path) -> None:
             {"until_timesteps": 200, "env_kwargs": {}},
         ],
     )
-    from agents.train import make_vec_env
+    from agents.training.train import make_vec_env
 
     for steps, size in ((0, 0.6), (150, 0.75)):
         _, kwargs, _ = config.stage_env_kwargs(steps)
@@ -259,7 +259,7 @@ def test_reward_and_world_parameters_come_from_the_yaml(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("name", ["ppo_tiny.yaml", "ppo_random.yaml"])
 def test_shipped_configs_load(name: str) -> None:
-    from agents.train import validate
+    from agents.training.train import validate
 
     validate(load_train_config(ROOT / "configs" / name))
 

@@ -12,7 +12,7 @@ import yaml
 from PIL import Image
 from scipy import ndimage
 
-from occgrid_env import worlds
+import occgrid_env
 from occgrid_env.worlds import (
     BUILTIN_WORLDS,
     World,
@@ -23,6 +23,8 @@ from occgrid_env.worlds import (
     read_ros_map,
     save_ros_map,
 )
+from occgrid_env.worlds import builtin as builtin_module
+from occgrid_env.worlds import ros as ros_module
 
 RADIUS = 0.0285  # Khepera bounding disc
 EIGHT = np.ones((3, 3), dtype=bool)
@@ -160,7 +162,7 @@ def test_open_world_obstacles() -> None:
 
 
 def test_maze_has_dead_ends_and_loops() -> None:
-    lines = worlds._MAZE_ASCII
+    lines = builtin_module._MAZE_ASCII
     n = (len(lines) - 1) // 2
     dead_ends = 0
     for i in range(n):
@@ -175,7 +177,7 @@ def test_maze_has_dead_ends_and_loops() -> None:
     _, wall_parts = ndimage.label(builtin_world("maze").occupied)
     assert wall_parts >= 2
     # Corridors are 15-20 cm wide and there are no open halls (junction corners allow a bit more).
-    assert all(15 <= w <= 20 for w in worlds._MAZE_CORRIDORS)
+    assert all(15 <= w <= 20 for w in builtin_module._MAZE_CORRIDORS)
     clearance = builtin_world("maze").clearance_map()
     assert 0.075 <= clearance.max() <= 0.125
 
@@ -367,7 +369,7 @@ def test_load_world_builtin_and_errors(tmp_path: Path) -> None:
 
 
 def test_shipped_example_map_loads() -> None:
-    path = Path(worlds.__file__).parent / "maps" / "example.yaml"
+    path = Path(occgrid_env.__file__).parent / "maps" / "example.yaml"
     world = load_world(path)
     assert world.shape[0] >= 3 and world.resolution > 0
     x, y, _ = world.sample_free_pose(np.random.default_rng(0), RADIUS)
@@ -662,7 +664,7 @@ def test_failed_save_keeps_old_map(tmp_path: Path, monkeypatch: pytest.MonkeyPat
         fh.write(b"P5\n1 1")  # type: ignore[attr-defined]
         raise OSError("disk full")
 
-    monkeypatch.setattr(worlds, "_write_pgm", broken)
+    monkeypatch.setattr(ros_module, "_write_pgm", broken)
     with pytest.raises(OSError, match="disk full"):
         save_ros_map(path, np.zeros((8, 8), dtype=bool), 0.05, (1.0, 1.0))
     after = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
@@ -673,7 +675,7 @@ def test_failed_save_keeps_old_map(tmp_path: Path, monkeypatch: pytest.MonkeyPat
         raise RuntimeError("yaml exploded")
 
     monkeypatch.undo()
-    monkeypatch.setattr(worlds.yaml, "safe_dump", broken_yaml)
+    monkeypatch.setattr(ros_module.yaml, "safe_dump", broken_yaml)
     with pytest.raises(RuntimeError, match="yaml exploded"):
         save_ros_map(path, np.zeros((8, 8), dtype=bool), 0.05, (1.0, 1.0))
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before

@@ -6,11 +6,11 @@ Usage::
     occgrid-bench --explorers value_iteration,frontier,random,wall_follower,ppo \\
                   --worlds open,maze,office,gen:maze:1,gen:rooms:2,random:3 \\
                   --seeds 5 --max-sim-time 1800 --out out/bench --jobs 2
-    occgrid-bench --paper                           # the paper's table (see agents.paper)
+    occgrid-bench --paper                           # the paper's table (see agents.bench.paper)
 
 Explorer specs are ``NAME[:PATH][@KEY=VALUE]...`` and world specs are built-in names, ROS map
 YAML paths or procedural ``gen:KIND[:LAYOUT_SEED][:size=M][:corridor=M][:clutter=X]`` (and
-``random[:SEED]``); :mod:`agents.bench_runs` documents both. Every input is checked before the
+``random[:SEED]``); :mod:`agents.bench.runs` documents both. Every input is checked before the
 first run starts (each explorer is built and asked for one action, each world is built and
 reset), so a typo fails in seconds, naming what is wrong.
 
@@ -45,8 +45,8 @@ from typing import Any
 import numpy as np
 
 from agents.base import EXPLORERS
-from agents.bench_report import write_report
-from agents.bench_runs import (
+from agents.bench.report import write_report
+from agents.bench.runs import (
     BenchSpecError,
     ExplorerSpec,
     RunResult,
@@ -515,7 +515,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--paper",
         action="store_true",
-        help="run the paper's setting and print its table (see python -m agents.paper --help)",
+        help=(
+            "run the paper's setting and print its table (see python -m agents.bench.paper --help)"
+        ),
     )
     return parser
 
@@ -524,7 +526,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``occgrid-bench``; returns the exit status."""
     args = build_parser().parse_args(argv)
     if args.paper:
-        from agents import paper
+        from agents.bench import paper
 
         forwarded = ["--seeds", str(args.seeds)] if args.seeds != DEFAULT_SEEDS else []
         if args.max_sim_time != DEFAULT_MAX_SIM_TIME_S:

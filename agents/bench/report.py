@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.bench_runs import COVERAGE_LEVELS, RECORD_KEYS, slug
+from agents.bench.runs import COVERAGE_LEVELS, RECORD_KEYS, slug
 
 __all__ = [
     "plot_coverage",

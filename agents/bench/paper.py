@@ -1,4 +1,6 @@
-"""The paper's results table, reproduced: ``python -m agents.paper`` (or ``occgrid-bench --paper``).
+"""The paper's results table, reproduced: ``python -m agents.bench.paper``.
+
+(Also ``occgrid-bench --paper``.)
 
 Runs the paper's explorer, value iteration over the belief grid, in its published form
 (``value_iteration@preset=paper``) and in this project's default form (``value_iteration``) on
@@ -26,8 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from agents.bench import BACKENDS, run_sweep
-from agents.bench_runs import BenchSpecError
+from agents.bench.cli import BACKENDS, run_sweep
+from agents.bench.runs import BenchSpecError
 
 __all__ = ["PAPER_EXPLORERS", "PAPER_MINUTES", "PAPER_WORLDS", "main", "paper_tables"]
 
@@ -122,9 +124,9 @@ def paper_tables(records: Sequence[dict[str, Any]], explorers: Sequence[str]) ->
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``python -m agents.paper``; returns the exit status."""
+    """Entry point of ``python -m agents.bench.paper``; returns the exit status."""
     parser = argparse.ArgumentParser(
-        prog="python -m agents.paper",
+        prog="python -m agents.bench.paper",
         description="Reproduce the paper's exploration times and odometry errors.",
     )
     parser.add_argument("--seeds", type=int, default=DEFAULT_SEEDS)
@@ -156,11 +158,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             title="The paper's setting",
         )
     except BenchSpecError as exc:
-        print(f"agents.paper: error: {exc}", file=sys.stderr)
+        print(f"agents.bench.paper: error: {exc}", file=sys.stderr)
         return 2
     tables = paper_tables(result.records, explorers)
     header = (
-        f"# The paper's table, reproduced\n\n`python -m agents.paper --seeds {args.seeds} "
+        f"# The paper's table, reproduced\n\n`python -m agents.bench.paper --seeds {args.seeds} "
         f"--max-sim-time {args.max_sim_time:g}`: {len(result.records)} runs.\n\n"
     )
     (Path(args.out) / "paper_table.md").write_text(header + tables, encoding="utf-8")

@@ -1,4 +1,4 @@
-"""Train a PPO explorer: ``occgrid-train CONFIG`` or ``python -m agents.train CONFIG``.
+"""Train a PPO explorer: ``occgrid-train CONFIG`` or ``python -m agents.training CONFIG``.
 
 Read top to bottom, the script is:
 
