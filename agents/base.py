@@ -46,6 +46,15 @@ class Explorer:
         return self._env.grid
 
     @property
+    def own_map(self) -> OccupancyGrid | None:
+        """The map the explorer builds itself, if it keeps one apart from :attr:`grid`.
+
+        None here: the explorer plans on the env's grid. Explorers that correct their pose
+        and draw their own map return it, so the benchmark can score it.
+        """
+        return None
+
+    @property
     def robot_radius(self) -> float:
         """The robot's own radius (m), a known design parameter."""
         return self._env.config.robot.radius

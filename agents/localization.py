@@ -379,6 +379,11 @@ class MappingExplorer(Explorer):
         """The grid the explorer plans on: its own scan-matched map, or the env's grid."""
         return self.mapper.grid if self.mapper is not None else self.grid
 
+    @property
+    def own_map(self) -> OccupancyGrid | None:
+        """The scan-matched map when the explorer keeps one, else None."""
+        return self.mapper.grid if self.mapper is not None else None
+
     def reset_mapper(self, localize: bool) -> None:
         """Forget the own map; start a new one if ``localize``."""
         self.mapper = None

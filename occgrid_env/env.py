@@ -13,7 +13,7 @@ from gymnasium import spaces
 
 from occgrid_env.config import EnvConfig, make_config
 from occgrid_env.mapping import BeamModel, OccupancyGrid
-from occgrid_env.metrics import GroundTruth
+from occgrid_env.metrics import MAP_TOLERANCE, GroundTruth, MapAccuracy, map_accuracy
 from occgrid_env.observations import GlobalMapObservation, LocalMapObservation
 from occgrid_env.odometry import DeadReckoning
 from occgrid_env.physics import PhysicsWorld
@@ -353,6 +353,27 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             "sim_time": self.sim_time,
             "rewards": rewards,
         }
+
+    def map_accuracy(
+        self, grid: OccupancyGrid | None = None, tolerance: float = MAP_TOLERANCE
+    ) -> MapAccuracy:
+        """Score a belief grid against this episode's true world (for evaluation only).
+
+        Args:
+            grid: The grid to score, on the env grid's lattice (an explorer's own map, say);
+                the env's belief grid if None.
+            tolerance: Distance (m) within which a belief wall counts as on a true one.
+
+        Returns:
+            :func:`occgrid_env.metrics.map_accuracy` with the recall over the true boundary
+            cells the sonar covered from the true pose.
+        """
+        return map_accuracy(
+            self.grid if grid is None else grid,
+            self.truth,
+            tolerance,
+            sensed=self.true_pose_explored.explored,
+        )
 
     # ----------------------------------------------------------------- render
 

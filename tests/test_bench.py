@@ -84,6 +84,10 @@ def test_sweep_writes_every_output(sweep: bench.SweepResult) -> None:
         assert all(t <= record["sim_time_s"] + 1e-9 for t in reached)
         assert record["path_length_m"] > 0 and record["rotations"] >= 0
         assert 0.0 <= record["map_iou"] <= 1.0 and record["pose_error_m"] >= 0
+        for key in ("occ_precision", "occ_recall", "occ_f1", "free_precision"):
+            assert 0.0 <= record[f"map_{key}"] <= 1.0
+            assert record[f"own_map_{key}"] is None  # these explorers keep no map of their own
+        assert record["map_wall_p95_m"] >= 0.0
         assert record["decision_ms_mean"] > 0
         curve = record["coverage_curve"]["coverage"]
         assert curve == sorted(curve) and math.isclose(curve[0], curve[0])
@@ -99,6 +103,19 @@ def test_sweep_writes_every_output(sweep: bench.SweepResult) -> None:
             image.verify()
     assert len(list((out / "runs").glob("*.json"))) == 4
     assert len(list((out / "runs").glob("*.npz"))) == 4
+
+
+def test_the_explorers_own_map_is_scored_beside_the_env_grid() -> None:
+    spec = RunSpec(parse_explorer("frontier@localize=true"), parse_world("tiny"), 0, 15.0, 0.99)
+    record = run_one(spec).record
+    for prefix in ("map_", "own_map_"):
+        assert 0.0 < record[f"{prefix}occ_precision"] <= 1.0
+        assert 0.0 < record[f"{prefix}occ_recall"] <= 1.0
+        assert 0.0 <= record[f"{prefix}wall_p95_m"] < 0.5
+    # Two different maps: the env's at the raw odometry pose, the explorer's at its own.
+    own = [record[f"own_map_{k}"] for k in ("occ_precision", "occ_recall", "free_precision")]
+    env = [record[f"map_{k}"] for k in ("occ_precision", "occ_recall", "free_precision")]
+    assert own != env
 
 
 def test_same_command_same_json(sweep: bench.SweepResult, tmp_path: Path) -> None:

@@ -37,8 +37,13 @@ _SUMMARY_COLUMNS: tuple[tuple[str, str, float, int], ...] = (
     ("path_length_m", "path (m)", 1.0, 1),
     ("rotations", "rotations", 1.0, 1),
     ("collisions", "collisions", 1.0, 1),
-    ("map_iou_occupied", "IoU occ", 1.0, 2),
-    ("map_iou_free", "IoU free", 1.0, 2),
+    ("map_occ_precision", "occ prec", 1.0, 2),
+    ("map_occ_recall", "occ recall", 1.0, 2),
+    ("map_occ_f1", "occ F1", 1.0, 2),
+    ("map_free_precision", "free prec", 1.0, 3),
+    ("map_wall_p95_m", "wall p95 (cm)", 100.0, 1),
+    ("own_map_occ_f1", "own map F1", 1.0, 2),
+    ("own_map_wall_p95_m", "own wall p95 (cm)", 100.0, 1),
     ("pose_error_m", "pose err (m)", 1.0, 3),
     ("heading_error_max_deg", "max heading err (deg)", 1.0, 1),
     ("decision_ms_mean", "decision (ms)", 1.0, 2),
@@ -125,7 +130,12 @@ def summary_markdown(
         f"{records[0]['coverage_target'] * 100:g} % coverage of the reachable free space. "
         "Cells: mean ± standard deviation over seeds; (k/n): runs that reached the level; "
         "coverage in %; AUC: mean coverage over the time limit; decision: wall-clock ms of "
-        "the explorer per step (the only wall-clock figure)."
+        "the explorer per step (the only wall-clock figure). Map accuracy of the env's "
+        "grid, 2 cm tolerance: occ prec = belief-occupied cells within 2 cm of a true "
+        "obstacle, occ recall = true boundary cells the sonar covered with a belief-occupied "
+        "cell within 2 cm, F1 of the two, free prec = belief-free cells truly free, wall p95 "
+        "= 95th percentile distance from belief-occupied cells to the nearest true obstacle; "
+        "own map: the same for the map the explorer keeps itself (— when it keeps none)."
     )
     lines.append("")
     lines += _overview(records)
@@ -249,6 +259,23 @@ def _belief_image(arrays: dict[str, np.ndarray]) -> np.ndarray:
     return image
 
 
+def _accuracy_text(record: dict[str, Any]) -> str:
+    """Coverage and map accuracy of a run, two short lines for a figure title."""
+
+    def num(key: str, scale: float = 1.0, decimals: int = 2) -> str:
+        value = record.get(key)
+        return "—" if value is None else f"{scale * float(value):.{decimals}f}"
+
+    text = (
+        f"coverage {100 * record['coverage_final']:.0f} %, occ P/R "
+        f"{num('map_occ_precision')}/{num('map_occ_recall')}\nwall p95 "
+        f"{num('map_wall_p95_m', 100.0, 1)} cm"
+    )
+    if record.get("own_map_occ_f1") is not None:
+        text += f", own map F1 {num('own_map_occ_f1')}"
+    return text
+
+
 def plot_maps(
     world: str, runs: Sequence[tuple[dict[str, Any], dict[str, np.ndarray]]], path: Path
 ) -> None:
@@ -272,9 +299,7 @@ def plot_maps(
             extent=_extent(arrays),
         )
         ax.set_title(
-            f"{record['explorer']} (seed {record['seed']})\ncoverage "
-            f"{100 * record['coverage_final']:.0f} %, IoU {record['map_iou']:.2f}",
-            fontsize=8,
+            f"{record['explorer']} (seed {record['seed']})\n{_accuracy_text(record)}", fontsize=8
         )
     for ax in axes:
         ax.set_xticks([])

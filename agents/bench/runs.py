@@ -44,7 +44,7 @@ import yaml
 import occgrid_env  # noqa: F401  (registers the env ids)
 from agents.base import EXPLORERS, make_explorer
 from occgrid_env.config import make_config
-from occgrid_env.metrics import map_iou, pose_error
+from occgrid_env.metrics import MAP_ACCURACY_KEYS, map_iou, pose_error
 from occgrid_env.worlds import BUILTIN_WORLDS, World, generate_world, load_world, save_ros_map
 
 __all__ = [
@@ -87,6 +87,8 @@ RECORD_KEYS: tuple[str, ...] = (
     "rotations",
     "collisions",
     "contact_steps",
+    *(f"map_{key}" for key in MAP_ACCURACY_KEYS),
+    *(f"own_map_{key}" for key in MAP_ACCURACY_KEYS),
     "map_iou",
     "map_iou_occupied",
     "map_iou_free",
@@ -530,6 +532,13 @@ def _episode(spec: RunSpec, env: gym.Env[Any, Any], max_steps: int, dt: float) -
     budget = max_steps * dt
     auc = float((np.sum(cov[:-1]) * dt + cov[-1] * (budget - sim_time)) / budget)
     iou = map_iou(unwrapped.grid, unwrapped.truth)
+    # Map accuracy (2 cm tolerance) of the env's grid and of the explorer's own map, if any.
+    accuracy = unwrapped.map_accuracy().record("map_")
+    own_map = explorer.own_map
+    if own_map is not None:
+        accuracy.update(unwrapped.map_accuracy(own_map).record("own_map_"))
+    else:
+        accuracy.update({f"own_map_{key}": None for key in MAP_ACCURACY_KEYS})
     pos_err, head_err = pose_error(true_poses[-1], est_poses[-1])
     every = max(1, int(round(CURVE_DT_S / dt)))
     record: dict[str, Any] = {
@@ -548,6 +557,7 @@ def _episode(spec: RunSpec, env: gym.Env[Any, Any], max_steps: int, dt: float) -
         "rotations": round(turned / (2.0 * math.pi), 6),
         "collisions": int(info["collisions"]),
         "contact_steps": contact_steps,
+        **accuracy,
         "map_iou": round(0.5 * (iou["occupied"] + iou["free"]), 6),
         "map_iou_occupied": round(iou["occupied"], 6),
         "map_iou_free": round(iou["free"], 6),
