@@ -176,6 +176,13 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.steps = 0
         self.collisions = 0
         self._renderer: Any = None
+        # Shapes of what step() returns when told to skip its observation.
+        self._placeholder: list[tuple[str, tuple[int, ...], np.dtype[Any]]] = [
+            (key, space.shape, space.dtype)
+            for key, space in obs_spaces.items()
+            if isinstance(space, spaces.Box)
+        ]
+        self._skip_observation = False
 
     # ------------------------------------------------------------------ reset
 
@@ -215,6 +222,7 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             options: ``{"start_pose": [x, y, theta]}`` overrides the start for this episode.
         """
         super().reset(seed=seed)
+        self._skip_observation = False
         cfg = self.config
         world = self._choose_world()
         if options and "start_pose" in options:
@@ -265,27 +273,28 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     def _sense(self) -> int:
         """One sonar scan into the belief grid (estimated pose) and the true-pose mask."""
-        rng = self.np_random
-        ranges = self.sonar.read(self.physics, rng)
+        ranges = self.sonar.read(self.physics, self.np_random)
         self.last_ranges = ranges
-        estimate = self.odometry.pose
-        poses = [(float(estimate[0]), float(estimate[1]), float(estimate[2])), self.physics.pose]
-        (belief_cells, values), (true_cells, _) = self.beam_model.scan_cells(
-            self.grid, poses, ranges
-        )
+        x, y, theta = self.odometry.pose.tolist()
+        reachable = self.truth.reachable
+        model = self.beam_model
         self.grid.decay()
-        new_cells = self.grid.integrate(belief_cells, values)
-        self.true_pose_explored.mark_explored(true_cells)
-        # Coverage counted incrementally from the newly explored cells only.
-        self._newly_covered = self.truth.count_reachable(self.true_pose_explored.last_new_cells)
+        # Coverage counted incrementally from the newly explored reachable cells only.
+        new_cells, covered_belief = model.scan_into(
+            self.grid, (x, y, theta), ranges, True, reachable
+        )
+        _, self._newly_covered = model.scan_into(
+            self.true_pose_explored, self.physics.pose, ranges, False, reachable
+        )
         self._covered += self._newly_covered
-        self._covered_belief += self.truth.count_reachable(self.grid.last_new_cells)
+        self._covered_belief += covered_belief
         return new_cells
 
     def step(
         self, action: np.ndarray
     ) -> tuple[dict[str, np.ndarray], SupportsFloat, bool, bool, dict[str, Any]]:
         """Drive the wheels for ``robot.control_dt`` seconds, sense, map and score."""
+        skip_observation, self._skip_observation = self._skip_observation, False
         a = np.asarray(action)
         left, right = a.tolist() if a.shape == (2,) else (math.nan, math.nan)
         if not (math.isfinite(left) and math.isfinite(right)):
@@ -322,9 +331,29 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         terminated = bool(info["coverage"] >= cfg.coverage_target)
         if self.render_mode == "human":
             self.render()
-        return self._observation(), float(sum(rewards.values())), terminated, False, info
+        obs: dict[str, np.ndarray]
+        if skip_observation:  # fresh zeros: observations of different steps share nothing
+            obs = {key: np.zeros(shape, dtype) for key, shape, dtype in self._placeholder}
+        else:
+            obs = self._observation()
+        return obs, float(sum(rewards.values())), terminated, False, info
 
     # ---------------------------------------------------------- observe/info
+
+    def skip_next_observation(self) -> None:
+        """Let the next :meth:`step` return a placeholder instead of its observation.
+
+        For wrappers that throw away the observations of all but the last of several steps
+        (``agents.ppo.ActionRepeat``): the map images are the costliest part of a step. The
+        placeholder holds zeros of the right shapes (inside the observation space);
+        everything else about the step (the grid, the reward, ``info``) is as
+        always, and :meth:`observe` still gives the observation of the current state.
+        """
+        self._skip_observation = True
+
+    def observe(self) -> dict[str, np.ndarray]:
+        """The observation of the current state (what the last step or reset returned)."""
+        return self._observation()
 
     def _observation(self) -> dict[str, np.ndarray]:
         pose = self.odometry.pose

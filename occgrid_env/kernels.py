@@ -15,7 +15,19 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["block_max", "egocentric_gather", "fuse_scan", "mark_explored", "place_blocks"]
+__all__ = [
+    "block_keys",
+    "block_max",
+    "block_max_update",
+    "count_true",
+    "egocentric_gather",
+    "finish_ranges",
+    "fuse_scan",
+    "integrate_scan",
+    "mark_explored",
+    "place_blocks",
+    "track_cells",
+]
 
 
 @njit(cache=True, nogil=True)
@@ -67,12 +79,15 @@ def fuse_scan(
 ) -> None:
     """Eq. (1) for one scan: each listed cell once, with its highest reading.
 
-    ``scan_max`` is scratch of the grid's size holding -inf everywhere, and is left so.
+    The arithmetic is float32 (the grid's type); float64 ``readings`` are first rounded to
+    float32, as ``astype`` would. ``scan_max`` is scratch of the grid's size holding -inf
+    everywhere, and is left so.
     """
     for i in range(cells.size):
         k = cells[i]
-        if readings[i] > scan_max[k]:
-            scan_max[k] = readings[i]
+        reading = np.float32(readings[i])  # float64 readings are rounded as astype does
+        if reading > scan_max[k]:
+            scan_max[k] = reading
     for i in range(cells.size):
         k = cells[i]
         best = scan_max[k]
@@ -151,3 +166,188 @@ def egocentric_gather(
             else:
                 out_log_odds[i, j] = 0.0
                 out_explored[i, j] = 0
+
+
+@njit(cache=True, nogil=True)
+def count_true(mask: np.ndarray, cells: np.ndarray) -> int:
+    """How many of the flat indices ``cells`` are True in the flat ``mask``."""
+    n = 0
+    for i in range(cells.size):
+        if mask[cells[i]]:
+            n += 1
+    return n
+
+
+@njit(cache=True, nogil=True)
+def integrate_scan(
+    xs: np.ndarray,
+    ys: np.ndarray,
+    values: np.ndarray,
+    starts: np.ndarray,
+    lengths: np.ndarray,
+    c: float,
+    s: float,
+    col0: float,
+    row0: float,
+    log_odds: np.ndarray,
+    scan_max: np.ndarray,
+    explored: np.ndarray,
+    reachable: np.ndarray,
+    fuse: bool,
+    prior: np.float32,
+    clamp_min: np.float32,
+    clamp_max: np.float32,
+    out_cells: np.ndarray,
+    out_values: np.ndarray,
+) -> tuple[int, np.ndarray, int]:
+    """One scan from one pose into one grid: place, fuse (optional), mark, count.
+
+    :func:`place_blocks` into ``out_cells`` / ``out_values`` (scratch, at least as long as
+    the blocks), then, if ``fuse``, :func:`fuse_scan` into the 2-D float32 ``log_odds``,
+    then :func:`mark_explored` on the 2-D ``explored`` and :func:`count_true` of the newly
+    explored cells in the 2-D ``reachable``. One call instead of a dozen numpy calls.
+
+    Returns:
+        The number of samples inside the grid (the front of ``out_cells``), the newly
+        explored flat cells (distinct, a new array) and how many of them are reachable.
+    """
+    rows, cols = explored.shape
+    n = place_blocks(
+        xs, ys, values, starts, lengths, c, s, col0, row0, rows, cols, out_cells, out_values
+    )
+    cells = out_cells[:n]
+    if fuse:
+        fuse_scan(
+            log_odds.reshape(-1), scan_max, cells, out_values[:n], prior, clamp_min, clamp_max
+        )
+    new_cells = np.empty(n, dtype=np.intp)
+    n_new = mark_explored(explored.reshape(-1), cells, new_cells)
+    new_cells = new_cells[:n_new]
+    return n, new_cells, count_true(reachable.reshape(-1), new_cells)
+
+
+@njit(cache=True, nogil=True)
+def block_keys(
+    ranges: np.ndarray,
+    lut_scale: float,
+    n_rows: int,
+    max_range: float,
+    block_start: np.ndarray,
+    block_length: np.ndarray,
+    out_keys: np.ndarray,
+    out_starts: np.ndarray,
+    out_lengths: np.ndarray,
+) -> int:
+    """Each beam's sample block for its range, looked up in a table of ``n_rows`` per beam.
+
+    Ranges are quantised to ``round(range * lut_scale)`` (half to even, capped at row
+    ``n_rows - 2``); a range of ``max_range`` or more (no echo) takes row ``n_rows - 1``.
+    Writes the keys ``beam * n_rows + row`` and the blocks' pool offsets and lengths
+    (offset -1: not built yet); returns how many beams have no block yet.
+    """
+    missing = 0
+    for b in range(ranges.size):
+        r = np.float64(ranges[b])
+        if r < max_range:
+            row = min(int(np.rint(r * lut_scale)), n_rows - 2)
+        else:
+            row = n_rows - 1
+        key = b * n_rows + row
+        out_keys[b] = key
+        out_starts[b] = block_start[key]
+        out_lengths[b] = block_length[key]
+        if block_start[key] < 0:
+            missing += 1
+    return missing
+
+
+@njit(cache=True, nogil=True)
+def finish_ranges(
+    alphas: np.ndarray,
+    rays_per_beam: int,
+    max_range: float,
+    noise: np.ndarray,
+    uniform: np.ndarray,
+    dropout_prob: float,
+    out: np.ndarray,
+) -> None:
+    """Ray hit fractions to sonar readings: nearest ray per beam, noise, dropout, clip.
+
+    Per beam ``b`` the range is the least of ``alphas[b * rays_per_beam ...] * max_range``;
+    an echo (range below ``max_range``) gets ``noise[b]`` added (``noise`` empty: none) and
+    is dropped where ``uniform[b] < dropout_prob`` (``uniform`` empty: no dropouts); echoes
+    are clipped to ``[0, max_range]``, the rest read ``max_range``. Written as float32.
+    """
+    for b in range(out.size):
+        r = alphas[b * rays_per_beam] * max_range
+        for j in range(1, rays_per_beam):
+            r = min(r, alphas[b * rays_per_beam + j] * max_range)
+        echo = r < max_range
+        if noise.size > 0 and echo:
+            r = r + noise[b]
+        if uniform.size > 0 and not uniform[b] >= dropout_prob:
+            echo = False
+        out[b] = np.float32(min(max(r, 0.0), max_range) if echo else max_range)
+
+
+@njit(cache=True, nogil=True)
+def track_cells(
+    touched: np.ndarray, listed: np.ndarray, count: np.ndarray, cells: np.ndarray
+) -> None:
+    """Remember which flat cells changed: each once in ``listed[: count[0]]``.
+
+    ``touched`` is a flat bool mask of the grid's size (True: already listed).
+    """
+    n = count[0]
+    for i in range(cells.size):
+        k = cells[i]
+        if not touched[k]:
+            touched[k] = True
+            listed[n] = k
+            n += 1
+    count[0] = n
+
+
+@njit(cache=True, nogil=True)
+def block_max_update(
+    log_odds: np.ndarray,
+    explored: np.ndarray,
+    k: int,
+    prior: np.float32,
+    cells: np.ndarray,
+    touched: np.ndarray,
+    block_done: np.ndarray,
+    out_log_odds: np.ndarray,
+    out_explored: np.ndarray,
+) -> int:
+    """:func:`block_max` again for only the blocks that hold one of the flat ``cells``.
+
+    Each such block is recomputed from the grid exactly as :func:`block_max` fills it
+    (starting from ``prior`` / False). ``touched`` (flat, the grid's size) is cleared at
+    ``cells``; ``block_done`` (flat, the output's size, all False) is scratch and left so.
+    Returns the number of blocks recomputed.
+    """
+    rows, cols = log_odds.shape
+    out_cols = out_log_odds.shape[1]
+    n = 0
+    for i in range(cells.size):
+        cell = cells[i]
+        touched[cell] = False
+        pr, pc = (cell // cols) // k, (cell % cols) // k
+        b = pr * out_cols + pc
+        if block_done[b]:
+            continue
+        block_done[b] = True
+        n += 1
+        best = prior
+        seen = False
+        for r in range(pr * k, min(pr * k + k, rows)):
+            for c in range(pc * k, min(pc * k + k, cols)):
+                best = max(best, log_odds[r, c])
+                seen |= explored[r, c]
+        out_log_odds[pr, pc] = best
+        out_explored[pr, pc] = seen
+    for i in range(cells.size):
+        cell = cells[i]
+        block_done[((cell // cols) // k) * out_cols + (cell % cols) // k] = False
+    return n

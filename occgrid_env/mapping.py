@@ -33,13 +33,68 @@ import numpy as np
 from occgrid_env import kernels
 from occgrid_env.config import GridConfig
 
-__all__ = ["BeamModel", "OccupancyGrid", "logit"]
+__all__ = ["BeamModel", "ChangeLog", "OccupancyGrid", "logit"]
 
 
 def logit(p: float | np.ndarray) -> np.ndarray:
     """Log-odds ``log(p / (1 - p))``, elementwise."""
     p = np.asarray(p, dtype=np.float64)
     return np.log(p / (1.0 - p))
+
+
+def decay_toward(log_odds: np.ndarray, prior_log_odds: float, gamma: float) -> None:
+    """``L <- l0 + gamma * (L - l0)`` in place, as three float32 operations.
+
+    Each rounded operation is monotone non-decreasing and maps ``l0`` to itself, so the
+    maximum of decayed values is the decayed maximum, bit for bit: a max-pooled view can
+    be decayed in place of pooling the decayed grid again (:class:`ChangeLog`).
+    """
+    log_odds -= prior_log_odds
+    log_odds *= gamma
+    log_odds += prior_log_odds
+
+
+class ChangeLog:
+    """Which cells of an :class:`OccupancyGrid` changed since the log was last read.
+
+    For views of the grid kept up to date incrementally (the pooled ``ego_map``): the grid
+    notes in every log it has handed out (:meth:`OccupancyGrid.track_changes`) the cells
+    that ``integrate``, ``mark_explored`` and ``BeamModel.scan_into`` touch, counts the
+    decays (which change every cell by the same monotone map) and flags ``everything``
+    on ``reset``. Writing ``log_odds`` or ``explored`` directly bypasses the logs; call
+    :meth:`OccupancyGrid.changed_everywhere` after doing so.
+
+    Attributes:
+        everything: True when every cell must be taken as changed (a new log, a reset).
+        decays: Decay steps (gamma < 1) since the log was last read.
+    """
+
+    def __init__(self, size: int) -> None:
+        self.everything = True
+        self.decays = 0
+        self._touched = np.zeros(size, dtype=bool)
+        self._listed = np.empty(size, dtype=np.intp)
+        self._count = np.zeros(1, dtype=np.intp)
+
+    def note(self, cells: np.ndarray) -> None:
+        """Record flat cell indices as changed (each is listed once)."""
+        if not self.everything:
+            kernels.track_cells(self._touched, self._listed, self._count, cells)
+
+    @property
+    def cells(self) -> np.ndarray:
+        """The distinct flat indices changed since the log was last read (a view)."""
+        return self._listed[: self._count[0]]
+
+    def clear(self) -> None:
+        """Forget what was recorded (after the view has caught up)."""
+        if self.everything:
+            self._touched.fill(False)
+        else:
+            self._touched[self.cells] = False
+        self._count[0] = 0
+        self.decays = 0
+        self.everything = False
 
 
 class OccupancyGrid:
@@ -85,6 +140,7 @@ class OccupancyGrid:
         self._clamp_max32 = np.float32(np.inf if cfg.clamp_max is None else cfg.clamp_max)
         # Scratch for the per-scan maximum; -inf everywhere between scans.
         self._scan_max = np.full(rows * cols, -np.inf, dtype=np.float32)
+        self._change_logs: list[ChangeLog] = []
 
     @classmethod
     def covering(
@@ -103,6 +159,32 @@ class OccupancyGrid:
         self.explored.fill(False)
         self.n_explored = 0
         self.last_new_cells = np.zeros(0, dtype=np.intp)
+        self.changed_everywhere()
+
+    def track_changes(self) -> ChangeLog:
+        """A new :class:`ChangeLog` that this grid keeps informed (see there)."""
+        log = ChangeLog(self.shape[0] * self.shape[1])
+        self._change_logs.append(log)
+        return log
+
+    def untrack(self, log: ChangeLog) -> None:
+        """Stop informing a log from :meth:`track_changes`."""
+        self._change_logs = [other for other in self._change_logs if other is not log]
+
+    def changed_everywhere(self) -> None:
+        """Tell the change logs that any cell may have changed (after direct writes)."""
+        for log in self._change_logs:
+            log.everything = True
+
+    def _note_changes(self, cells: np.ndarray) -> None:
+        for log in self._change_logs:
+            log.note(cells)
+
+    def __getstate__(self) -> dict[str, Any]:
+        # Change logs belong to live views of this grid, not to a copy of it.
+        state = self.__dict__.copy()
+        state["_change_logs"] = []
+        return state
 
     @property
     def probabilities(self) -> np.ndarray:
@@ -142,10 +224,9 @@ class OccupancyGrid:
         """Shrink all evidence towards the prior by gamma (section 6); a no-op for gamma 1."""
         gamma = self.config.gamma
         if gamma < 1.0:
-            l0 = self.prior_log_odds
-            self.log_odds -= l0
-            self.log_odds *= gamma
-            self.log_odds += l0
+            decay_toward(self.log_odds, self.prior_log_odds, gamma)
+            for log in self._change_logs:
+                log.decays += 1
 
     def integrate(self, cells: np.ndarray, readings: np.ndarray) -> int:
         """Fuse one scan by eq. (1): each listed cell once, with its highest reading.
@@ -168,7 +249,8 @@ class OccupancyGrid:
             self._clamp_min32,
             self._clamp_max32,
         )
-        return self.mark_explored(cells)
+        self._note_changes(cells)
+        return self._mark_explored(cells)
 
     def mark_explored(self, cells: np.ndarray) -> int:
         """Mark cells as explored; returns how many were not explored before.
@@ -176,6 +258,10 @@ class OccupancyGrid:
         The flat indices of those cells (each once) are kept in :attr:`last_new_cells`.
         """
         cells = np.ascontiguousarray(cells, dtype=np.intp)
+        self._note_changes(cells)
+        return self._mark_explored(cells)
+
+    def _mark_explored(self, cells: np.ndarray) -> int:
         new = np.empty(cells.size, dtype=np.intp)
         n = kernels.mark_explored(self.explored.reshape(-1), cells, new)
         self.n_explored += n
@@ -264,6 +350,13 @@ class BeamModel:
         self._block_length = np.zeros(n_keys, dtype=np.intp)
         self._pool = np.empty((3, 4096))
         self._pool_used = 0
+        self._keys = np.empty(self.n_beams, dtype=np.intp)
+        self._last_scan: tuple[str, bytes] | None = None
+        self._starts = np.empty(self.n_beams, dtype=np.intp)
+        self._lengths = np.empty(self.n_beams, dtype=np.intp)
+        # Placement scratch, as long as the longest possible scan (grown with the blocks).
+        self._cells = np.empty(0, dtype=np.intp)
+        self._values = np.empty(0)
 
     def exact_profile(self, ranges: np.ndarray) -> np.ndarray:
         """``logit(p(occ|s))`` per beam and along-beam sample, NaN where a beam says nothing.
@@ -306,15 +399,35 @@ class BeamModel:
         return self._lut[np.where(echo, q, self._lut.shape[0] - 1)]
 
     def _block_keys(self, ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Pool offsets and lengths of each beam's block for this scan (built if new)."""
-        q, echo = self._quantise(ranges)
-        keys = np.where(echo, q, self._lut.shape[0] - 1) + self._row_offset
-        starts = self._block_start[keys]
-        if starts.min() < 0:
+        """Pool offsets and lengths of each beam's block for this scan (built if new).
+
+        The arrays are scratch of this model, valid until its next scan.
+        """
+        ranges = np.ascontiguousarray(ranges)
+        if ranges.shape != (self.n_beams,):
+            raise ValueError(f"ranges must have shape ({self.n_beams},), got {ranges.shape}")
+        keys, starts, lengths = self._keys, self._starts, self._lengths
+        # The same scan placed from several poses (the env: estimate and truth) is looked
+        # up once; blocks never move in the pool once built, so the offsets stay valid.
+        same = (ranges.dtype.str, ranges.tobytes())
+        if same == self._last_scan:
+            return starts, lengths
+        args = (
+            self._lut_scale,
+            self._lut.shape[0],
+            self.max_range,
+            self._block_start,
+            self._block_length,
+            keys,
+            starts,
+            lengths,
+        )
+        if kernels.block_keys(ranges, *args):
             for key in np.unique(keys[starts < 0]).tolist():
                 self._store_block(key, self._build_block(key))
-            starts = self._block_start[keys]
-        return starts, self._block_length[keys]
+            kernels.block_keys(ranges, *args)
+        self._last_scan = same
+        return starts, lengths
 
     def readings(self, ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The informed samples of one scan: robot-frame points ``(2, n)`` and ``logit(p)``.
@@ -358,6 +471,9 @@ class BeamModel:
         self._block_start[key] = self._pool_used
         self._block_length[key] = size
         self._pool_used += size
+        if self._cells.size < self.n_beams * size:
+            self._cells = np.empty(self.n_beams * size, dtype=np.intp)
+            self._values = np.empty(self.n_beams * size)
 
     def scan_cells(
         self,
@@ -377,6 +493,65 @@ class BeamModel:
         starts, lengths = self._block_keys(ranges)
         pool = self._pool
         return self._place(grid, poses, pool[0], pool[1], pool[2], starts, lengths)
+
+    def scan_into(
+        self,
+        grid: OccupancyGrid,
+        pose: tuple[float, float, float],
+        ranges: np.ndarray,
+        fuse: bool = True,
+        reachable: np.ndarray | None = None,
+    ) -> tuple[int, int]:
+        """One scan from ``pose`` into ``grid`` in one compiled pass (no decay).
+
+        The same as ``grid.integrate(*self.cells(grid, pose, ranges))`` (or, with
+        ``fuse=False``, ``grid.mark_explored`` of those cells), and counting the newly
+        explored cells that ``reachable`` marks, without the intermediate arrays.
+
+        Args:
+            grid: The grid to update.
+            pose: ``(x, y, theta)`` of the robot.
+            ranges: One reading per beam (m).
+            fuse: Apply eq. (1); False only marks the cells explored.
+            reachable: A bool mask of the grid's shape, or None (the count is then 0).
+
+        Returns:
+            The number of newly explored cells, and how many of them ``reachable`` marks.
+        """
+        starts, lengths = self._block_keys(ranges)
+        if reachable is None:
+            reachable = np.zeros(grid.shape, dtype=bool)
+        elif reachable.shape != grid.shape or reachable.dtype != np.bool_:
+            raise ValueError(f"reachable must be a bool mask of shape {grid.shape}")
+        reachable = np.ascontiguousarray(reachable)
+        x, y, theta = pose
+        inv = 1.0 / grid.resolution
+        pool = self._pool
+        n, new_cells, n_reachable = kernels.integrate_scan(
+            pool[0],
+            pool[1],
+            pool[2],
+            starts,
+            lengths,
+            math.cos(theta) * inv,
+            math.sin(theta) * inv,
+            (x - grid.origin[0]) * inv,
+            (y - grid.origin[1]) * inv,
+            grid.log_odds,
+            grid._scan_max,
+            grid.explored,
+            reachable,
+            fuse,
+            grid._prior32,
+            grid._clamp_min32,
+            grid._clamp_max32,
+            self._cells,
+            self._values,
+        )
+        grid._note_changes(self._cells[:n])
+        grid.n_explored += new_cells.size
+        grid.last_new_cells = new_cells
+        return int(new_cells.size), int(n_reachable)
 
     def place_many(
         self,

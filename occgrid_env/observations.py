@@ -15,9 +15,68 @@ import numpy as np
 from gymnasium import spaces
 
 from occgrid_env import kernels
-from occgrid_env.mapping import OccupancyGrid
+from occgrid_env.mapping import ChangeLog, OccupancyGrid, decay_toward
 
-__all__ = ["GlobalMapObservation", "LocalMapObservation"]
+__all__ = ["BlockMaxView", "GlobalMapObservation", "LocalMapObservation"]
+
+#: Above this many decays since the last update a whole new max-pool is cheaper (and equal).
+_MAX_PENDING_DECAYS = 8
+
+
+class BlockMaxView:
+    """A grid max-pooled in ``k`` x ``k`` blocks, updated over the cells that changed.
+
+    Each pooled cell is the highest log-odds of the block (at least the prior: blocks past
+    the grid's edge are padded with it) and explored if any cell of the block is, exactly
+    :func:`~occgrid_env.kernels.block_max` of the whole grid. Instead of pooling every cell
+    each time, :meth:`update` recomputes only the blocks holding cells the grid's
+    :class:`~occgrid_env.mapping.ChangeLog` lists (a scan touches a few dozen of them).
+    With a decay factor gamma < 1 every cell changes every step, but by one monotone map
+    that leaves the prior fixed, so the decayed maximum is the maximum of the decayed cells
+    bit for bit: the pooled grid is decayed with the same float32 operations, once per
+    grid decay, before the changed blocks are recomputed.
+
+    Args:
+        grid: The grid to view.
+        k: Block side in cells (>= 1).
+    """
+
+    def __init__(self, grid: OccupancyGrid, k: int) -> None:
+        self.grid = grid
+        self.k = k
+        shape = (-(-grid.shape[0] // k), -(-grid.shape[1] // k))
+        self.log_odds = np.full(shape, grid.prior_log_odds, dtype=np.float32)
+        self.explored = np.zeros(shape, dtype=bool)
+        self._block_done = np.zeros(shape[0] * shape[1], dtype=bool)
+        self._log: ChangeLog = grid.track_changes()
+
+    def update(self) -> tuple[np.ndarray, np.ndarray]:
+        """Bring the view up to date; returns the pooled log-odds and explored mask."""
+        grid, log = self.grid, self._log
+        if log.everything or log.decays > _MAX_PENDING_DECAYS:
+            self.log_odds.fill(grid.prior_log_odds)
+            self.explored.fill(False)
+            kernels.block_max(grid.log_odds, grid.explored, self.k, self.log_odds, self.explored)
+        else:
+            for _ in range(log.decays):
+                decay_toward(self.log_odds, grid.prior_log_odds, grid.config.gamma)
+            kernels.block_max_update(
+                grid.log_odds,
+                grid.explored,
+                self.k,
+                grid._prior32,
+                log.cells,
+                log._touched,
+                self._block_done,
+                self.log_odds,
+                self.explored,
+            )
+        log.clear()
+        return self.log_odds, self.explored
+
+    def close(self) -> None:
+        """Stop following the grid."""
+        self.grid.untrack(self._log)
 
 
 class LocalMapObservation:
@@ -27,17 +86,29 @@ class LocalMapObservation:
         size: Side of the crop in pixels.
         cells_per_pixel: Pixel side in grid cells; above 1 the grid is max-pooled in blocks
             of that many cells first (walls thinner than a pixel stay visible).
+        incremental: Keep the max-pooled grid up to date over the cells the grid reports
+            changed (:class:`BlockMaxView`) instead of pooling it whole on every call; the
+            image is the same bit for bit. Writes to ``grid.log_odds`` that bypass the
+            grid's methods need ``grid.changed_everywhere()`` then.
     """
 
     channels = 2
 
-    def __init__(self, size: int, cells_per_pixel: int = 1) -> None:
+    def __init__(self, size: int, cells_per_pixel: int = 1, incremental: bool = True) -> None:
         if cells_per_pixel < 1:
             raise ValueError(f"cells_per_pixel must be an integer >= 1, got {cells_per_pixel}")
         self.size = size
         self.cells_per_pixel = cells_per_pixel
+        self.incremental = incremental
+        self._view: BlockMaxView | None = None
         # Pixel centres in pixels from the robot: rows ahead (at the top), columns left.
         self._offsets = size / 2 - np.arange(size) - 0.5
+
+    def __getstate__(self) -> dict[str, object]:
+        # The pooled view follows one live grid; a copy starts without one.
+        state = self.__dict__.copy()
+        state["_view"] = None
+        return state
 
     def space(self) -> spaces.Box:
         """The observation space of the crop."""
@@ -47,7 +118,14 @@ class LocalMapObservation:
         """The crop around ``pose`` (x, y, theta); image row 0 is ahead of the robot."""
         log_odds, explored, pitch = grid.log_odds, grid.explored, grid.resolution
         k = self.cells_per_pixel
-        if k > 1:
+        if k > 1 and self.incremental:
+            if self._view is None or self._view.grid is not grid:
+                if self._view is not None:
+                    self._view.close()
+                self._view = BlockMaxView(grid, k)
+            log_odds, explored = self._view.update()
+            pitch *= k
+        elif k > 1:
             shape = (-(-grid.shape[0] // k), -(-grid.shape[1] // k))
             pooled = np.full(shape, grid.prior_log_odds, dtype=np.float32)
             pooled_explored = np.zeros(shape, dtype=bool)

@@ -31,7 +31,7 @@ class DeadReckoning:
         self.pose[2] = wrap_angle(self.pose[2])
         self.last_increment = np.zeros(3)
 
-    def update(self, encoder_increment: np.ndarray) -> np.ndarray:
+    def update(self, encoder_increment: np.ndarray | tuple[float, float]) -> np.ndarray:
         """Advance the estimate by one step of encoder increments (left, right) in rad.
 
         Returns:
@@ -41,11 +41,12 @@ class DeadReckoning:
         right = float(encoder_increment[1]) * self.wheel_radius
         distance = 0.5 * (left + right)
         dtheta = (right - left) / self.axle_length
-        mid = self.pose[2] + 0.5 * dtheta  # midpoint rule: exact for a constant-curvature arc
+        # Plain floats (the same float64 operations as on the array, without numpy's
+        # per-element overhead), written back once.
+        x, y, theta = self.pose.tolist()
+        mid = theta + 0.5 * dtheta  # midpoint rule: exact for a constant-curvature arc
         dx = distance * math.cos(mid)
         dy = distance * math.sin(mid)
-        self.pose[0] += dx
-        self.pose[1] += dy
-        self.pose[2] = wrap_angle(self.pose[2] + dtheta)
+        self.pose[:] = (x + dx, y + dy, wrap_angle(theta + dtheta))
         self.last_increment = np.array([dx, dy, dtheta])
         return self.last_increment

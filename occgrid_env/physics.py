@@ -92,6 +92,10 @@ class PhysicsWorld:
         self.robot_shape = shape
         self.ray_filter = pymunk.ShapeFilter(mask=WALL_CATEGORY)
         self._query_info: Any = _ffi.new("cpSegmentQueryInfo *") if _ffi is not None else None
+        # The ray filter as a C struct: cffi converts a pymunk ShapeFilter on every call.
+        self._cp_ray_filter: Any = (
+            _ffi.new("cpShapeFilter *", tuple(self.ray_filter))[0] if _ffi is not None else None
+        )
         self.contact_begins = 0
         self._touching = 0
         self._cp_body = body._body
@@ -179,11 +183,12 @@ class PhysicsWorld:
         x, y, theta = self.pose
         ct, st = math.cos(theta), math.sin(theta)
         if _lib is not None:
-            info, space, query, null = (
+            info, space, query, null, ray_filter = (
                 self._query_info,
                 self.space._space,
                 _lib.cpSpaceSegmentQueryFirst,
                 _ffi.NULL,
+                self._cp_ray_filter,
             )
         alphas = []
         for cb, sb in directions:  # rotate each ray direction by the heading
@@ -194,6 +199,6 @@ class PhysicsWorld:
                 alpha = self.cast(start, end)
                 alphas.append(1.0 if alpha is None else alpha)
             else:  # the same query through pymunk's cffi layer, 3x cheaper
-                hit = query(space, start, end, 0.0, self.ray_filter, info)
+                hit = query(space, start, end, 0.0, ray_filter, info)
                 alphas.append(1.0 if hit == null else info.alpha)
         return alphas

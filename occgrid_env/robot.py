@@ -35,21 +35,31 @@ class DifferentialDrive:
         self.actual_left_radius = 2.0 * mean_radius / (1.0 + e_d)
         self.actual_right_radius = e_d * self.actual_left_radius
         self.actual_axle = robot.axle_length * errors.wheelbase_ratio
-        self.motor_angle = np.zeros(2)  # left, right (rad), exact
-        self.encoder_ticks = np.zeros(2, dtype=np.int64)
+        # Plain floats, not 2-element arrays: numpy's per-call overhead would cost more than
+        # the arithmetic (this runs every control step).
+        self._angle = (0.0, 0.0)  # motor angles left, right (rad), exact
+        self._ticks = (0, 0)  # encoder counts left, right
         self._previous_rate = (0.0, 0.0)
-        self._previous_angle = np.zeros(2)
+
+    @property
+    def motor_angle(self) -> np.ndarray:
+        """Exact motor angles (left, right) in rad since the last reset (a copy)."""
+        return np.array(self._angle)
+
+    @property
+    def encoder_ticks(self) -> np.ndarray:
+        """Encoder counts (left, right) since the last reset (a copy)."""
+        return np.array(self._ticks, dtype=np.int64)
 
     def reset(self) -> None:
         """Zero the motor angles and encoder counts; the wheels stand still."""
-        self.motor_angle[:] = 0.0
-        self.encoder_ticks[:] = 0
+        self._angle = (0.0, 0.0)
+        self._ticks = (0, 0)
         self._previous_rate = (0.0, 0.0)
-        self._previous_angle = np.zeros(2)
 
     def command(
         self, action: np.ndarray | tuple[float, float], rng: np.random.Generator
-    ) -> tuple[float, float, np.ndarray]:
+    ) -> tuple[float, float, tuple[float, float]]:
         """Turn the wheels for one control step.
 
         Args:
@@ -71,17 +81,23 @@ class DifferentialDrive:
         latency = dt / robot.physics_substeps
         prev_left, prev_right = self._previous_rate
         self._previous_rate = (rate_left, rate_right)
-        angle = self.motor_angle
-        angle[0] += prev_left * latency + rate_left * (dt - latency)
-        angle[1] += prev_right * latency + rate_right * (dt - latency)
+        old_left, old_right = self._angle
+        angle_left = old_left + (prev_left * latency + rate_left * (dt - latency))
+        angle_right = old_right + (prev_right * latency + rate_right * (dt - latency))
+        self._angle = (angle_left, angle_right)
 
-        if errors.encoder_resolution > 0:
-            ticks = np.floor(angle / errors.encoder_resolution).astype(np.int64)
-            increment = (ticks - self.encoder_ticks) * errors.encoder_resolution
-            self.encoder_ticks = ticks
+        resolution = errors.encoder_resolution
+        if resolution > 0:
+            ticks_left = math.floor(angle_left / resolution)
+            ticks_right = math.floor(angle_right / resolution)
+            old_ticks_left, old_ticks_right = self._ticks
+            increment = (
+                (ticks_left - old_ticks_left) * resolution,
+                (ticks_right - old_ticks_right) * resolution,
+            )
+            self._ticks = (ticks_left, ticks_right)
         else:
-            increment = angle - self._previous_angle
-        self._previous_angle = angle.copy()
+            increment = (angle_left - old_left, angle_right - old_right)
 
         travel_left = rate_left * dt * self.actual_left_radius
         travel_right = rate_right * dt * self.actual_right_radius

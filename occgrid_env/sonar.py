@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from occgrid_env import kernels
 from occgrid_env.config import SonarConfig
 from occgrid_env.physics import PhysicsWorld
 
@@ -37,6 +38,8 @@ class SonarRing:
         self._ray_directions = list(
             zip(np.cos(self._ray_angle).tolist(), np.sin(self._ray_angle).tolist(), strict=True)
         )
+        self._rays_per_beam = int(spread.size)
+        self._no_draws = np.zeros(0)
 
     def true_ranges(self, physics: PhysicsWorld) -> np.ndarray:
         """Noise-free range per beam (m), ``max_range`` where nothing is within range."""
@@ -48,13 +51,23 @@ class SonarRing:
         return ranges
 
     def read(self, physics: PhysicsWorld, rng: np.random.Generator) -> np.ndarray:
-        """One scan with noise and dropouts, as float32 metres in [0, max_range]."""
+        """One scan with noise and dropouts, as float32 metres in [0, max_range].
+
+        Every echo gets Gaussian noise (``noise_std``) and is dropped with probability
+        ``dropout_prob``; the noise is drawn for every beam, then the dropouts, so the
+        random stream does not depend on what the rays hit.
+        """
         cfg = self.config
-        ranges = self.true_ranges(physics)
-        echo = ranges < cfg.max_range
-        if cfg.noise_std > 0:
-            ranges = ranges + rng.normal(0.0, cfg.noise_std, size=ranges.shape) * echo
-        if cfg.dropout_prob > 0:
-            echo &= rng.random(ranges.shape) >= cfg.dropout_prob
-        ranges = np.where(echo, np.clip(ranges, 0.0, cfg.max_range), cfg.max_range)
-        return ranges.astype(np.float32)
+        alphas = np.array(
+            physics.cast_ring(
+                self._ray_directions, self.body_radius, self.body_radius + cfg.max_range
+            )
+        )
+        shape = (cfg.n_beams,)
+        noise = rng.normal(0.0, cfg.noise_std, size=shape) if cfg.noise_std > 0 else self._no_draws
+        uniform = rng.random(shape) if cfg.dropout_prob > 0 else self._no_draws
+        ranges = np.empty(shape, dtype=np.float32)
+        kernels.finish_ranges(
+            alphas, self._rays_per_beam, cfg.max_range, noise, uniform, cfg.dropout_prob, ranges
+        )
+        return ranges

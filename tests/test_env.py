@@ -443,6 +443,33 @@ def test_ego_map_is_the_pooled_belief_around_the_robot_heading_up() -> None:
     assert image[0, 33:, :].max() < 180
 
 
+@pytest.mark.parametrize("gamma", [1.0, 0.9])
+def test_ego_map_kept_up_to_date_incrementally_equals_pooling_the_whole_grid(
+    gamma: float,
+) -> None:
+    """The env's incremental ego_map against a whole-grid max-pool, every step and reset."""
+    from occgrid_env.observations import LocalMapObservation
+
+    env = gym.make("OccGrid-Maze-v0", observe_ego_map=True, grid={"gamma": gamma}).unwrapped
+    cfg = env.config
+    whole = LocalMapObservation(
+        cfg.ego_map_size, round(cfg.ego_map_pitch / cfg.grid.resolution), incremental=False
+    )
+    rng = np.random.default_rng(1)
+    for seed in (0, 1):
+        obs, _ = env.reset(seed=seed)
+        for t in range(150):
+            if t % 5 == 4:  # an observation skipped, as ActionRepeat does
+                env.skip_next_observation()
+                obs, *_ = env.step(rng.uniform(-1, 1, 2))
+                assert not obs["ego_map"].any()
+                obs = env.observe()
+                continue
+            expected = whole.observe(env.grid, env.odometry.pose)
+            np.testing.assert_array_equal(obs["ego_map"], expected)
+            obs, *_ = env.step(np.array([1.0, 0.6]) if t % 40 < 20 else rng.uniform(-1, 1, 2))
+
+
 def test_pushing_against_a_wall_earns_no_exploration_reward() -> None:
     """Encoders keep counting against a wall, so the estimate drifts through it; the reward
     must not pay for the belief cells that drift paints."""

@@ -200,3 +200,64 @@ def test_mark_explored_counts_each_new_cell_once() -> None:
     assert grid.mark_explored(np.array([5, 7, 8, 8])) == 1
     assert grid.last_new_cells.tolist() == [8]
     assert grid.n_explored == 4 == grid.explored.sum()
+
+
+@pytest.mark.parametrize("gamma", [1.0, 0.93, 0.0])
+@pytest.mark.parametrize("k", [2, 5])
+def test_incremental_max_pool_equals_pooling_the_whole_grid(gamma: float, k: int) -> None:
+    """BlockMaxView after scans, decays, direct marks and a reset: block_max bit for bit.
+
+    With gamma < 1 every cell changes every step; the view decays its pooled cells instead
+    and recomputes only the blocks the scans touched. Shapes that are not multiples of k
+    pad the last blocks with the prior. Updates after several steps at once (as when
+    ActionRepeat skips observations) must agree too.
+    """
+    from occgrid_env import kernels
+    from occgrid_env.observations import BlockMaxView
+
+    config = GridConfig(gamma=gamma, clamp_min=-4.0, clamp_max=4.0, prior=0.4)
+    grid = OccupancyGrid((53, 71), 0.01, (0.0, 0.0), config)
+    model = BeamModel(np.arange(24) * (2 * np.pi / 24), 0.0275, 0.15, config)
+    view = BlockMaxView(grid, k)
+    rng = np.random.default_rng(k)
+    recomputed = 0
+    for step in range(120):
+        if step == 70:
+            grid.reset()
+        pose = (rng.uniform(0.0, 0.71), rng.uniform(0.0, 0.53), rng.uniform(-4, 4))
+        ranges = np.where(rng.random(24) < 0.3, 0.15, rng.uniform(0.0, 0.15, 24))
+        if step % 3 == 0:
+            model.update(grid, pose, ranges)
+        else:
+            grid.decay()
+            model.scan_into(grid, pose, ranges)
+        if step % 11 == 0:
+            grid.mark_explored(rng.integers(0, grid.log_odds.size, 5))
+        if step % 4 == 3:  # catch up after several steps at once
+            continue
+        full = np.full(view.log_odds.shape, grid.prior_log_odds, dtype=np.float32)
+        full_explored = np.zeros(view.log_odds.shape, dtype=bool)
+        kernels.block_max(grid.log_odds, grid.explored, k, full, full_explored)
+        log_odds, explored = view.update()
+        np.testing.assert_array_equal(log_odds.view(np.int32), full.view(np.int32))
+        np.testing.assert_array_equal(explored, full_explored)
+        recomputed += 1
+    assert recomputed > 80 and grid.explored.any() and (grid.log_odds != grid.prior_log_odds).any()
+
+
+def test_change_log_lists_each_changed_cell_once_until_cleared() -> None:
+    grid = OccupancyGrid((4, 4), 0.01, (0.0, 0.0), GridConfig(gamma=0.9))
+    log = grid.track_changes()
+    assert log.everything  # a new log knows nothing yet
+    log.clear()
+    grid.integrate(np.array([3, 3, 5]), np.array([1.0, 2.0, -1.0]))
+    grid.mark_explored(np.array([5, 9]))
+    grid.decay()
+    assert sorted(log.cells.tolist()) == [3, 5, 9] and log.decays == 1
+    log.clear()
+    assert log.cells.size == 0 and log.decays == 0
+    grid.reset()
+    assert log.everything
+    grid.untrack(log)
+    grid.decay()
+    assert log.decays == 0
