@@ -26,6 +26,7 @@ import gymnasium as gym
 import numpy as np
 import torch as th
 from gymnasium import spaces
+from gymnasium.wrappers import FilterObservation, OrderEnforcing, PassiveEnvChecker, TimeLimit
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
 
@@ -62,6 +63,14 @@ class ActionRepeat(gym.Wrapper[Any, Any, Any, Any]):
     ahead and makes each decision 4 times cheaper per simulated second. Rewards are summed;
     ``info["new_cells"]`` is the sum over the held steps and ``info["env_steps"]`` their count.
 
+    The observations of the held steps but the last are thrown away, so the occgrid env is
+    told not to compute them (``skip_next_observation``) when every wrapper between this one
+    and the env is known to leave observations alone or to filter them statelessly
+    (``TimeLimit``, ``OrderEnforcing``, ``PassiveEnvChecker``, ``FilterObservation``,
+    :class:`CoverageReward`, :class:`DiscreteWheels`); if such a step ends the episode, its
+    observation is computed then from the unchanged state. The observations returned are
+    the same as without skipping.
+
     Args:
         env: The env.
         repeat: Env steps per action (1: no repeat).
@@ -72,6 +81,7 @@ class ActionRepeat(gym.Wrapper[Any, Any, Any, Any]):
             raise ValueError(f"action repeat must be an integer >= 1, got {repeat!r}")
         super().__init__(env)
         self.repeat = repeat
+        self._filters = _observation_filters(env)
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         """Step the env ``repeat`` times (fewer if the episode ends) with ``action``."""
@@ -79,14 +89,48 @@ class ActionRepeat(gym.Wrapper[Any, Any, Any, Any]):
         new_cells = 0
         steps = 0
         while True:
+            skipped = self._filters is not None and steps < self.repeat - 1
+            if skipped:
+                self.env.unwrapped.skip_next_observation()  # type: ignore[attr-defined]
             obs, reward, terminated, truncated, info = self.env.step(action)
             steps += 1
             total += float(reward)
             new_cells += int(info.get("new_cells", 0))
             if terminated or truncated or steps == self.repeat:
+                if skipped:
+                    obs = self._observe()
                 break
         info = dict(info, new_cells=new_cells, env_steps=steps)
         return obs, total, bool(terminated), bool(truncated), info
+
+    def _observe(self) -> Any:
+        """The env's current observation through the filters in between (innermost first)."""
+        obs = self.env.unwrapped.observe()  # type: ignore[attr-defined]
+        for wrapper in self._filters or ():
+            obs = wrapper.observation(obs)
+        return obs
+
+
+#: Wrappers whose ``step`` returns the wrapped env's observation as it is.
+_PASS_THROUGH: tuple[type, ...] = (TimeLimit, OrderEnforcing, PassiveEnvChecker)
+
+
+def _observation_filters(env: gym.Env[Any, Any]) -> list[FilterObservation] | None:
+    """The FilterObservation wrappers between here and an env that can skip observations.
+
+    None when a wrapper in between may do anything else with observations (then every
+    step's observation is computed) or the env cannot skip them.
+    """
+    filters: list[FilterObservation] = []
+    while isinstance(env, gym.Wrapper):
+        if type(env) is FilterObservation:
+            filters.append(env)
+        elif type(env) not in _PASS_THROUGH + (CoverageReward, DiscreteWheels):
+            return None
+        env = env.env
+    if not callable(getattr(env, "skip_next_observation", None)):
+        return None
+    return filters[::-1]
 
 
 def check_wheel_actions(actions: Any) -> tuple[tuple[float, float], ...]:

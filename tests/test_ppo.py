@@ -15,6 +15,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
+from gymnasium.wrappers import FilterObservation
 
 pytest.importorskip("stable_baselines3")
 import torch as th  # noqa: E402
@@ -435,6 +436,73 @@ def test_action_repeat_sums_rewards_and_cells_and_stops_at_the_episode_end() -> 
     assert truncated and info["env_steps"] == 2
     with pytest.raises(ValueError, match="action repeat"):
         ppo_module.ActionRepeat(tiny_env(), repeat=0)
+
+
+@pytest.mark.parametrize("end", ["truncated", "terminated"])
+def test_action_repeat_skips_the_held_steps_observations_and_returns_the_same_ones(
+    end: str,
+) -> None:
+    """The env computes no observation on the held steps; the kept ones are unchanged.
+
+    Seven steps per episode (truncated) or a low coverage target (terminated) end episodes
+    on a held step, where the observation must be computed from the final state.
+    """
+    kwargs: dict = dict(observe_local_map=True, observe_ego_map=True, grid={"gamma": 0.95})
+    if end == "truncated":
+        kwargs["max_episode_steps"] = 7
+    else:
+        kwargs["coverage_target"] = 0.3
+
+    def make() -> gym.Env:
+        env = gym.make("OccGrid-Tiny-v0", **kwargs)
+        kept = FilterObservation(env, ["sonar", "ego_map", "local_map"])
+        return ppo_module.DiscreteWheels(kept, table)
+
+    table = [(1.0, 1.0), (0.2, 1.0), (1.0, 0.2), (-1.0, 1.0)]
+    plain, held = make(), ppo_module.ActionRepeat(make(), repeat=3)
+    assert held._filters is not None  # the skipping path, not the fallback
+    computed = []
+    observe = held.env.unwrapped._observation
+
+    def counting() -> dict:
+        computed.append(1)
+        return observe()
+
+    held.env.unwrapped._observation = counting  # type: ignore[method-assign]
+    rng = np.random.default_rng(0)
+    ended_on_a_held_step = calls = 0
+    for seed in range(3, 9):
+        obs_plain, _ = plain.reset(seed=seed)
+        obs_held, _ = held.reset(seed=seed)
+        calls += 1
+        done = False
+        while not done:
+            action = int(rng.integers(len(table)))
+            for _ in range(3):
+                obs_plain, _, terminated, truncated, _ = plain.step(action)
+                done = terminated or truncated
+                if done:
+                    break
+            obs_held, _, held_terminated, held_truncated, info = held.step(action)
+            calls += 1
+            assert (held_terminated, held_truncated) == (terminated, truncated)
+            assert obs_held.keys() == obs_plain.keys()
+            for key in obs_plain:
+                np.testing.assert_array_equal(obs_held[key], obs_plain[key])
+        assert truncated if end == "truncated" else terminated
+        ended_on_a_held_step += info["env_steps"] < 3
+    assert ended_on_a_held_step > 0
+    # One observation per reset and per decision, none for the held steps in between.
+    assert len(computed) == calls
+
+
+def test_action_repeat_computes_every_observation_behind_an_unknown_wrapper() -> None:
+    class Shift(gym.ObservationWrapper):
+        def observation(self, obs: dict) -> dict:
+            return obs
+
+    held = ppo_module.ActionRepeat(Shift(tiny_env()), repeat=4)
+    assert held._filters is None
 
 
 def test_coverage_reward_pays_the_true_coverage_gained_not_belief_cells() -> None:
