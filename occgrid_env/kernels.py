@@ -25,6 +25,7 @@ __all__ = [
     "fuse_scan",
     "integrate_scan",
     "mark_explored",
+    "occupancy_bytes",
     "place_blocks",
     "track_cells",
 ]
@@ -351,3 +352,17 @@ def block_max_update(
         cell = cells[i]
         block_done[((cell // cols) // k) * out_cols + (cell % cols) // k] = False
     return n
+
+
+@njit(cache=True, nogil=True)
+def occupancy_bytes(tanh_half_log_odds: np.ndarray, out: np.ndarray) -> None:
+    """``uint8((0.5 + 0.5 * t) * 255)`` per element of a float32 image of ``tanh(L / 2)``.
+
+    The same float32 operations (and truncating cast) as the numpy expression, in one pass.
+    """
+    half = np.float32(0.5)
+    full = np.float32(255.0)
+    flat_in = tanh_half_log_odds.reshape(-1)
+    flat_out = out.reshape(-1)
+    for i in range(flat_in.size):
+        flat_out[i] = np.uint8((half + half * flat_in[i]) * full)

@@ -151,7 +151,7 @@ class LocalMapObservation:
         )
         # p = 1 / (1 + exp(-L)) through one vectorised tanh (outside the grid L = 0: 127).
         np.tanh(np.multiply(gathered, 0.5, out=gathered), out=gathered)
-        out[0] = (0.5 + 0.5 * gathered) * 255.0
+        kernels.occupancy_bytes(gathered, out[0])
         return out
 
 
