@@ -548,7 +548,8 @@ class BeamModel:
             self._cells,
             self._values,
         )
-        grid._note_changes(self._cells[:n])
+        if grid._change_logs:
+            grid._note_changes(self._cells[:n])
         grid.n_explored += new_cells.size
         grid.last_new_cells = new_cells
         return int(new_cells.size), int(n_reachable)
