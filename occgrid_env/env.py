@@ -27,7 +27,12 @@ __all__ = ["OccGridEnv"]
 def _border(
     bounds: tuple[float, float, float, float], thickness: float = 0.05
 ) -> list[tuple[float, float, float, float]]:
-    """Walls just outside a map, so a map without a closed border cannot be driven off."""
+    """Four walls just outside a map's bounds (m), overlapping at the corners.
+
+    A ROS map's free space may reach the image edge. The world's geometry (clearance,
+    reachable space, start poses) counts the outside of the map as occupied, so the physics
+    and the sonar must too: without these walls the robot drives off such a map.
+    """
     xmin, ymin, xmax, ymax = bounds
     t = thickness
     return [
@@ -239,7 +244,8 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
         # A fresh space every episode: pymunk caches contact impulses across steps.
         self.physics = PhysicsWorld(
-            world.rectangles(),
+            # The map's outside is a wall, as the world's geometry counts it: open edges stop.
+            world.rectangles() + _border(world.bounds),
             cfg.robot.radius,
             cfg.robot.mass,
             start_pose,

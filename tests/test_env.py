@@ -15,7 +15,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import occgrid_env
-from occgrid_env import ConfigError, OccGridEnv, World, load_ros_map
+from occgrid_env import ConfigError, OccGridEnv, World, load_ros_map, save_ros_map
 from occgrid_env.config import OdometryConfig
 
 IDS = list(occgrid_env.ENV_IDS)
@@ -280,6 +280,29 @@ def test_belief_written_as_ros_map_loads_again_with_the_same_classes(tmp_path: P
     assert np.array_equal(world.occupied, occupied | unknown)  # unknown loads as occupied
     env2 = make("OccGrid-v0", world=str(path), world_random_start=None) if False else None
     assert env2 is None
+
+
+def test_a_map_with_free_space_at_its_edges_cannot_be_driven_off(tmp_path: Path) -> None:
+    """A ROS map need not be closed: the outside of the map is a wall for physics and sonar."""
+    occupied = np.zeros((50, 50), dtype=bool)  # 0.5 m, free right up to every edge
+    occupied[20:26, 20:26] = True
+    path = tmp_path / "open_edges.yaml"
+    save_ros_map(path, occupied, 0.01, (1.0, 2.0))
+    env = make("OccGrid-v0", world=str(path), sonar={"noise_std": 0.0})
+    radius = env.unwrapped.config.robot.radius
+    xmin, ymin, xmax, ymax = 1.0, 2.0, 1.5, 2.5
+    for start in ([1.1, 2.1, -2.4], [1.4, 2.4, 0.8], [1.1, 2.4, 2.0], [1.4, 2.1, -0.5]):
+        env.reset(seed=0, options={"start_pose": start})
+        for step in range(400):  # 3.2 m of full-speed driving, mostly into the edge
+            action = np.array([1.0, 1.0]) if step % 100 < 80 else np.array([1.0, -0.3])
+            _, _, _, _, info = env.step(action)
+            x, y, _ = info["true_pose"]
+            assert xmin + radius - 1e-6 <= x <= xmax - radius + 1e-6, (start, step, x)
+            assert ymin + radius - 1e-6 <= y <= ymax - radius + 1e-6, (start, step, y)
+        assert info["collisions"] >= 1  # it did reach the edge and pushed against it
+    # The sonar sees the edge too: facing it from 5 cm, the forward beam echoes.
+    obs, _ = env.reset(seed=0, options={"start_pose": [xmax - 0.05, 2.1, 0.0]})
+    assert obs["sonar"][0] == pytest.approx(0.05 - radius, abs=1e-6)
 
 
 def test_a_ros_map_loads_as_a_world_and_runs(tmp_path: Path) -> None:
