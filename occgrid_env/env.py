@@ -110,6 +110,18 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     >>> obs, info = env.reset(seed=0)
     >>> obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
 
+    ## Copying
+    ``copy.deepcopy(env)`` and ``pickle`` work before reset, after it and mid-episode. A copy
+    carries the whole state: the Pymunk space (bodies, shapes and the cached contacts with
+    their accumulated impulses, through Pymunk's own pickling), the RNG, the grids, the
+    odometry and the counters, and is independent of the original. Given the same actions it
+    then steps exactly like the original (tested bit for bit) while the robot touches at
+    most one wall at a time. Copied while touching two at once (a corner), the copy may
+    differ from the original by rounding: Chipmunk solves the two contacts in an order set
+    by its broad-phase history, which no copy carries (measured once: 8.5e-8 m after one
+    step, back to exactly 0 within 100 steps; not guaranteed to vanish). A pickle loads only
+    under the Pymunk version that wrote it (Pymunk checks this).
+
     ## Version History
     * v0: initial release.
     """

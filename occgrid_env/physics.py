@@ -106,6 +106,25 @@ class PhysicsWorld:
         self._pose: tuple[float, float, float] | None = None
         self._stepped = False
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Picklable state: everything but the cffi handles, which are rebuilt on load.
+
+        The Pymunk space pickles itself, bodies, shapes, the collision handlers (bound
+        methods of this object) and its cached arbiters, so a contact under way (and its
+        accumulated impulses) is carried over.
+        """
+        state = self.__dict__.copy()
+        state["_query_info"] = None
+        state["_cp_body"] = None
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._cp_body = self.body._body
+        self._query_info = _ffi.new("cpSegmentQueryInfo *") if _ffi is not None else None
+        # The new space's first step goes through the public step, which checks the bodies.
+        self._stepped = False
+
     def _on_contact_begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
         self.contact_begins += 1
         self._touching += 1

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 import pickle
 import subprocess
@@ -171,6 +172,56 @@ def test_pickle_round_trip_before_reset() -> None:
     env = OccGridEnv(default_world="tiny", sonar={"n_beams": 12})
     clone = pickle.loads(pickle.dumps(env))
     assert clone.config == env.config
+    clone.reset(seed=0)
+
+
+def continue_both(a: OccGridEnv, b: OccGridEnv, steps: int, seed: int) -> None:
+    """Step two envs with the same actions and assert every output is identical."""
+    rng = np.random.default_rng(seed)
+    for _ in range(steps):
+        action = rng.uniform(-0.3, 1.0, 2)
+        out_a, out_b = a.step(action), b.step(action)
+        for key in out_a[0]:
+            np.testing.assert_array_equal(out_a[0][key], out_b[0][key])
+        assert out_a[1:4] == out_b[1:4]
+        info_a, info_b = out_a[4], out_b[4]
+        assert info_a.keys() == info_b.keys()
+        for key in info_a:
+            np.testing.assert_array_equal(info_a[key], info_b[key], err_msg=key)
+    np.testing.assert_array_equal(a.grid.log_odds, b.grid.log_odds)
+    assert a.true_trajectory == b.true_trajectory
+
+
+@pytest.mark.parametrize("how", ["pickle", "deepcopy"])
+def test_a_copy_after_reset_and_mid_episode_steps_exactly_like_the_original(how: str) -> None:
+    def clone(env: OccGridEnv) -> OccGridEnv:
+        return pickle.loads(pickle.dumps(env)) if how == "pickle" else copy.deepcopy(env)
+
+    env = env_in(wall_world(), observe_local_map=True)
+    env.reset(seed=5)
+    continue_both(env, clone(env), 30, seed=0)  # right after reset, then 30 steps
+    env.reset(seed=6)
+    for _ in range(80):  # drive into the wall at x = 0.40 and stay pressed against it
+        env.step(np.array([1.0, 1.0]))
+    assert env.physics.in_contact()  # the contact (Pymunk's cached arbiter) is copied too
+    copied = clone(env)
+    assert copied.physics.in_contact() and copied.collisions == env.collisions == 1
+    rng = np.random.default_rng(1)
+    for _ in range(60):  # keep pushing while sliding along that one wall
+        action = np.array([1.0, rng.uniform(0.8, 1.0)])
+        out, out_copy = env.step(action), copied.step(action)
+        assert env.physics._touching == 1  # exact continuation is guaranteed for one contact
+        assert out[1:4] == out_copy[1:4] and out[4]["in_contact"] == out_copy[4]["in_contact"]
+        np.testing.assert_array_equal(out[4]["true_pose"], out_copy[4]["true_pose"])
+        np.testing.assert_array_equal(out[0]["sonar"], out_copy[0]["sonar"])
+    continue_both(env, copied, 40, seed=2)
+    np.testing.assert_array_equal(
+        env.true_pose_explored.explored, copied.true_pose_explored.explored
+    )
+    # The copy is independent: stepping it leaves the original where it was.
+    pose = env.physics.pose
+    copied.step(np.array([-1.0, -1.0]))
+    assert env.physics.pose == pose and copied.physics.pose != pose
 
 
 # ----------------------------------------------------------------- sensing

@@ -142,3 +142,34 @@ def test_encoder_quantisation_loses_less_than_one_tick() -> None:
         total += ticks
     np.testing.assert_array_less(np.abs(total - wheels.motor_angle), 0.0314 + 1e-12)
     assert np.all(np.abs(np.round(total / 0.0314) - total / 0.0314) < 1e-6)
+
+
+def test_the_public_pymunk_path_gives_the_same_motion_and_rays(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Without pymunk's private cffi layer the public API runs instead, with the same results."""
+    import copy
+
+    from occgrid_env import physics as physics_module
+
+    walls = [(0.10, -0.2, 0.12, 0.2), (-0.2, 0.08, 0.2, 0.10)]  # a corner ahead and left
+    directions = [(math.cos(a), math.sin(a)) for a in np.linspace(-math.pi, math.pi, 24, False)]
+
+    def run() -> list:
+        world = PhysicsWorld(walls, ROBOT.radius, ROBOT.mass, (0.0, 0.0, 0.3), ROBOT.contact_skin)
+        record: list = []
+        for step in range(120):  # into the corner, pressed there, then away
+            forward, turn = (0.08, 0.4) if step < 90 else (-0.08, -1.0)
+            world.step(forward, turn, ROBOT.control_dt, ROBOT.physics_substeps)
+            record += [world.pose, world.cast_ring(directions, ROBOT.radius, 0.2)]
+            record.append((world.contact_begins, world.in_contact()))
+            if step == 60:  # and a copy taken mid-contact runs on the same path
+                world = copy.deepcopy(world)
+        return record
+
+    private = run()
+    monkeypatch.setattr(physics_module, "_lib", None)
+    monkeypatch.setattr(physics_module, "_ffi", None)
+    public = run()
+    assert public == private
+    assert private[-1][0] >= 1 and any(c[1] for c in private[2::3])  # it did hit the walls
