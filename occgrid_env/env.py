@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from numbers import Real
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
@@ -41,6 +42,26 @@ def _border(
         (xmin - t, ymin, xmin, ymax),
         (xmax, ymin, xmax + t, ymax),
     ]
+
+
+#: The keys ``reset(options=...)`` accepts.
+RESET_OPTIONS: tuple[str, ...] = ("start_pose",)
+
+
+def _start_pose_option(value: Any) -> tuple[float, float, float]:
+    """``options["start_pose"]`` as three finite floats, or a ValueError saying what is valid."""
+    what = f"options['start_pose']={value!r}"
+    if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)):
+        raise ValueError(f"{what} must be a sequence [x, y, theta] (m, m, rad)")
+    values = list(value)
+    if np.ndim(value) != 1 or len(values) != 3:
+        raise ValueError(f"{what} must be a flat [x, y, theta] (m, m, rad) of 3 numbers")
+    if not all(
+        isinstance(v, Real) and not isinstance(v, (bool, np.bool_)) and math.isfinite(v)
+        for v in values
+    ):
+        raise ValueError(f"{what} must hold 3 finite numbers [x, y, theta] (m, m, rad)")
+    return float(values[0]), float(values[1]), float(values[2])
 
 
 #: The env option that adds each map image to the observation.
@@ -85,8 +106,9 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     ## Starting State
     The world's start pose, ``world.start_pose`` if given, else (or with
-    ``world.random_start``) a collision-free pose drawn from the env's RNG. The estimate
-    starts at the true start pose.
+    ``world.random_start``) a collision-free pose drawn from the env's RNG;
+    ``reset(options={"start_pose": [x, y, theta]})`` overrides it for one episode. The
+    estimate starts at the true start pose.
 
     ## Episode End
     Terminated when ``info["coverage"]`` reaches ``coverage_target``; truncated by the
@@ -236,22 +258,50 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
         Args:
             seed: Seeds the env's RNG (world generation, start pose, noise).
-            options: ``{"start_pose": [x, y, theta]}`` overrides the start for this episode.
+            options: ``{"start_pose": [x, y, theta]}`` overrides the start for this episode
+                (m, m, rad; the robot's disc must be free of obstacles and inside the map).
+
+        Raises:
+            ValueError: For an unknown option key (the valid ones are :data:`RESET_OPTIONS`)
+                or a start pose that is not 3 finite numbers or not collision-free. Nothing
+                of the episode under way is changed then: it can go on stepping.
         """
+        if options is not None and not isinstance(options, Mapping):
+            raise ValueError(
+                f"reset options must be a dict with keys from {list(RESET_OPTIONS)}, "
+                f"got {type(options).__name__} {options!r}"
+            )
+        options = dict(options or {})
+        unknown = sorted(set(options) - set(RESET_OPTIONS), key=str)
+        if unknown:
+            raise ValueError(
+                f"unknown reset option {unknown[0]!r}; valid options: {', '.join(RESET_OPTIONS)}"
+            )
+        requested = _start_pose_option(options["start_pose"]) if "start_pose" in options else None
+        # A start that turns out impossible must leave the episode under way as it was,
+        # its random stream included.
+        rng_before = (self._np_random, self._np_random_seed)
+        rng_state = None if self._np_random is None else self._np_random.bit_generator.state
         super().reset(seed=seed)
         self._skip_observation = False
         cfg = self.config
-        world = self._choose_world()
-        if options and "start_pose" in options:
-            start = tuple(float(v) for v in options["start_pose"])
-            if len(start) != 3 or not world.is_pose_free(start[0], start[1], cfg.robot.radius):
-                raise ValueError(
-                    f"options['start_pose']={options['start_pose']!r} must be a collision-free "
-                    f"[x, y, theta] in world {world.name!r}"
-                )
-            start_pose: tuple[float, float, float] = (start[0], start[1], start[2])
-        else:
-            start_pose = self._choose_start(world)
+        try:
+            world = self._choose_world()
+            if requested is not None:
+                if not world.is_pose_free(requested[0], requested[1], cfg.robot.radius):
+                    raise ValueError(
+                        f"options['start_pose']={options['start_pose']!r} must be a "
+                        f"collision-free [x, y, theta] in world {world.name!r} (bounds "
+                        f"{world.bounds} m) for a robot of radius {cfg.robot.radius} m"
+                    )
+                start_pose = requested
+            else:
+                start_pose = self._choose_start(world)
+        except ValueError:
+            self._np_random, self._np_random_seed = rng_before
+            if self._np_random is not None and rng_state is not None:
+                self._np_random.bit_generator.state = rng_state
+            raise
         self.world = world
 
         # A fresh space every episode: pymunk caches contact impulses across steps.

@@ -376,6 +376,38 @@ def test_nan_action_is_a_clear_error() -> None:
         env.step(np.array([0.0, 0.0, 0.0]))
 
 
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"start_pose": [0.12, 0.12, math.nan]}, r"options\['start_pose'\].*finite"),
+        ({"start_pose": [0.12, math.inf, 0.0]}, r"options\['start_pose'\].*finite"),
+        ({"start_pose": [0.12, 0.12]}, r"options\['start_pose'\].*\[x, y, theta\]"),
+        ({"start_pose": [[0.12, 0.12, 0.0]]}, r"options\['start_pose'\].*\[x, y, theta\]"),
+        ({"start_pose": "0.12 0.12 0"}, r"options\['start_pose'\].*\[x, y, theta\]"),
+        ({"start_pose": [0.12, 0.12, True]}, r"options\['start_pose'\].*finite"),
+        ({"start_pose": [0.18, 0.30, 0.0]}, r"options\['start_pose'\].*collision-free"),  # box
+        ({"start_pose": [0.7, 0.2, 0.0]}, r"options\['start_pose'\].*collision-free"),  # off map
+        ({"start_pos": [0.12, 0.12, 0.0]}, r"unknown reset option 'start_pos'.*start_pose"),
+        ("start_pose", "options must be a dict"),
+    ],
+)
+def test_bad_reset_options_are_clear_errors_and_keep_the_episode(
+    options: object, message: str
+) -> None:
+    env, twin = OccGridEnv(default_world="tiny"), OccGridEnv(default_world="tiny")
+    for e in (env, twin):
+        e.reset(seed=0)
+        e.step(np.array([1.0, 1.0]))
+    with pytest.raises(ValueError, match=message):
+        env.reset(seed=1, options=options)  # type: ignore[arg-type]
+    # The episode under way goes on as if the failed reset never happened (noise included).
+    continue_both(env, twin, 3, seed=0)
+    # A good start pose works, given as any sequence of 3 real numbers.
+    _, info = env.reset(seed=1, options={"start_pose": np.array([0.12, 0.12, 0.5])})
+    np.testing.assert_allclose(info["true_pose"], [0.12, 0.12, 0.5])
+    env.reset(seed=1, options={})
+
+
 def test_unknown_config_keys_name_the_key(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match=r"sonar\.nosie_std"):
         make(sonar={"nosie_std": 0.1})
