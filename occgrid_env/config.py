@@ -13,6 +13,7 @@ import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from numbers import Integral, Real
 from typing import Any, TypeVar
 
 import yaml
@@ -37,19 +38,41 @@ class ConfigError(ValueError):
 
 def _check(ok: bool, key: str, value: object, valid: str) -> None:
     if not ok:
-        raise ConfigError(f"{key}={value!r} is invalid: must be {valid}")
+        got = "" if type(value) in (int, float) else f" (got {type(value).__name__})"
+        raise ConfigError(f"{key}={value!r} is invalid: must be {valid}{got}")
+
+
+def _is_real(value: object) -> bool:
+    """A real number; bools are not numbers here, though Python counts them as ints."""
+    return isinstance(value, Real) and not isinstance(value, bool)
+
+
+def _is_integer(value: object) -> bool:
+    return isinstance(value, Integral) and not isinstance(value, bool)
+
+
+def _finite(value: object) -> bool:
+    return _is_real(value) and math.isfinite(value)  # type: ignore[arg-type]
 
 
 def _finite_positive(key: str, value: float) -> None:
-    _check(math.isfinite(value) and value > 0, key, value, "a finite number > 0")
+    _check(_finite(value) and value > 0, key, value, "a finite number > 0")
 
 
 def _finite_nonneg(key: str, value: float) -> None:
-    _check(math.isfinite(value) and value >= 0, key, value, "a finite number >= 0")
+    _check(_finite(value) and value >= 0, key, value, "a finite number >= 0")
 
 
 def _probability(key: str, value: float, lo: float = 0.0, hi: float = 1.0) -> None:
-    _check(math.isfinite(value) and lo <= value <= hi, key, value, f"in [{lo}, {hi}]")
+    _check(_finite(value) and lo <= value <= hi, key, value, f"a number in [{lo}, {hi}]")
+
+
+def _integer(key: str, value: int, lo: int, hi: int) -> None:
+    _check(_is_integer(value) and lo <= value <= hi, key, value, f"an integer in [{lo}, {hi}]")
+
+
+def _flag(key: str, value: bool) -> None:
+    _check(isinstance(value, bool), key, value, "true or false")
 
 
 @dataclass(frozen=True)
@@ -89,12 +112,7 @@ class RobotConfig:
             self.axle_length,
             f"<= the body diameter 2 * robot.radius = {2 * self.radius}",
         )
-        _check(
-            isinstance(self.physics_substeps, int) and 1 <= self.physics_substeps <= 100,
-            "robot.physics_substeps",
-            self.physics_substeps,
-            "an integer in [1, 100]",
-        )
+        _integer("robot.physics_substeps", self.physics_substeps, 1, 100)
         # Keep one physics step's travel well under the body radius so contacts resolve.
         step_travel = self.max_speed * self.control_dt / self.physics_substeps
         _check(
@@ -128,27 +146,17 @@ class SonarConfig:
     rays_per_beam: int = 3
 
     def __post_init__(self) -> None:
-        _check(
-            isinstance(self.n_beams, int) and 1 <= self.n_beams <= 360,
-            "sonar.n_beams",
-            self.n_beams,
-            "an integer in [1, 360]",
-        )
+        _integer("sonar.n_beams", self.n_beams, 1, 360)
         _finite_positive("sonar.max_range", self.max_range)
         _finite_nonneg("sonar.noise_std", self.noise_std)
         _probability("sonar.dropout_prob", self.dropout_prob, 0.0, 1.0)
         _check(
-            math.isfinite(self.cone_angle) and 0 <= self.cone_angle < math.pi,
+            _finite(self.cone_angle) and 0 <= self.cone_angle < math.pi,
             "sonar.cone_angle",
             self.cone_angle,
             "in [0, pi) rad",
         )
-        _check(
-            isinstance(self.rays_per_beam, int) and 1 <= self.rays_per_beam <= 32,
-            "sonar.rays_per_beam",
-            self.rays_per_beam,
-            "an integer in [1, 32]",
-        )
+        _integer("sonar.rays_per_beam", self.rays_per_beam, 1, 32)
 
 
 @dataclass(frozen=True)
@@ -184,13 +192,13 @@ class OdometryConfig:
         for name in ("wheel_scale", "wheel_diameter_ratio", "wheelbase_ratio"):
             value = getattr(self, name)
             _check(
-                math.isfinite(value) and 0.5 <= value <= 1.5,
+                _finite(value) and 0.5 <= value <= 1.5,
                 f"odometry.{name}",
                 value,
                 "in [0.5, 1.5] (1.0 = no error)",
             )
         _check(
-            math.isfinite(self.slip_std) and 0 <= self.slip_std <= 0.5,
+            _finite(self.slip_std) and 0 <= self.slip_std <= 0.5,
             "odometry.slip_std",
             self.slip_std,
             "in [0, 0.5]",
@@ -239,13 +247,11 @@ class GridConfig:
     def __post_init__(self) -> None:
         _finite_positive("grid.resolution", self.resolution)
         _finite_nonneg("grid.margin", self.margin)
-        _check(
-            math.isfinite(self.prior) and 0 < self.prior < 1, "grid.prior", self.prior, "in (0, 1)"
-        )
-        _check(math.isfinite(self.eps) and 0 < self.eps < 0.5, "grid.eps", self.eps, "in (0, 0.5)")
+        _check(_finite(self.prior) and 0 < self.prior < 1, "grid.prior", self.prior, "in (0, 1)")
+        _check(_finite(self.eps) and 0 < self.eps < 0.5, "grid.eps", self.eps, "in (0, 0.5)")
         _finite_nonneg("grid.tail_length", self.tail_length)
         _check(
-            math.isfinite(self.beam_half_angle) and 0 <= self.beam_half_angle < math.pi / 2,
+            _finite(self.beam_half_angle) and 0 <= self.beam_half_angle < math.pi / 2,
             "grid.beam_half_angle",
             self.beam_half_angle,
             "in [0, pi/2) rad",
@@ -254,14 +260,14 @@ class GridConfig:
         _probability("grid.gamma", self.gamma, 0.0, 1.0)
         if self.clamp_min is not None:
             _check(
-                math.isfinite(self.clamp_min) and self.clamp_min < 0,
+                _finite(self.clamp_min) and self.clamp_min < 0,
                 "grid.clamp_min",
                 self.clamp_min,
                 "a finite log-odds < 0, or null",
             )
         if self.clamp_max is not None:
             _check(
-                math.isfinite(self.clamp_max) and self.clamp_max > 0,
+                _finite(self.clamp_max) and self.clamp_max > 0,
                 "grid.clamp_max",
                 self.clamp_max,
                 "a finite log-odds > 0, or null",
@@ -285,7 +291,7 @@ class RewardConfig:
     def __post_init__(self) -> None:
         for name in ("explore", "collision", "time"):
             value = getattr(self, name)
-            _check(math.isfinite(value), f"reward.{name}", value, "a finite number")
+            _check(_finite(value), f"reward.{name}", value, "a finite number")
 
 
 GENERATOR_KINDS = ("maze", "rooms", "mixed")
@@ -323,15 +329,23 @@ class WorldConfig:
             "a built-in world name, 'random' or a path to a ROS map YAML",
         )
         if self.start_pose is not None:
-            pose = tuple(float(v) for v in self.start_pose)
+            pose = self.start_pose
             _check(
-                len(pose) == 3 and all(math.isfinite(v) for v in pose),
+                isinstance(pose, (tuple, list))
+                and len(pose) == 3
+                and all(_finite(v) for v in pose),
                 "world.start_pose",
-                self.start_pose,
+                pose,
                 "[x, y, theta] of finite numbers, or null",
             )
-            object.__setattr__(self, "start_pose", pose)
-        _check(self.kind in GENERATOR_KINDS, "world.kind", self.kind, f"one of {GENERATOR_KINDS}")
+            object.__setattr__(self, "start_pose", tuple(float(v) for v in pose))
+        _flag("world.random_start", self.random_start)
+        _check(
+            isinstance(self.kind, str) and self.kind in GENERATOR_KINDS,
+            "world.kind",
+            self.kind,
+            f"one of {GENERATOR_KINDS}",
+        )
         _finite_positive("world.size", self.size)
         _finite_positive("world.corridor_width", self.corridor_width)
         _probability("world.clutter", self.clutter)
@@ -375,24 +389,27 @@ class EnvConfig:
     ego_map_pitch: float = 0.05
 
     def __post_init__(self) -> None:
+        for name, section in _SECTIONS.items():
+            value = getattr(self, name)
+            _check(isinstance(value, section), name, value, f"a {section.__name__}")
         _check(
-            math.isfinite(self.coverage_target) and 0 < self.coverage_target <= 1,
+            _finite(self.coverage_target) and 0 < self.coverage_target <= 1,
             "coverage_target",
             self.coverage_target,
             "in (0, 1]",
         )
+        for name in ("observe_map", "observe_local_map", "observe_ego_map"):
+            _flag(name, getattr(self, name))
         for name in ("local_map_size", "map_obs_size", "ego_map_size"):
             value = getattr(self, name)
             _check(
-                isinstance(value, int) and 36 <= value <= 512,
+                _is_integer(value) and 36 <= value <= 512,
                 name,
                 value,
                 "an integer in [36, 512] (SB3's CNN needs at least 36 x 36)",
             )
         _check(
-            isinstance(self.ego_map_pitch, (int, float))
-            and math.isfinite(self.ego_map_pitch)
-            and self.ego_map_pitch >= 0.5 * self.grid.resolution,
+            _finite(self.ego_map_pitch) and self.ego_map_pitch >= 0.5 * self.grid.resolution,
             "ego_map_pitch",
             self.ego_map_pitch,
             f"a finite pixel side in m >= half the grid resolution ({0.5 * self.grid.resolution})",
@@ -421,12 +438,18 @@ _SECTIONS: dict[str, type] = {
 
 
 def _coerce(key: str, value: Any, default: Any) -> Any:
-    """Convert YAML scalars to the field's type (int to float; list to tuple)."""
+    """Convert YAML or numpy scalars to the field's plain type (int to float; list to tuple).
+
+    Anything else passes unchanged to the dataclass, whose checks name the key and what is
+    valid (a bool is never taken for a number).
+    """
     if isinstance(default, bool):
-        _check(isinstance(value, bool), key, value, "true or false")
+        _flag(key, value)
         return value
-    if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+    if isinstance(default, float) and _is_real(value):
         return float(value)
+    if isinstance(default, int) and _is_integer(value):
+        return int(value)
     if isinstance(value, list):
         return tuple(value)
     return value

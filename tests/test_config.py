@@ -53,3 +53,63 @@ def test_default_world_is_kept_unless_named() -> None:
 def test_impossible_values_name_the_key(overrides: dict, message: str) -> None:
     with pytest.raises(ConfigError, match=message):
         make_config(**overrides)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ({"robot": {"physics_substeps": True}}, r"robot\.physics_substeps=True .*integer in"),
+        ({"robot": {"physics_substeps": 4.0}}, r"robot\.physics_substeps=4\.0 .*integer in"),
+        ({"robot": {"radius": "big"}}, r"robot\.radius='big' .*finite number > 0"),
+        ({"robot": {"control_dt": [0.1]}}, r"robot\.control_dt=\(0\.1,\) .*finite number"),
+        ({"sonar": {"n_beams": "24"}}, r"sonar\.n_beams='24' .*integer in \[1, 360\]"),
+        ({"sonar": {"noise_std": "0.1"}}, r"sonar\.noise_std='0\.1' .*finite number >= 0"),
+        ({"sonar": {"dropout_prob": False}}, r"sonar\.dropout_prob=False .*in \[0\.0, 1\.0\]"),
+        ({"odometry": {"wheel_scale": "1"}}, r"odometry\.wheel_scale='1' .*in \[0\.5, 1\.5\]"),
+        ({"grid": {"clamp_min": "low"}}, r"grid\.clamp_min='low' .*log-odds < 0, or null"),
+        ({"grid": {"prior": None}}, r"grid\.prior=None .*in \(0, 1\)"),
+        ({"reward": {"time": None}}, r"reward\.time=None .*finite number"),
+        ({"world": {"size": True}}, r"world\.size=True .*finite number > 0"),
+        ({"world": {"start_pose": ["a", 0, 0]}}, r"world\.start_pose=.*finite numbers"),
+        ({"world": {"start_pose": [True, 0.1, 0]}}, r"world\.start_pose=.*finite numbers"),
+        ({"world": {"start_pose": 0.5}}, r"world\.start_pose=0\.5 .*finite numbers"),
+        ({"world": {"random_start": 1}}, r"world\.random_start=1 .*true or false"),
+        ({"world": {"kind": ["maze"]}}, r"world\.kind=.*one of"),
+        ({"coverage_target": "all"}, r"coverage_target='all' .*in \(0, 1\]"),
+        ({"local_map_size": True}, r"local_map_size=True .*integer in \[36, 512\]"),
+        ({"ego_map_pitch": "5cm"}, r"ego_map_pitch='5cm' .*finite pixel side"),
+    ],
+)
+def test_values_of_the_wrong_type_name_the_key_and_what_is_valid(
+    overrides: dict, message: str
+) -> None:
+    with pytest.raises(ConfigError, match=message) as info:
+        make_config(**overrides)
+    assert not str(info.value).startswith("config:")
+
+
+def test_a_yaml_boolean_is_not_a_number(tmp_path: Path) -> None:
+    path = tmp_path / "bad.yaml"
+    path.write_text("robot:\n  physics_substeps: yes\n")  # YAML 1.1 reads yes as true
+    with pytest.raises(ConfigError, match=r"robot\.physics_substeps=True"):
+        make_config(path)
+
+
+def test_the_dataclasses_check_types_when_built_directly() -> None:
+    from occgrid_env import EnvConfig, RobotConfig, SonarConfig
+
+    with pytest.raises(ConfigError, match=r"robot\.physics_substeps=True"):
+        RobotConfig(physics_substeps=True)
+    with pytest.raises(ConfigError, match=r"sonar\.max_range='far'"):
+        SonarConfig(max_range="far")  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match=r"observe_map='yes' .*true or false"):
+        EnvConfig(observe_map="yes")  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match=r"robot=\{.*\} .*RobotConfig"):
+        EnvConfig(robot={"radius": 0.03})  # type: ignore[arg-type]
+    # numpy scalars are numbers like any other
+    import numpy as np
+
+    config = make_config(
+        robot={"physics_substeps": np.int64(8)}, sonar={"max_range": np.float32(1)}
+    )
+    assert type(config.robot.physics_substeps) is int and type(config.sonar.max_range) is float
