@@ -18,6 +18,8 @@ from typing import Any, TypeVar
 
 import yaml
 
+from occgrid_env.worlds import MAX_WORLD_CELLS
+
 __all__ = [
     "ConfigError",
     "EnvConfig",
@@ -221,7 +223,9 @@ class GridConfig:
     """The occupancy grid and the paper's inverse sensor model.
 
     Attributes:
-        resolution: Cell side (m).
+        resolution: Cell side (m), at least :data:`MIN_GRID_RESOLUTION` (1 mm); the grid over
+            the world and its margins has at most
+            :data:`~occgrid_env.mapping.MAX_GRID_CELLS` (4096 x 4096) cells.
         margin: Extra belief grid around the world's bounds (m), room for odometry drift.
         prior: Prior occupancy probability p(occ) of eq. (1).
         eps: The paper's epsilon: p = eps before the echo, 1 - eps at the echo.
@@ -245,7 +249,13 @@ class GridConfig:
     gamma: float = 1.0
 
     def __post_init__(self) -> None:
-        _finite_positive("grid.resolution", self.resolution)
+        _check(
+            _finite(self.resolution) and self.resolution >= MIN_GRID_RESOLUTION,
+            "grid.resolution",
+            self.resolution,
+            f"a cell side in m >= {MIN_GRID_RESOLUTION} (finer cells resolve nothing more of "
+            f"a sonar with mm noise and cost memory as 1 / resolution^2)",
+        )
         _finite_nonneg("grid.margin", self.margin)
         _check(_finite(self.prior) and 0 < self.prior < 1, "grid.prior", self.prior, "in (0, 1)")
         _check(_finite(self.eps) and 0 < self.eps < 0.5, "grid.eps", self.eps, "in (0, 0.5)")
@@ -295,6 +305,11 @@ class RewardConfig:
 
 
 GENERATOR_KINDS = ("maze", "rooms", "mixed")
+#: Finest grid cell (m).
+MIN_GRID_RESOLUTION = 0.001
+#: Largest generated world side (m): :data:`~occgrid_env.worlds.MAX_WORLD_CELLS` cells of
+#: the generator's 1 cm.
+MAX_GENERATED_SIZE = math.isqrt(MAX_WORLD_CELLS) * 0.01
 
 
 @dataclass(frozen=True)
@@ -308,7 +323,8 @@ class WorldConfig:
             collision-free from the env's RNG.
         random_start: Draw the start pose from the env's RNG even if the world has one.
         kind: Generator kind for ``"random"``: maze, rooms or mixed.
-        size: Side of a generated square world (m).
+        size: Side of a generated square world (m), at most :data:`MAX_GENERATED_SIZE`
+            (20.48 m: 2048 x 2048 cells of 1 cm).
         corridor_width: Corridor / door width of a generated world (m).
         clutter: Amount of furniture and extra openings of a generated world, in [0, 1].
     """
@@ -346,7 +362,13 @@ class WorldConfig:
             self.kind,
             f"one of {GENERATOR_KINDS}",
         )
-        _finite_positive("world.size", self.size)
+        _check(
+            _finite(self.size) and 0 < self.size <= MAX_GENERATED_SIZE,
+            "world.size",
+            self.size,
+            f"a side in m in (0, {MAX_GENERATED_SIZE:g}] (at most {MAX_WORLD_CELLS:,} cells "
+            f"of 1 cm)",
+        )
         _finite_positive("world.corridor_width", self.corridor_width)
         _probability("world.clutter", self.clutter)
 

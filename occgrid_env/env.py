@@ -12,8 +12,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from occgrid_env.config import EnvConfig, make_config
-from occgrid_env.mapping import BeamModel, OccupancyGrid
+from occgrid_env.config import ConfigError, EnvConfig, make_config
+from occgrid_env.mapping import MAX_GRID_CELLS, BeamModel, OccupancyGrid
 from occgrid_env.metrics import MAP_TOLERANCE, GroundTruth, MapAccuracy, map_accuracy
 from occgrid_env.observations import GlobalMapObservation, LocalMapObservation
 from occgrid_env.odometry import DeadReckoning
@@ -170,6 +170,17 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if not self._random_worlds:
             self._fixed_world = load_world(cfg.world.name)
             self._fixed_world.validate_start(cfg.robot.radius)
+        # Fail now, naming the keys, rather than at reset for want of memory.
+        size = cfg.world.size
+        bounds = self._fixed_world.bounds if self._fixed_world else (0.0, 0.0, size, size)
+        (rows, cols), _ = OccupancyGrid.covering_shape(bounds, cfg.grid)
+        if rows * cols > MAX_GRID_CELLS:
+            raise ConfigError(
+                f"grid.resolution={cfg.grid.resolution} with grid.margin={cfg.grid.margin} "
+                f"over this {bounds[2] - bounds[0]:g} m x {bounds[3] - bounds[1]:g} m world "
+                f"makes {rows} x {cols} = {rows * cols:,} cells; at most {MAX_GRID_CELLS:,} "
+                f"(4096 x 4096) are supported: use a coarser resolution or a smaller margin"
+            )
 
         self.sonar = SonarRing(cfg.sonar, cfg.robot.radius)
         self.drive = DifferentialDrive(cfg.robot, cfg.odometry)

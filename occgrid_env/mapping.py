@@ -33,7 +33,11 @@ import numpy as np
 from occgrid_env import kernels
 from occgrid_env.config import GridConfig
 
-__all__ = ["BeamModel", "ChangeLog", "OccupancyGrid", "logit"]
+__all__ = ["MAX_GRID_CELLS", "BeamModel", "ChangeLog", "OccupancyGrid", "logit"]
+
+#: Most cells a grid may have: 4096 x 4096 (a 40.96 m square at 1 cm). A cell costs about
+#: 30 bytes over the env's two grids and their scoring masks: about 0.6 GB at the cap.
+MAX_GRID_CELLS = 4096 * 4096
 
 
 def logit(p: float | np.ndarray) -> np.ndarray:
@@ -122,6 +126,12 @@ class OccupancyGrid:
         rows, cols = int(shape[0]), int(shape[1])
         if rows < 1 or cols < 1:
             raise ValueError(f"grid shape must be positive, got {shape}")
+        if rows * cols > MAX_GRID_CELLS:
+            raise ValueError(
+                f"grid of {rows} x {cols} = {rows * cols:,} cells at resolution {resolution} m; "
+                f"at most {MAX_GRID_CELLS:,} (4096 x 4096) are supported: use a coarser "
+                f"resolution, a smaller margin or a smaller world"
+            )
         if not (math.isfinite(resolution) and resolution > 0):
             raise ValueError(f"grid resolution must be a finite number > 0 m, got {resolution}")
         self.config = config or GridConfig(resolution=resolution)
@@ -146,12 +156,24 @@ class OccupancyGrid:
     def covering(
         cls, bounds: tuple[float, float, float, float], config: GridConfig
     ) -> OccupancyGrid:
-        """A grid over ``(xmin, ymin, xmax, ymax)`` plus ``config.margin`` on every side."""
+        """A grid over ``(xmin, ymin, xmax, ymax)`` plus ``config.margin`` on every side.
+
+        Raises:
+            ValueError: If it would have more than :data:`MAX_GRID_CELLS` cells.
+        """
+        shape, origin = cls.covering_shape(bounds, config)
+        return cls(shape, config.resolution, origin, config)
+
+    @staticmethod
+    def covering_shape(
+        bounds: tuple[float, float, float, float], config: GridConfig
+    ) -> tuple[tuple[int, int], tuple[float, float]]:
+        """``((rows, cols), origin)`` of :meth:`covering`'s grid, without allocating it."""
         res, margin = config.resolution, config.margin
         xmin, ymin = bounds[0] - margin, bounds[1] - margin
         cols = int(math.ceil((bounds[2] + margin - xmin) / res - 1e-9))
         rows = int(math.ceil((bounds[3] + margin - ymin) / res - 1e-9))
-        return cls((rows, cols), res, (xmin, ymin), config)
+        return (rows, cols), (xmin, ymin)
 
     def reset(self) -> None:
         """Back to the prior everywhere, nothing explored."""

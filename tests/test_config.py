@@ -69,7 +69,7 @@ def test_impossible_values_name_the_key(overrides: dict, message: str) -> None:
         ({"grid": {"clamp_min": "low"}}, r"grid\.clamp_min='low' .*log-odds < 0, or null"),
         ({"grid": {"prior": None}}, r"grid\.prior=None .*in \(0, 1\)"),
         ({"reward": {"time": None}}, r"reward\.time=None .*finite number"),
-        ({"world": {"size": True}}, r"world\.size=True .*finite number > 0"),
+        ({"world": {"size": True}}, r"world\.size=True .*side in m in \(0, 20\.48\]"),
         ({"world": {"start_pose": ["a", 0, 0]}}, r"world\.start_pose=.*finite numbers"),
         ({"world": {"start_pose": [True, 0.1, 0]}}, r"world\.start_pose=.*finite numbers"),
         ({"world": {"start_pose": 0.5}}, r"world\.start_pose=0\.5 .*finite numbers"),
@@ -113,3 +113,17 @@ def test_the_dataclasses_check_types_when_built_directly() -> None:
         robot={"physics_substeps": np.int64(8)}, sonar={"max_range": np.float32(1)}
     )
     assert type(config.robot.physics_substeps) is int and type(config.sonar.max_range) is float
+
+
+def test_sizes_that_cannot_fit_in_memory_fail_at_once_naming_the_key() -> None:
+    from occgrid_env import OccGridEnv
+
+    with pytest.raises(ConfigError, match=r"grid\.resolution=0\.0001 .*>= 0\.001"):
+        make_config(grid={"resolution": 1e-4})
+    with pytest.raises(ConfigError, match=r"world\.size=1000\.0 .*\(0, 20\.48\]"):
+        make_config(world={"size": 1000})
+    # A fine grid over a large world: caught when the env is made, before any allocation.
+    with pytest.raises(ConfigError, match=r"grid\.resolution.*16,777,216"):
+        OccGridEnv(default_world="random", world={"size": 20.0}, grid={"resolution": 0.002})
+    with pytest.raises(ConfigError, match=r"grid\.resolution.*4096 x 4096"):
+        OccGridEnv(default_world="maze", grid={"resolution": 0.001, "margin": 2.0})

@@ -708,3 +708,61 @@ def test_save_rejects_bad_arguments(tmp_path: Path, kwargs: dict, match: str) ->
         save_ros_map(path, **args)
     with pytest.raises(FileNotFoundError, match="does not exist"):
         save_ros_map(tmp_path / "no" / "m.yaml", np.zeros((4, 4)), 0.05, (0.0, 0.0))
+
+
+# --------------------------------------------------------------------------------------------
+# Size caps
+# --------------------------------------------------------------------------------------------
+
+
+def png_header_only(path: Path, width: int, height: int) -> None:
+    """A PNG whose header claims width x height grey pixels, with almost no pixel data."""
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        body = kind + data
+        return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body))
+
+    ihdr = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
+    idat = zlib.compress(bytes(width + 1))  # one row: decoding would need all of them
+    path.write_bytes(
+        b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", idat) + chunk(b"IEND", b"")
+    )
+
+
+def test_a_huge_map_image_fails_from_its_header_before_decoding(tmp_path: Path) -> None:
+    png_header_only(tmp_path / "img.png", 12000, 12000)
+    path = tmp_path / "huge.yaml"
+    write_yaml(path, image="img.png")
+    with pytest.raises(ValueError, match=r"img\.png.*12000 x 12000 pixels.*4,194,304") as info:
+        load_ros_map(path)
+    assert str(info.value).startswith(str(path))
+    png_header_only(tmp_path / "img.png", 20000, 20000)  # over Pillow's own bomb limit too
+    with pytest.raises(ValueError, match=r"img\.png.*2048 x 2048"):
+        load_ros_map(path)
+    (tmp_path / "img.pgm").write_bytes(b"P5\n12000 12000\n255\n")  # header, no raster
+    write_yaml(path, image="img.pgm")
+    with pytest.raises(ValueError, match=r"img\.pgm.*12000 x 12000 pixels.*2048 x 2048"):
+        load_ros_map(path)
+
+
+def test_a_map_at_the_cap_loads(tmp_path: Path) -> None:
+    side = 2048  # the cap is 2048 x 2048 cells; 2049 rows are one row too many
+    occupied = np.zeros((side, side), dtype=bool)
+    occupied[0] = occupied[-1] = occupied[:, 0] = occupied[:, -1] = True
+    assert World("cap", occupied, 0.05, (0.0, 0.0)).shape == (side, side)
+    with pytest.raises(ValueError, match=r"World\.occupied has 2049 x 2048 = 4,196,352 cells"):
+        World("over", np.zeros((side + 1, side), dtype=bool), 0.05, (0.0, 0.0))
+
+
+def test_the_generator_refuses_worlds_over_the_cap_at_once() -> None:
+    with pytest.raises(ValueError, match=r"size 1000.*100000 x 100000 cells.*20\.48 m"):
+        generate_world(np.random.default_rng(1), kind="maze", size=1000.0)
+    with pytest.raises(ValueError, match=r"size 21.*resolution 0\.01"):
+        generate_world(np.random.default_rng(1), kind="rooms", size=21.0)
+    # The same limit holds at a coarser resolution for a proportionally larger world.
+    with pytest.raises(ValueError, match=r"size 50"):
+        generate_world(
+            np.random.default_rng(1), kind="maze", size=50.0, resolution=0.02, corridor_width=0.15
+        )

@@ -7,7 +7,7 @@ world:
   start_pose: null         # [x, y, theta] or null: the world's own start, else drawn
   random_start: false      # draw the start from the env's RNG even if the world has one
   kind: mixed              # generator for name "random": maze | rooms | mixed
-  size: 1.0                # side of a generated world (m)
+  size: 1.0                # side of a generated world (m), at most 20.48 (2048 x 2048 cells)
   corridor_width: 0.15     # corridors and doors of a generated world (m)
   clutter: 0.3             # furniture and extra openings of a generated world, 0..1
 robot:                     # Khepera-like 55 mm disc
@@ -32,7 +32,7 @@ odometry:                  # calibrated to the paper's Fig. 9 (scripts/odometry_
   wheelbase_ratio: 0.925       # E_b = actual / nominal axle (systematic; ~ wheel_scale)
   slip_std: 0.003              # relative slip per wheel per step (non-systematic)
 grid:                      # the paper's occupancy grid
-  resolution: 0.01
+  resolution: 0.01         # cell side (m), >= 0.001; a grid has at most 4096 x 4096 cells
   margin: 0.25             # belief grid beyond the world's bounds, room for drift (m)
   prior: 0.5               # p(occ) of eq. (1)
   eps: 0.25                # p = eps before the echo, 1 - eps at it

@@ -29,10 +29,11 @@ from occgrid_env.worlds.generator import (
     generate_world,
 )
 from occgrid_env.worlds.ros import load_ros_map, read_ros_map, save_ros_map
-from occgrid_env.worlds.world import World
+from occgrid_env.worlds.world import MAX_WORLD_CELLS, World
 
 __all__ = [
     "BUILTIN_WORLDS",
+    "MAX_WORLD_CELLS",
     "MIN_CORRIDOR_WIDTH",
     "ROBOT_RADIUS",
     "START_CLEARANCE",

@@ -8,7 +8,13 @@ import math
 import numpy as np
 from scipy import ndimage
 
-from occgrid_env.worlds.world import BoolArray, World, _finite_float, _lattice_clearance
+from occgrid_env.worlds.world import (
+    MAX_WORLD_CELLS,
+    BoolArray,
+    World,
+    _finite_float,
+    _lattice_clearance,
+)
 
 #: Radius of the simulated robot's bounding disc (Webots Khepera1), used for generator guarantees.
 ROBOT_RADIUS = 0.0285
@@ -52,7 +58,8 @@ def generate_world(
     Args:
         rng: Random generator, the only source of randomness.
         kind: ``"maze"``, ``"rooms"`` or ``"mixed"``.
-        size: Side of the square world in metres (> 0).
+        size: Side of the square world in metres (> 0), at most
+            ``sqrt(MAX_WORLD_CELLS) * resolution`` (20.48 m at 1 cm).
         corridor_width: Corridor and door width in metres, in [0.07, size / 2].
         clutter: Amount of clutter in [0, 1] (loops for mazes, furniture for rooms).
         resolution: Cell size in metres, in (0, corridor_width / 4].
@@ -96,9 +103,16 @@ def generate_world(
             f"{corridor_width:g}] m, got {wall_thickness!r}"
         )
 
+    n = int(round(size / resolution))
+    if n * n > MAX_WORLD_CELLS:
+        side = math.isqrt(MAX_WORLD_CELLS)
+        raise ValueError(
+            f"size {size:g} m at resolution {resolution:g} m is {n} x {n} cells; at most "
+            f"{side} x {side} = {MAX_WORLD_CELLS:,} are supported, so size <= "
+            f"{side * resolution:g} m at this resolution"
+        )
     if kind == "mixed":
         kind = ("maze", "rooms")[int(rng.integers(2))]
-    n = int(round(size / resolution))
     wall = max(1, int(round(wall_thickness / resolution)))
     corridor = int(math.ceil(corridor_width / resolution - 1e-9))
     if n < corridor + 2 * wall:

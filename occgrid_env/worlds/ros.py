@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+import warnings
 from pathlib import Path
 from typing import IO, Any
 
@@ -13,7 +14,13 @@ import numpy as np
 import numpy.typing as npt
 import yaml
 
-from occgrid_env.worlds.world import World, _finite_float, _is_real
+from occgrid_env.worlds.world import (
+    _CAP_HINT,
+    MAX_WORLD_CELLS,
+    World,
+    _finite_float,
+    _is_real,
+)
 
 _ROS_MODES = ("trinary", "scale", "raw")
 _PIXEL_OCCUPIED = 0
@@ -76,6 +83,7 @@ def _parse_pgm(data: bytes, name: str) -> npt.NDArray[np.uint8]:
     width, height, maxval = fields
     if width < 1 or height < 1:
         raise ValueError(f"map image {name}: bad PGM header: size {width} x {height}")
+    _check_image_size(name, width, height)
     if not 1 <= maxval <= 255:
         raise ValueError(
             f"map image {name}: bad PGM header: maxval {maxval} not supported (must be 1..255; "
@@ -109,6 +117,15 @@ def _parse_pgm(data: bytes, name: str) -> npt.NDArray[np.uint8]:
     return values.astype(np.uint8).reshape(height, width)
 
 
+def _check_image_size(name: str, width: int, height: int) -> None:
+    """Refuses an image over :data:`MAX_WORLD_CELLS` from its header, before decoding it."""
+    if width * height > MAX_WORLD_CELLS:
+        raise ValueError(
+            f"map image {name}: {width} x {height} pixels; at most {MAX_WORLD_CELLS:,} "
+            f"(2048 x 2048) are supported: {_CAP_HINT}"
+        )
+
+
 def _read_image(path: Path) -> npt.NDArray[np.uint8]:
     """Reads a map image as 8-bit grey levels (row 0 = top)."""
     if not path.is_file():
@@ -118,9 +135,19 @@ def _read_image(path: Path) -> npt.NDArray[np.uint8]:
     from PIL import Image, UnidentifiedImageError
 
     try:
-        with Image.open(path) as img:
+        with warnings.catch_warnings():
+            # Pillow's own bomb limit is far above ours; ours answers first, by name.
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            img = Image.open(path)  # reads the header only; pixels decode on convert
+        with img:
+            _check_image_size(path.name, *img.size)
             grey = img.convert("L")
             return np.array(grey, dtype=np.uint8)
+    except Image.DecompressionBombError as exc:  # over twice Pillow's limit: no size given
+        raise ValueError(
+            f"map image {path.name}: {exc}; at most {MAX_WORLD_CELLS:,} pixels (2048 x 2048) "
+            f"are supported: {_CAP_HINT}"
+        ) from exc
     except (UnidentifiedImageError, OSError) as exc:
         raise ValueError(f"map image {path.name}: cannot read image ({exc})") from exc
 

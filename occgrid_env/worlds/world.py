@@ -25,6 +25,13 @@ FloatArray = npt.NDArray[np.float64]
 
 _CACHE_LIMIT = 32
 
+#: Most cells a world may have: 2048 x 2048 (a 20.48 m square at 1 cm, a 102 m one at 5 cm).
+#: The world's geometry (exact clearance on a lattice of 4x the cells, reachable space,
+#: labels) takes about 200 bytes per cell: generating a 20 m maze peaked at 0.8 GB. Beyond
+#: the cap, maps, worlds and generated layouts are refused at once, not after memory runs out.
+MAX_WORLD_CELLS = 2048 * 2048
+_CAP_HINT = "use a coarser resolution or a smaller area (see worlds.MAX_WORLD_CELLS)"
+
 
 # --------------------------------------------------------------------------------------------
 # Small validation helpers
@@ -124,6 +131,11 @@ class World:
         if occ.ndim != 2 or min(occ.shape) < 3:
             raise ValueError(
                 f"World.occupied must be 2-D with both sides >= 3 cells, got shape {occ.shape}"
+            )
+        if occ.size > MAX_WORLD_CELLS:
+            raise ValueError(
+                f"World.occupied has {occ.shape[0]} x {occ.shape[1]} = {occ.size:,} cells; at "
+                f"most {MAX_WORLD_CELLS:,} (2048 x 2048) are supported: {_CAP_HINT}"
             )
         object.__setattr__(self, "occupied", _readonly(occ.copy()))
         res = self.resolution
