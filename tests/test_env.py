@@ -329,8 +329,14 @@ def test_belief_written_as_ros_map_loads_again_with_the_same_classes(tmp_path: P
     occupied = grid.explored & (p >= 0.65)
     unknown = ~grid.explored | ((p > 0.25) & (p < 0.65))
     assert np.array_equal(world.occupied, occupied | unknown)  # unknown loads as occupied
-    env2 = make("OccGrid-v0", world=str(path), world_random_start=None) if False else None
-    assert env2 is None
+    # And the saved belief is a world an env can explore: it starts in the mapped free space.
+    again = make("OccGrid-v0", world=str(path))
+    _, info = again.reset(seed=0)
+    x, y, _ = info["true_pose"]
+    assert not world.occupied[world.world_to_cell(x, y)]
+    for _ in range(20):
+        _, _, _, _, info = again.step(np.array([0.5, 0.5]))
+    assert 0 < info["coverage"] <= 1 and world.is_pose_free(*info["true_pose"][:2], 0.0275)
 
 
 def test_a_map_with_free_space_at_its_edges_cannot_be_driven_off(tmp_path: Path) -> None:

@@ -280,7 +280,9 @@ def test_configuration_free_agrees_with_is_pose_free() -> None:
             x, y = world.cell_to_world(row, col)
             assert cfree[row, col] == world.is_pose_free(x, y, radius)
     assert not world.is_pose_free(-0.5, 0.5, RADIUS)
-    assert not world.is_pose_free(0.75, 0.75, 0.0) or not world.occupied[75, 75]
+    # With radius 0 a point is free exactly when its cell is: a table cell and a corridor cell.
+    assert world.occupied[30, 110] and not world.is_pose_free(*world.cell_to_world(30, 110), 0.0)
+    assert not world.occupied[75, 75] and world.is_pose_free(0.755, 0.755, 0.0)
 
 
 def test_configuration_free_rules() -> None:
@@ -303,7 +305,12 @@ def test_reachable_free_components_and_errors() -> None:
     world = World("halves", occ, 0.01, (0.0, 0.0))
     left = world.reachable_free((0.2, 0.2), RADIUS)
     right = world.reachable_free((0.6, 0.2), RADIUS)
-    assert left[:, :39].all() == left[1:-1, 1:39].all()
+    # The left component is all the body can cover on the left of the sealed wall: every
+    # free cell there but the four corner cells, which the disc cannot reach into.
+    halves = np.zeros(occ.shape, dtype=bool)
+    halves[:, :39] = True
+    assert np.array_equal(left, coverable(world, RADIUS) & halves)
+    assert left[1:-1, 1:39].sum() == 38 * 38 - 4 and not left[1, 1] and not left[-2, 38]
     assert left[5:-5, 5:35].all() and not left[:, 40:].any()
     assert right[5:-5, 45:75].all() and not right[:, :40].any()
     # wall-adjacent cells are covered by the body
