@@ -629,27 +629,46 @@ def test_bad_and_missing_images(tmp_path: Path) -> None:
     with pytest.raises(FileNotFoundError, match="nothing.yaml"):
         read_ros_map(tmp_path / "nothing.yaml")
     image = tmp_path / "img.pgm"
-    image.write_bytes(b"P6\n3 3\n255\n" + bytes(27))
-    with pytest.raises(
-        ValueError, match=r"img\.pgm: bad PGM header: expected 'P5' or 'P2', got 'P6'"
-    ):
+    image.write_bytes(b"P7\n3 3\n255\n" + bytes(27))
+    with pytest.raises(ValueError, match=r"img\.pgm: cannot read image \(cannot identify"):
         read_ros_map(path)
     image.write_bytes(b"P5\n150 150\n255\n" + bytes(100))
-    with pytest.raises(ValueError, match="truncated PGM: expected 22500 pixels, got 100"):
+    with pytest.raises(ValueError, match=r"img\.pgm: truncated: 150 x 150 pixels need 22500 "):
         read_ros_map(path)
     image.write_bytes(b"P5\n3 x\n255\n" + bytes(9))
-    with pytest.raises(ValueError, match="expected an integer height"):
-        read_ros_map(path)
-    image.write_bytes(b"P5\n3 3\n65535\n" + bytes(18))
-    with pytest.raises(ValueError, match="maxval 65535 not supported"):
+    with pytest.raises(ValueError, match=r"img\.pgm: cannot read image \(.*b'x'"):
         read_ros_map(path)
     image.write_text("P2\n3 3\n255\n1 2 3 4\n")
-    with pytest.raises(ValueError, match="expected 9 pixels, got 4"):
+    with pytest.raises(ValueError, match=r"img\.pgm: cannot read image \(not enough image data"):
+        read_ros_map(path)
+    image.write_text("P2\n3 1\n15\n0 16 3\n")
+    with pytest.raises(ValueError, match=r"img\.pgm: cannot read image \(.*too large.*16"):
         read_ros_map(path)
     write_yaml(path, image="img.png")
     (tmp_path / "img.png").write_bytes(b"not a png at all")
     with pytest.raises(ValueError, match=r"img\.png: cannot read image"):
         read_ros_map(path)
+
+
+def test_16_bit_and_colour_images_read_as_grey_levels(tmp_path: Path) -> None:
+    import struct
+
+    path = tmp_path / "m.yaml"
+    write_yaml(path)
+    image = tmp_path / "img.pgm"
+    # occupancy (maxval - v) / maxval: 1.0 occupied, 0.5 unknown, 0.0 free
+    for maxval in (65535, 1000):
+        values = (0, maxval // 2, maxval)
+        image.write_bytes(f"P5\n3 1\n{maxval}\n".encode() + struct.pack(">3H", *values))
+        assert read_ros_map(path)[0].tolist() == [[100, -1, 0]], maxval
+    write_yaml(path, image="img.png")
+    Image.fromarray(np.array([[0, 30000, 65535]], dtype=np.uint16)).save(tmp_path / "img.png")
+    assert read_ros_map(path)[0].tolist() == [[100, -1, 0]]
+    # A colour PPM (P6) reads as grey, as a colour PNG does.
+    write_yaml(path)
+    rgb = bytes([0, 0, 0, 254, 254, 254, 205, 205, 205])
+    image.write_bytes(b"P6\n3 1\n255\n" + rgb)
+    assert read_ros_map(path)[0].tolist() == [[100, 0, -1]]
 
 
 def test_p5_with_comments_and_small_maxval(tmp_path: Path) -> None:

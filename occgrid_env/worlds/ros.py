@@ -32,91 +32,6 @@ _PIXEL_UNKNOWN = 205
 # --------------------------------------------------------------------------------------------
 
 
-def _parse_pgm(data: bytes, name: str) -> npt.NDArray[np.uint8]:
-    """Strict reader for binary (P5) and ASCII (P2) 8-bit PGM images.
-
-    Args:
-        data: File contents.
-        name: Name used in error messages.
-
-    Returns:
-        uint8 array (height, width), image row 0 at the top, scaled to 0..255.
-
-    Raises:
-        ValueError: For a bad header or truncated / bad pixel data.
-    """
-    magic = data[:2]
-    if magic not in (b"P5", b"P2"):
-        got = magic.decode("latin-1")
-        raise ValueError(f"map image {name}: bad PGM header: expected 'P5' or 'P2', got {got!r}")
-    pos = 2
-    fields: list[int] = []
-    labels = ("width", "height", "maxval")
-    while len(fields) < 3:
-        start = pos
-        while pos < len(data):  # skip whitespace and comments
-            ch = data[pos : pos + 1]
-            if ch.isspace():
-                pos += 1
-            elif ch == b"#":
-                while pos < len(data) and data[pos : pos + 1] not in (b"\n", b"\r"):
-                    pos += 1
-            else:
-                break
-        if pos == start and pos < len(data):
-            raise ValueError(
-                f"map image {name}: bad PGM header: expected whitespace before the "
-                f"{labels[len(fields)]}"
-            )
-        end = pos
-        while end < len(data) and not data[end : end + 1].isspace() and data[end] != ord("#"):
-            end += 1
-        token = data[pos:end]
-        if not token.isdigit():
-            shown = token[:16].decode("latin-1") if token else "end of file"
-            raise ValueError(
-                f"map image {name}: bad PGM header: expected an integer {labels[len(fields)]}, "
-                f"got {shown!r}"
-            )
-        fields.append(int(token))
-        pos = end
-    width, height, maxval = fields
-    if width < 1 or height < 1:
-        raise ValueError(f"map image {name}: bad PGM header: size {width} x {height}")
-    _check_image_size(name, width, height)
-    if not 1 <= maxval <= 255:
-        raise ValueError(
-            f"map image {name}: bad PGM header: maxval {maxval} not supported (must be 1..255; "
-            f"16-bit PGM is not supported)"
-        )
-    expected = width * height
-    if magic == b"P5":
-        if pos >= len(data) or not data[pos : pos + 1].isspace():
-            raise ValueError(f"map image {name}: bad PGM header: no whitespace after maxval")
-        raster = data[pos + 1 : pos + 1 + expected]
-        if len(raster) < expected:
-            raise ValueError(
-                f"map image {name}: truncated PGM: expected {expected} pixels, got {len(raster)}"
-            )
-        values = np.frombuffer(raster, dtype=np.uint8).astype(np.int64)
-    else:
-        lines = data[pos:].decode("ascii", errors="replace").splitlines()
-        tokens = " ".join(line.split("#", 1)[0] for line in lines).split()
-        if len(tokens) < expected:
-            raise ValueError(
-                f"map image {name}: truncated PGM: expected {expected} pixels, got {len(tokens)}"
-            )
-        try:
-            values = np.array([int(t) for t in tokens[:expected]], dtype=np.int64)
-        except ValueError:
-            raise ValueError(f"map image {name}: bad P2 pixel data (not integers)") from None
-    if values.size and (values.max() > maxval or values.min() < 0):
-        raise ValueError(f"map image {name}: pixel value {values.max()} exceeds maxval {maxval}")
-    if maxval != 255:
-        values = np.rint(values * (255.0 / maxval)).astype(np.int64)
-    return values.astype(np.uint8).reshape(height, width)
-
-
 def _check_image_size(name: str, width: int, height: int) -> None:
     """Refuses an image over :data:`MAX_WORLD_CELLS` from its header, before decoding it."""
     if width * height > MAX_WORLD_CELLS:
@@ -126,30 +41,58 @@ def _check_image_size(name: str, width: int, height: int) -> None:
         )
 
 
+#: Pillow modes of 16-bit or 32-bit grey images, whose values span 0..65535 (Pillow scales
+#: a PGM of any maxval above 255 to that range).
+_WIDE_GREY_MODES = ("I", "I;16", "I;16B", "I;16L", "I;16N")
+
+
 def _read_image(path: Path) -> npt.NDArray[np.uint8]:
-    """Reads a map image as 8-bit grey levels (row 0 = top)."""
-    if not path.is_file():
-        raise FileNotFoundError(f"map image {str(path)!r} not found")
-    if path.suffix.lower() == ".pgm":
-        return _parse_pgm(path.read_bytes(), path.name)
+    """Reads a map image with Pillow as 8-bit grey levels (row 0 = top).
+
+    Any format Pillow reads: PGM (binary or ASCII, any maxval, rescaled to 0..255), PNG,
+    colour images (converted to luma) and 16-bit grey ones (scaled to 0..255, where
+    Pillow's own conversion to 8 bits would clip them).
+
+    Raises:
+        ValueError: Naming the image, for an unreadable, truncated or oversized image.
+    """
     from PIL import Image, UnidentifiedImageError
 
+    name = path.name
     try:
         with warnings.catch_warnings():
             # Pillow's own bomb limit is far above ours; ours answers first, by name.
             warnings.simplefilter("ignore", Image.DecompressionBombWarning)
-            img = Image.open(path)  # reads the header only; pixels decode on convert
+            img = Image.open(path)  # reads the header only; pixels decode below
         with img:
-            _check_image_size(path.name, *img.size)
-            grey = img.convert("L")
-            return np.array(grey, dtype=np.uint8)
+            width, height = img.size
+            _check_image_size(name, width, height)
+            # Pillow reports a short raw raster only vaguely; say what the header promised.
+            tile = img.tile[0] if len(img.tile) == 1 else None
+            if tile is not None and tile[0] == "raw" and img.format in ("PPM", "PGM"):
+                bits = {"1": 1, "L": 8, "I": 16, "RGB": 24}.get(img.mode, 8)
+                need = height * ((width * bits + 7) // 8)
+                have = path.stat().st_size - tile[2]
+                if have < need:
+                    raise ValueError(
+                        f"map image {name}: truncated: {width} x {height} pixels need "
+                        f"{need} bytes after the header, the file has {have}"
+                    )
+            if img.mode in _WIDE_GREY_MODES:
+                wide = np.asarray(img, dtype=np.float64)
+                return np.rint(np.clip(wide, 0, 65535) * (255.0 / 65535.0)).astype(np.uint8)
+            return np.array(img.convert("L"), dtype=np.uint8)
     except Image.DecompressionBombError as exc:  # over twice Pillow's limit: no size given
         raise ValueError(
-            f"map image {path.name}: {exc}; at most {MAX_WORLD_CELLS:,} pixels (2048 x 2048) "
+            f"map image {name}: {exc}; at most {MAX_WORLD_CELLS:,} pixels (2048 x 2048) "
             f"are supported: {_CAP_HINT}"
         ) from exc
-    except (UnidentifiedImageError, OSError) as exc:
-        raise ValueError(f"map image {path.name}: cannot read image ({exc})") from exc
+    except (UnidentifiedImageError, OSError, SyntaxError, EOFError) as exc:
+        raise ValueError(f"map image {name}: cannot read image ({exc})") from exc
+    except ValueError as exc:
+        if str(exc).startswith(f"map image {name}:"):
+            raise
+        raise ValueError(f"map image {name}: cannot read image ({exc})") from exc
 
 
 def _yaml_number(meta: dict[str, Any], key: str, default: float | None, where: str) -> float:
