@@ -50,11 +50,11 @@ RESET_OPTIONS: tuple[str, ...] = ("start_pose",)
 
 def _start_pose_option(value: Any) -> tuple[float, float, float]:
     """``options["start_pose"]`` as three finite floats, or a ValueError saying what is valid."""
-    what = f"options['start_pose']={value!r}"
+    what = "options['start_pose']=" + " ".join(repr(value).split())  # on one line
     if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)):
         raise ValueError(f"{what} must be a sequence [x, y, theta] (m, m, rad)")
     values = list(value)
-    if np.ndim(value) != 1 or len(values) != 3:
+    if len(values) != 3 or (isinstance(value, np.ndarray) and value.ndim != 1):
         raise ValueError(f"{what} must be a flat [x, y, theta] (m, m, rad) of 3 numbers")
     if not all(
         isinstance(v, Real) and not isinstance(v, (bool, np.bool_)) and math.isfinite(v)

@@ -389,6 +389,8 @@ def test_nan_action_is_a_clear_error() -> None:
         ({"start_pose": [0.12, math.inf, 0.0]}, r"options\['start_pose'\].*finite"),
         ({"start_pose": [0.12, 0.12]}, r"options\['start_pose'\].*\[x, y, theta\]"),
         ({"start_pose": [[0.12, 0.12, 0.0]]}, r"options\['start_pose'\].*\[x, y, theta\]"),
+        ({"start_pose": [[0.12], 0.12, 0.0]}, r"options\['start_pose'\].*3 finite numbers"),
+        ({"start_pose": np.zeros((3, 1))}, r"options\['start_pose'\].*\[x, y, theta\]"),
         ({"start_pose": "0.12 0.12 0"}, r"options\['start_pose'\].*\[x, y, theta\]"),
         ({"start_pose": [0.12, 0.12, True]}, r"options\['start_pose'\].*finite"),
         ({"start_pose": [0.18, 0.30, 0.0]}, r"options\['start_pose'\].*collision-free"),  # box
