@@ -91,20 +91,27 @@ class PhysicsWorld:
         self.body = body
         self.robot_shape = shape
         self.ray_filter = pymunk.ShapeFilter(mask=WALL_CATEGORY)
-        self._query_info: Any = _ffi.new("cpSegmentQueryInfo *") if _ffi is not None else None
-        # The ray filter as a C struct: cffi converts a pymunk ShapeFilter on every call.
-        self._cp_ray_filter: Any = (
-            _ffi.new("cpShapeFilter *", tuple(self.ray_filter))[0] if _ffi is not None else None
-        )
+        self._query_info: Any = None
+        self._cp_ray_filter: Any = None
+        self._cp_body: Any = None
+        self._make_cffi_handles()
         self.contact_begins = 0
         self._touching = 0
-        self._cp_body = body._body
         self._mass = float(robot_mass)
         # Angular velocity of the substep under way: the command's from the second substep
         # of a step on (see step()).
         self._turn_rate = 0.0
         self._pose: tuple[float, float, float] | None = None
         self._stepped = False
+
+    def _make_cffi_handles(self) -> None:
+        """The C-level handles of the fast paths (none without pymunk's private layer)."""
+        if _ffi is None:
+            return
+        self._query_info = _ffi.new("cpSegmentQueryInfo *")
+        # The ray filter as a C struct: cffi converts a pymunk ShapeFilter on every call.
+        self._cp_ray_filter = _ffi.new("cpShapeFilter *", tuple(self.ray_filter))[0]
+        self._cp_body = self.body._body
 
     def __getstate__(self) -> dict[str, Any]:
         """Picklable state: everything but the cffi handles, which are rebuilt on load.
@@ -113,15 +120,12 @@ class PhysicsWorld:
         methods of this object) and its cached arbiters, so a contact under way (and its
         accumulated impulses) is carried over.
         """
-        state = self.__dict__.copy()
-        state["_query_info"] = None
-        state["_cp_body"] = None
-        return state
+        cdata = () if _ffi is None else (_ffi.CData,)
+        return {k: (None if isinstance(v, cdata) else v) for k, v in self.__dict__.items()}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
-        self._cp_body = self.body._body
-        self._query_info = _ffi.new("cpSegmentQueryInfo *") if _ffi is not None else None
+        self._make_cffi_handles()
         # The new space's first step goes through the public step, which checks the bodies.
         self._stepped = False
 
