@@ -1,0 +1,877 @@
+"""Scan-to-map matching with online odometry calibration, for short, sparse range scans.
+
+The pieces, usable on their own:
+
+* :class:`LikelihoodField`: the map the scans are matched against, a lattice holding for each
+  cell the best Gaussian score ``exp(-d^2 / 2 sigma^2)`` of its distance ``d`` to any echo
+  point inserted so far (a max, not a sum: a wall sampled densely or sparsely scores the
+  same), floored at ``unknown_score`` wherever the occupancy grid has not seen free space.
+  That floor matters with 15 cm sonars: at every step the foremost echo on a side wall
+  lies a few millimetres beyond the wall drawn so far; scored as a miss, it would pull each
+  pose back along the track, towards the drawn part. A point in space never seen says
+  nothing for or against a pose, so it scores like a point on a wall.
+* :func:`correlative_search`: an exhaustive search over an ``(x, y, theta)`` window around a
+  prediction (Olson, "Real-time correlative scan matching", ICRA 2009), coarse to fine:
+  each level halves the steps around the best candidate of the level before, so a window
+  of +-4 cm and +-6 deg costs a few thousand point look-ups instead of a million. The score
+  of a candidate is the squared miss of its points plus the Mahalanobis distance to the
+  prediction, so a corridor (where the scan fixes nothing along the track) leaves the pose
+  where odometry put it.
+* :func:`cost_terms`: the gradient and Hessian of the match cost at a pose, by central
+  differences over a stencil of a few field cells, for a sub-cell refinement and for the
+  information the scan carries in each direction.
+* :class:`CalibratingFilter`: an extended Kalman filter over the pose *and* the odometry's
+  systematic factors (distance scale, turn scale, and the turn per metre that unequal wheel
+  diameters cause; Borenstein's E_d and E_b). Each step predicts with the corrected
+  odometry increment; the scan match then enters as an information-form update with the
+  matcher's Hessian, so a scan that only fixes the position across a corridor corrects only
+  that, and a wall ahead (which fixes the distance travelled) also corrects the distance
+  scale through the correlation the prediction built up. Calibrated, the odometry drifts
+  little where no wall is in view.
+
+Everything here uses only what a robot has: the ranges, the odometry and its own map.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from dataclasses import field as dataclass_field
+
+import numpy as np
+from numba import njit
+from scipy import ndimage
+
+from occgrid_env.mapping import BeamModel, OccupancyGrid
+
+__all__ = [
+    "CalibratingFilter",
+    "CorrelativeConfig",
+    "CorrelativeMapper",
+    "FilterConfig",
+    "LikelihoodField",
+    "correlative_search",
+    "cost_terms",
+    "wrap_angle",
+]
+
+
+def wrap_angle(angle: float) -> float:
+    """An angle in ``[-pi, pi)``."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+# ------------------------------------------------------------------------ kernels
+
+
+@njit(cache=True, nogil=True)
+def _stamp(
+    field: np.ndarray,
+    ax: np.ndarray,
+    ay: np.ndarray,
+    bx: np.ndarray,
+    by: np.ndarray,
+    x0: float,
+    y0: float,
+    res: float,
+    reach: int,
+) -> None:
+    """Lower each cell near a segment to its squared distance to that segment (m^2)."""
+    rows, cols = field.shape
+    for k in range(ax.size):
+        ex = bx[k] - ax[k]
+        ey = by[k] - ay[k]
+        length2 = ex * ex + ey * ey
+        ua = (ax[k] - x0) / res - 0.5
+        va = (ay[k] - y0) / res - 0.5
+        ub = (bx[k] - x0) / res - 0.5
+        vb = (by[k] - y0) / res - 0.5
+        c_lo = max(0, int(math.floor(min(ua, ub))) - reach)
+        c_hi = min(cols, int(math.floor(max(ua, ub))) + reach + 2)
+        r_lo = max(0, int(math.floor(min(va, vb))) - reach)
+        r_hi = min(rows, int(math.floor(max(va, vb))) + reach + 2)
+        for r in range(r_lo, r_hi):
+            py = y0 + (r + 0.5) * res
+            for c in range(c_lo, c_hi):
+                px = x0 + (c + 0.5) * res
+                dx = px - ax[k]
+                dy = py - ay[k]
+                if length2 > 0.0:
+                    t = (dx * ex + dy * ey) / length2
+                    t = min(max(t, 0.0), 1.0)
+                    dx -= t * ex
+                    dy -= t * ey
+                value = dx * dx + dy * dy
+                if value < field[r, c]:
+                    field[r, c] = value
+
+
+@njit(cache=True, nogil=True)
+def _bilinear(field: np.ndarray, u: float, v: float, outside: float) -> tuple[float, float, float]:
+    """Value and gradient (per cell) of the field at lattice coordinates."""
+    rows, cols = field.shape
+    c0 = int(math.floor(u))
+    r0 = int(math.floor(v))
+    if c0 < 0 or r0 < 0 or c0 + 1 >= cols or r0 + 1 >= rows:
+        return outside, 0.0, 0.0
+    fu = u - c0
+    fv = v - r0
+    a = field[r0, c0]
+    b = field[r0, c0 + 1]
+    c = field[r0 + 1, c0]
+    d = field[r0 + 1, c0 + 1]
+    value = (1 - fv) * ((1 - fu) * a + fu * b) + fv * ((1 - fu) * c + fu * d)
+    du = (1 - fv) * (b - a) + fv * (d - c)
+    dv = (1 - fu) * (c - a) + fu * (d - b)
+    return value, du, dv
+
+
+@njit(cache=True, nogil=True)
+def _search_level(
+    field: np.ndarray,
+    x0: float,
+    y0: float,
+    res: float,
+    outside: float,
+    px: np.ndarray,
+    py: np.ndarray,
+    weight: float,
+    cx: float,
+    cy: float,
+    ct: float,
+    step_xy: float,
+    step_t: float,
+    n_xy: int,
+    n_t: int,
+    mx: float,
+    my: float,
+    mt: float,
+    prior_info: np.ndarray,
+) -> tuple[float, float, float, float]:
+    """Best pose on a ``(2 n_xy + 1)^2 (2 n_t + 1)`` lattice of candidates around ``c``.
+
+    Cost of a candidate: ``weight`` times the summed field (squared distances) at its
+    points, plus half the quadratic form of ``prior_info`` in its offset from the
+    prediction ``m``.
+    """
+    inv = 1.0 / res
+    best = (cx, cy, ct, math.inf)
+    n = px.size
+    qx = np.empty(n)
+    qy = np.empty(n)
+    for it in range(-n_t, n_t + 1):
+        t = ct + it * step_t
+        cs = math.cos(t)
+        sn = math.sin(t)
+        for k in range(n):
+            qx[k] = cs * px[k] - sn * py[k]
+            qy[k] = sn * px[k] + cs * py[k]
+        dt = t - mt
+        for ix in range(-n_xy, n_xy + 1):
+            x = cx + ix * step_xy
+            dx = x - mx
+            for iy in range(-n_xy, n_xy + 1):
+                y = cy + iy * step_xy
+                dy = y - my
+                prior = 0.5 * (
+                    prior_info[0, 0] * dx * dx
+                    + prior_info[1, 1] * dy * dy
+                    + prior_info[2, 2] * dt * dt
+                    + 2.0 * prior_info[0, 1] * dx * dy
+                    + 2.0 * prior_info[0, 2] * dx * dt
+                    + 2.0 * prior_info[1, 2] * dy * dt
+                )
+                if prior >= best[3]:
+                    continue
+                total = 0.0
+                for k in range(n):
+                    value, _, _ = _bilinear(
+                        field,
+                        (x + qx[k] - x0) * inv - 0.5,
+                        (y + qy[k] - y0) * inv - 0.5,
+                        outside,
+                    )
+                    total += value
+                cost = weight * total + prior
+                if cost < best[3]:
+                    best = (x, y, t, cost)
+    return best
+
+
+@njit(cache=True, nogil=True)
+def _cost_stencil(
+    field: np.ndarray,
+    x0: float,
+    y0: float,
+    res: float,
+    outside: float,
+    px: np.ndarray,
+    py: np.ndarray,
+    x: float,
+    y: float,
+    t: float,
+    hx: float,
+    ht: float,
+) -> np.ndarray:
+    """Summed field at the points seen from the 3 x 3 x 3 poses around ``(x, y, t)``."""
+    inv = 1.0 / res
+    out = np.zeros((3, 3, 3))
+    for it in range(3):
+        tt = t + (it - 1) * ht
+        cs = math.cos(tt)
+        sn = math.sin(tt)
+        for k in range(px.size):
+            qx = cs * px[k] - sn * py[k]
+            qy = sn * px[k] + cs * py[k]
+            for ix in range(3):
+                u = (x + (ix - 1) * hx + qx - x0) * inv - 0.5
+                for iy in range(3):
+                    v = (y + (iy - 1) * hx + qy - y0) * inv - 0.5
+                    value, _, _ = _bilinear(field, u, v, outside)
+                    out[ix, iy, it] += value
+    return out
+
+
+# ------------------------------------------------------------------------ field
+
+
+class LikelihoodField:
+    """What scans are matched against: each cell's squared distance to the nearest echo.
+
+    Args:
+        shape: ``(rows, cols)`` of the lattice.
+        resolution: Cell side (m).
+        origin: World ``(x, y)`` of the lower-left corner of cell (0, 0).
+        reach: Distances are exact up to this; beyond, a point costs ``reach^2`` (m): a
+            point far from every wall costs no more than one just out of reach, so a few
+            stray echoes cannot drag the match (the robust kernel of the match).
+        unknown_distance: The distance a point counts as where the map has not seen free
+            space (m).
+
+    Attributes:
+        hits: The squared distances to the echo points alone (m^2).
+        known_free: Cells the map has seen as free (set by :meth:`set_known_free`).
+        values: What a point costs: ``hits``, at most ``unknown_distance^2`` off the known
+            free space.
+        n_points: Echo points inserted so far.
+    """
+
+    def __init__(
+        self,
+        shape: tuple[int, int],
+        resolution: float,
+        origin: tuple[float, float],
+        reach: float,
+        unknown_distance: float,
+    ) -> None:
+        if not reach > 0:
+            raise ValueError(f"reach must be > 0 m, got {reach}")
+        if not 0 <= unknown_distance <= reach:
+            raise ValueError(
+                f"unknown_distance must be in [0, reach={reach}] m, got {unknown_distance}"
+            )
+        self.shape = (int(shape[0]), int(shape[1]))
+        self.resolution = float(resolution)
+        self.origin = (float(origin[0]), float(origin[1]))
+        self.reach = float(reach)
+        self.cap = self.reach**2
+        self.unknown = float(unknown_distance) ** 2
+        self._reach_cells = max(1, int(math.ceil(reach / resolution)))
+        self.hits = np.full(self.shape, self.cap)
+        self.known_free = np.zeros(self.shape, dtype=bool)
+        self.values = np.full(self.shape, self.unknown)
+        self.n_points = 0
+
+    def reset(self) -> None:
+        """Forget every point."""
+        self.hits.fill(self.cap)
+        self.known_free.fill(False)
+        self.values.fill(self.unknown)
+        self.n_points = 0
+
+    def insert(self, xs: np.ndarray, ys: np.ndarray, segments: np.ndarray | None = None) -> None:
+        """Add echo points and wall segments between them (world frame).
+
+        Args:
+            xs: Points' x (m).
+            ys: Points' y (m).
+            segments: Index pairs ``(k, 2)`` of points joined by a wall; distances are to
+                the segment between them, not to its ends, so a wall stays flat between
+                the samples of beams 15 degrees apart.
+
+        Call :meth:`refresh` (or :meth:`set_known_free`) where they fell.
+        """
+        xs = np.asarray(xs, dtype=np.float64)
+        ys = np.asarray(ys, dtype=np.float64)
+        pairs = np.stack([np.arange(xs.size)] * 2, axis=1)
+        if segments is not None and len(segments):
+            pairs = np.concatenate([pairs, np.asarray(segments, dtype=np.intp)])
+        a, b = pairs[:, 0], pairs[:, 1]
+        _stamp(
+            self.hits,
+            np.ascontiguousarray(xs[a]),
+            np.ascontiguousarray(ys[a]),
+            np.ascontiguousarray(xs[b]),
+            np.ascontiguousarray(ys[b]),
+            *self.origin,
+            self.resolution,
+            self._reach_cells,
+        )
+        self.n_points += int(xs.size)
+
+    def set_known_free(self, free: np.ndarray, box: tuple[slice, slice]) -> None:
+        """Replace the known-free mask inside ``box`` and refresh the costs there."""
+        self.known_free[box] = free
+        self.refresh(box)
+
+    def refresh(self, box: tuple[slice, slice]) -> None:
+        """Recompute :attr:`values` inside ``box`` from the hits and the free mask."""
+        ceiling = np.where(self.known_free[box], self.cap, self.unknown)
+        np.minimum(self.hits[box], ceiling, out=self.values[box])
+
+
+def correlative_search(
+    field: LikelihoodField,
+    points: np.ndarray,
+    predicted: np.ndarray,
+    prior_info: np.ndarray,
+    window: tuple[float, float],
+    steps: tuple[float, float],
+    weight: float,
+    levels: int = 3,
+) -> tuple[np.ndarray, float]:
+    """The pose near ``predicted`` whose points fit the field best, with a Gaussian prior.
+
+    Args:
+        field: The map to match against.
+        points: Robot-frame points ``(n, 2)``.
+        predicted: The prior mean ``(x, y, theta)``.
+        prior_info: The prior's 3 x 3 information (inverse covariance) matrix.
+        window: Half widths of the search in position (m) and heading (rad).
+        steps: The finest steps in position (m) and heading (rad).
+        weight: Weight of the points' squared distances (1/m^2) against the prior.
+        levels: Levels of the coarse-to-fine search; each halves the steps of the level
+            before and searches +-2 of them around its best candidate.
+
+    Returns:
+        The best pose and its cost.
+    """
+    px = np.ascontiguousarray(points[:, 0], dtype=np.float64)
+    py = np.ascontiguousarray(points[:, 1], dtype=np.float64)
+    info = np.ascontiguousarray(prior_info, dtype=np.float64)
+    mx, my, mt = (float(v) for v in predicted)
+    coarse = 2 ** (levels - 1)
+    step_xy, step_t = steps[0] * coarse, steps[1] * coarse
+    n_xy = max(1, int(math.ceil(window[0] / step_xy)))
+    n_t = max(0, int(math.ceil(window[1] / step_t)))
+    cx, cy, ct = mx, my, mt
+    cost = math.inf
+    for level in range(levels):
+        cx, cy, ct, cost = _search_level(
+            field.values,
+            *field.origin,
+            field.resolution,
+            field.cap,
+            px,
+            py,
+            weight,
+            cx,
+            cy,
+            ct,
+            step_xy,
+            step_t,
+            n_xy,
+            n_t,
+            mx,
+            my,
+            mt,
+            info,
+        )
+        if level < levels - 1:
+            step_xy, step_t = 0.5 * step_xy, 0.5 * step_t
+            n_xy, n_t = 2, (2 if n_t > 0 else 0)
+    return np.array([cx, cy, ct]), float(cost)
+
+
+def cost_terms(
+    field: LikelihoodField, points: np.ndarray, pose: np.ndarray, steps: tuple[float, float]
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """Hessian, gradient and value of the points' summed squared distances at ``pose``.
+
+    Central differences over a 3 x 3 x 3 stencil of ``steps`` (position, heading): the
+    field is piecewise bilinear, so its exact second derivatives are those of the lattice,
+    not of the walls; differences over a few cells see the walls. The Hessian is projected
+    onto the positive semi-definite matrices (a flat direction gives zero, never a
+    negative, information).
+
+    Returns:
+        ``(hessian 3 x 3, gradient 3, value)`` in m^2 per (m, m, rad).
+    """
+    px = np.ascontiguousarray(points[:, 0], dtype=np.float64)
+    py = np.ascontiguousarray(points[:, 1], dtype=np.float64)
+    hx, ht = float(steps[0]), float(steps[1])
+    f = _cost_stencil(
+        field.values,
+        *field.origin,
+        field.resolution,
+        field.cap,
+        px,
+        py,
+        float(pose[0]),
+        float(pose[1]),
+        float(pose[2]),
+        hx,
+        ht,
+    )
+    h = np.array([hx, hx, ht])
+    center = f[1, 1, 1]
+    grad = np.empty(3)
+    hess = np.empty((3, 3))
+    unit = np.eye(3, dtype=np.intp)
+    for a in range(3):
+        plus, minus = tuple(1 + unit[a]), tuple(1 - unit[a])
+        grad[a] = (f[plus] - f[minus]) / (2.0 * h[a])
+        hess[a, a] = (f[plus] - 2.0 * center + f[minus]) / h[a] ** 2
+        for b in range(a + 1, 3):
+            pp = tuple(1 + unit[a] + unit[b])
+            pm = tuple(1 + unit[a] - unit[b])
+            mp = tuple(1 - unit[a] + unit[b])
+            mm = tuple(1 - unit[a] - unit[b])
+            hess[a, b] = hess[b, a] = (f[pp] - f[pm] - f[mp] + f[mm]) / (4.0 * h[a] * h[b])
+    values, vectors = np.linalg.eigh(hess)
+    hess = (vectors * np.clip(values, 0.0, None)) @ vectors.T
+    return hess, grad, float(center)
+
+
+# ------------------------------------------------------------------------ filter
+
+
+@dataclass(frozen=True)
+class FilterConfig:
+    """Noise and prior settings of :class:`CalibratingFilter`.
+
+    Attributes:
+        distance_noise: Variance of the travelled distance per metre travelled (m^2/m).
+        turn_noise: Variance of the heading per radian turned (rad^2/rad).
+        drift_noise: Variance of the heading per metre travelled (rad^2/m).
+        lateral_noise: Variance across the heading per metre travelled (m^2/m).
+        scale_sigma: Prior standard deviation of the distance and turn factors (1 = exact).
+        curve_sigma: Prior standard deviation of the turn per metre (rad/m).
+        scale_walk: Variance growth of the distance and turn factors per metre travelled
+            and per radian turned: lets them follow slowly changing errors.
+        curve_walk: Variance growth of the turn per metre per metre travelled.
+        scale_bounds: The factors are kept inside this range.
+    """
+
+    distance_noise: float = 2e-5
+    turn_noise: float = 2e-4
+    drift_noise: float = 1e-4
+    lateral_noise: float = 5e-6
+    scale_sigma: float = 0.15
+    curve_sigma: float = 0.3
+    scale_walk: float = 1e-5
+    curve_walk: float = 1e-4
+    scale_bounds: tuple[float, float] = (0.6, 1.4)
+
+    def __post_init__(self) -> None:
+        for name in (
+            "distance_noise",
+            "turn_noise",
+            "drift_noise",
+            "lateral_noise",
+            "scale_sigma",
+            "curve_sigma",
+        ):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if self.scale_walk < 0 or self.curve_walk < 0:
+            raise ValueError("scale_walk and curve_walk must be >= 0")
+        low, high = self.scale_bounds
+        if not 0 < low < 1 < high:
+            raise ValueError(f"scale_bounds must satisfy 0 < low < 1 < high, got {low, high}")
+
+
+class CalibratingFilter:
+    """Extended Kalman filter over ``(x, y, theta, k_distance, k_turn, turn_per_metre)``.
+
+    The odometry's own increment is corrected as ``distance * k_distance`` and
+    ``turn * k_turn + distance * turn_per_metre``; a measurement of the pose (a scan match)
+    corrects the factors through their correlation with the pose.
+
+    Args:
+        pose: The start pose (known exactly, as in the paper).
+        config: Noise and prior settings.
+    """
+
+    def __init__(self, pose: np.ndarray, config: FilterConfig | None = None) -> None:
+        self.config = config or FilterConfig()
+        cfg = self.config
+        self.state = np.array([pose[0], pose[1], wrap_angle(float(pose[2])), 1.0, 1.0, 0.0])
+        self.cov = np.diag(
+            [1e-10, 1e-10, 1e-10, cfg.scale_sigma**2, cfg.scale_sigma**2, cfg.curve_sigma**2]
+        )
+
+    @property
+    def pose(self) -> np.ndarray:
+        """The pose estimate ``(x, y, theta)``."""
+        return self.state[:3].copy()
+
+    @property
+    def pose_cov(self) -> np.ndarray:
+        """The pose's 3 x 3 covariance."""
+        return self.cov[:3, :3].copy()
+
+    def predict(self, distance: float, turn: float) -> None:
+        """Move by an odometry increment: ``distance`` along the heading (m), ``turn`` (rad)."""
+        cfg = self.config
+        x, y, theta, kd, kt, curve = self.state
+        d = kd * distance
+        dtheta = kt * turn + curve * distance
+        mid = theta + 0.5 * dtheta
+        c, s = math.cos(mid), math.sin(mid)
+        self.state[0] = x + d * c
+        self.state[1] = y + d * s
+        self.state[2] = wrap_angle(theta + dtheta)
+        f = np.eye(6)
+        f[0, 2] = -d * s
+        f[1, 2] = d * c
+        f[0, 3] = distance * c
+        f[1, 3] = distance * s
+        f[0, 4] = -d * s * 0.5 * turn
+        f[1, 4] = d * c * 0.5 * turn
+        f[0, 5] = -d * s * 0.5 * distance
+        f[1, 5] = d * c * 0.5 * distance
+        f[2, 4] = turn
+        f[2, 5] = distance
+        dist, rot = abs(distance), abs(turn)
+        # Non-systematic noise in the robot frame (along, across, heading), then rotated.
+        along = cfg.distance_noise * dist
+        across = cfg.lateral_noise * dist
+        q_body = np.diag([along, across])
+        rot2 = np.array([[c, -s], [s, c]])
+        q = np.zeros((6, 6))
+        q[:2, :2] = rot2 @ q_body @ rot2.T
+        q[2, 2] = cfg.turn_noise * rot + cfg.drift_noise * dist
+        q[3, 3] = q[4, 4] = cfg.scale_walk * (dist + rot * 0.03)
+        q[5, 5] = cfg.curve_walk * dist
+        self.cov = f @ self.cov @ f.T + q
+
+    def update(self, linearised_at: np.ndarray, hessian: np.ndarray, gradient: np.ndarray) -> None:
+        """Fuse a scan whose cost near ``linearised_at`` is quadratic in the pose.
+
+        The cost is ``g^T d + d^T A d / 2`` in the offset ``d`` from ``linearised_at``
+        (``A``: ``hessian``, ``g``: ``gradient``). This is the Kalman update with the
+        measurement ``linearised_at - A^-1 g`` of information ``A``, written so that a
+        singular ``A`` (a corridor fixes nothing along it) needs no inverse:
+        ``K = P H^T (I + A P_xx)^-1 A`` and the correction ``P H^T (I + A P_xx)^-1 v`` with
+        ``v = A (linearised_at - mean) - g``.
+        """
+        offset = np.asarray(linearised_at, dtype=np.float64) - self.state[:3]
+        offset[2] = wrap_angle(float(offset[2]))
+        p_ht = self.cov[:, :3]
+        s_mat = np.eye(3) + hessian @ self.cov[:3, :3]
+        v = hessian @ offset - gradient
+        self.state += p_ht @ np.linalg.solve(s_mat, v)
+        self.state[2] = wrap_angle(float(self.state[2]))
+        gain = p_ht @ np.linalg.solve(s_mat, hessian)
+        self.cov = self.cov - gain @ self.cov[:3, :]
+        self.cov = 0.5 * (self.cov + self.cov.T)
+        low, high = self.config.scale_bounds
+        self.state[3] = min(max(self.state[3], low), high)
+        self.state[4] = min(max(self.state[4], low), high)
+
+
+# ------------------------------------------------------------------------ mapper
+
+
+def _relative(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Pose ``b`` in the frame of pose ``a``."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    return np.array([c * dx + s * dy, -s * dx + c * dy, wrap_angle(float(b[2] - a[2]))])
+
+
+@dataclass(frozen=True)
+class CorrelativeConfig:
+    """Settings of the scan matcher.
+
+    Attributes:
+        point_sigma: Standard deviation of an echo point's distance to the wall it hit, as
+            the match weighs it (m). Larger than the sonar's noise: neighbouring points of
+            a scan share the errors of the map they are matched to.
+        field_resolution: Cell side of the matching field (m); finer than the map, since
+            a piecewise linear field puts its minimum on a lattice node.
+        reach: Distances to the nearest echo are exact up to this (m); a point farther
+            off costs as much as one at ``reach`` (the match's robust kernel).
+        unknown_distance: What a point costs, as a distance, where the map has seen no
+            free space (m): a new wall beyond the drawn end of one is neither for nor
+            against a pose.
+        free_margin: Free cells count as seen free (a point there costs its distance to
+            the nearest echo) only this far from any cell not seen free (m).
+        window_xy: Least and largest half width of the position search (m); within
+            them, three standard deviations of the predicted position.
+        window_theta: The same for the heading (rad).
+        step_xy: Finest position step of the coarse-to-fine search (m).
+        step_theta: Finest heading step (rad).
+        levels: Levels of the coarse-to-fine search (each halves the steps).
+        iterations: Gauss-Newton relinearisations after the search.
+        max_gap: Echo points of neighbouring beams at most this far apart are joined by
+            a wall segment in the field (m); farther apart, they may lie on two walls.
+        min_echoes: Scans with fewer echoes are not matched (the prediction is kept).
+        min_support: Matching starts once the field holds this many echo points.
+        filter: The odometry calibration filter's noise and priors.
+    """
+
+    point_sigma: float = 0.03
+    field_resolution: float = 0.0025
+    reach: float = 0.03
+    unknown_distance: float = 0.003
+    free_margin: float = 0.02
+    window_xy: tuple[float, float] = (0.01, 0.04)
+    window_theta: tuple[float, float] = (math.radians(2.0), math.radians(8.0))
+    step_xy: float = 0.0025
+    step_theta: float = math.radians(0.5)
+    levels: int = 3
+    iterations: int = 2
+    max_gap: float = 0.04
+    min_echoes: int = 3
+    min_support: int = 10
+    filter: FilterConfig = dataclass_field(default_factory=FilterConfig)
+
+    def __post_init__(self) -> None:
+        for name in ("point_sigma", "field_resolution", "reach", "step_xy", "step_theta"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        for name in ("window_xy", "window_theta"):
+            low, high = getattr(self, name)
+            if not 0 < low <= high:
+                raise ValueError(f"{name} must be (least, largest) with 0 < least <= largest")
+        if not 0 <= self.unknown_distance <= self.reach:
+            raise ValueError(f"unknown_distance must be in [0, reach], got {self.unknown_distance}")
+        if self.levels < 1 or self.iterations < 1:
+            raise ValueError("levels and iterations must be >= 1")
+        if self.min_echoes < 1 or self.min_support < 0:
+            raise ValueError("min_echoes must be >= 1 and min_support >= 0")
+
+
+class CorrelativeMapper:
+    """A belief grid drawn at poses corrected by scan-to-map matching (experimental).
+
+    The same interface as :class:`agents.localization.ScanMatchingMapper` (``update``,
+    ``grid``, ``pose``, ``near_echoes``, ``reset``), so it can stand in for it on an
+    explorer (``explorer.mapper = CorrelativeMapper(...)`` after ``explorer.reset``).
+
+    Each step: the odometry increment, corrected by the learned odometry factors, predicts
+    the pose and its uncertainty (:class:`~agents.scan_matching.CalibratingFilter`); the
+    scan's echo points are matched against the field of all earlier echo points by a
+    coarse-to-fine correlative search over a window three standard deviations wide
+    (:func:`~agents.scan_matching.correlative_search`) and refined by Gauss-Newton; the
+    match corrects the pose and, through their correlation, the odometry factors. The scan
+    is then drawn with the paper's sensor model at the corrected pose into :attr:`grid`
+    and its echoes join the field.
+
+    Args:
+        like: A grid whose lattice and settings the map copies (the env's belief grid).
+        beam_angles: Sonar directions relative to the heading (rad).
+        body_radius: Radius at which the sonars sit (m).
+        max_range: Sonar range; a reading of it is no echo (m).
+        config: Matcher settings.
+
+    Attributes:
+        grid: The map (an :class:`OccupancyGrid`).
+        pose: The corrected pose, or ``None`` before the first scan.
+        filter: The pose and odometry-factor filter, or ``None`` before the first scan.
+        field: The field scans are matched against.
+        hits: Echo points per map cell.
+        correction: Corrected minus odometry pose of the last step (dx, dy, dtheta).
+        matched: Whether the last scan was matched (else the prediction was kept).
+    """
+
+    def __init__(
+        self,
+        like: OccupancyGrid,
+        beam_angles: np.ndarray,
+        body_radius: float,
+        max_range: float,
+        config: CorrelativeConfig | None = None,
+    ) -> None:
+        self.config = cfg = config or CorrelativeConfig()
+        self.grid = OccupancyGrid(like.shape, like.resolution, like.origin, like.config)
+        self.beams = BeamModel(beam_angles, body_radius, max_range, like.config)
+        self.angles = np.asarray(beam_angles, dtype=np.float64)
+        self.body_radius = float(body_radius)
+        self.max_range = float(max_range)
+        self.hits = np.zeros(like.shape, dtype=np.float32)
+        # The field's lattice: ``sub`` field cells per map cell, over the same area.
+        self._sub = max(1, int(round(like.resolution / cfg.field_resolution)))
+        rows, cols = like.shape
+        self.field = LikelihoodField(
+            (rows * self._sub, cols * self._sub),
+            like.resolution / self._sub,
+            like.origin,
+            cfg.reach,
+            cfg.unknown_distance,
+        )
+        # Map cells a scan can touch around the robot: sensing range, the sensor model's
+        # tail and broadening, and the field's reach.
+        self._half = (
+            int(
+                math.ceil(
+                    (
+                        body_radius
+                        + max_range
+                        + like.config.tail_length
+                        + like.config.beam_max_half_width
+                        + cfg.reach
+                    )
+                    / like.resolution
+                )
+            )
+            + 1
+        )
+        m = int(math.ceil(cfg.free_margin / like.resolution))
+        self._erode = np.ones((2 * m + 1, 2 * m + 1), dtype=bool)
+        self.filter: CalibratingFilter | None = None
+        self.pose: np.ndarray | None = None
+        self.correction = np.zeros(3)
+        self.matched = False
+        self._odometry: np.ndarray | None = None
+
+    def reset(self) -> None:
+        """Forget the map and the pose."""
+        self.grid.reset()
+        self.hits.fill(0.0)
+        self.field.reset()
+        self.filter = None
+        self.pose = None
+        self.correction = np.zeros(3)
+        self.matched = False
+        self._odometry = None
+
+    @property
+    def scale(self) -> tuple[float, float, float]:
+        """The learned odometry factors: distance, turn, and turn per metre (rad/m)."""
+        if self.filter is None:
+            return (1.0, 1.0, 0.0)
+        return (
+            float(self.filter.state[3]),
+            float(self.filter.state[4]),
+            float(self.filter.state[5]),
+        )
+
+    def update(self, odometry_pose: np.ndarray, ranges: np.ndarray) -> np.ndarray:
+        """Move by the odometry increment, match the scan, draw it; returns the pose."""
+        odometry_pose = np.asarray(odometry_pose, dtype=np.float64)[:3]
+        ranges = np.asarray(ranges, dtype=np.float64)
+        self.matched = False
+        if self.filter is None or self._odometry is None:
+            self.filter = CalibratingFilter(odometry_pose, self.config.filter)  # a known start
+        else:
+            raw = _relative(self._odometry, odometry_pose)
+            # Dead reckoning moves along the chord of the arc: its length is the distance.
+            distance = math.copysign(math.hypot(raw[0], raw[1]), raw[0])
+            self.filter.predict(distance, float(raw[2]))
+            self._match(ranges)
+        self._odometry = odometry_pose
+        pose = self.filter.pose
+        self.pose = pose
+        self.correction = pose - odometry_pose
+        self.correction[2] = wrap_angle(float(self.correction[2]))
+        self.beams.update(self.grid, pose, ranges)
+        self._add_echoes(pose, ranges)
+        return pose.copy()
+
+    def _match(self, ranges: np.ndarray) -> None:
+        cfg = self.config
+        assert self.filter is not None
+        points = self._echo_points(ranges)
+        if len(points) < cfg.min_echoes or self.field.n_points < cfg.min_support:
+            return
+        predicted = self.filter.pose
+        cov = self.filter.pose_cov
+        prior_info = np.linalg.inv(cov + np.diag([1e-10, 1e-10, 1e-10]))
+        sd = np.sqrt(np.diag(cov))
+        window = (
+            float(np.clip(3.0 * max(sd[0], sd[1]), *cfg.window_xy)),
+            float(np.clip(3.0 * sd[2], *cfg.window_theta)),
+        )
+        weight = 0.5 / cfg.point_sigma**2
+        best, _ = correlative_search(
+            self.field,
+            points,
+            predicted,
+            prior_info,
+            window,
+            (cfg.step_xy, cfg.step_theta),
+            weight,
+            cfg.levels,
+        )
+        # Iterated Kalman update: relinearise the scan's cost at the updated pose, each
+        # time from the prediction.
+        state, covariance = self.filter.state.copy(), self.filter.cov.copy()
+        at = best
+        for _ in range(cfg.iterations):
+            self.filter.state, self.filter.cov = state.copy(), covariance.copy()
+            hess, grad, _ = cost_terms(self.field, points, at, (cfg.step_xy, cfg.step_theta))
+            self.filter.update(at, weight * hess, weight * grad)
+            at = self.filter.pose
+        self.matched = True
+
+    def near_echoes(self, box: tuple[slice, slice] | None = None, reach: int = 1) -> np.ndarray:
+        """Cells within ``reach`` cells of an echo point (in ``box`` if given).
+
+        The sensor model broadens a hit sideways up to the robot's size (the paper's
+        section 4.1), so a doorway seen from an angle is drawn narrower than it is, by up
+        to that much on each side. Echo points lie on the beam's centre line only: an
+        occupied cell far from every echo point is such a spill, not a wall.
+        """
+        hits = self.hits if box is None else self.hits[box]
+        return ndimage.maximum_filter(hits, size=2 * reach + 1) > 0
+
+    # ------------------------------------------------------------ matching
+
+    def _echo_points(self, ranges: np.ndarray) -> np.ndarray:
+        """Echo points in the robot frame, ``(n, 2)``."""
+        echo = ranges < self.max_range
+        d = ranges[echo] + self.body_radius
+        a = self.angles[echo]
+        return np.stack([d * np.cos(a), d * np.sin(a)], axis=1)
+
+    def _segments(self, ranges: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """Pairs of echo points of neighbouring beams close enough to lie on one wall."""
+        echo = np.flatnonzero(ranges < self.max_range)
+        if echo.size < 2:
+            return np.zeros((0, 2), dtype=np.intp)
+        n = self.angles.size
+        index = np.arange(echo.size)
+        nxt = np.roll(index, -1)
+        neighbours = (echo[nxt] - echo) % n == 1
+        gap = np.hypot(*(points[nxt] - points).T)
+        keep = neighbours & (gap <= self.config.max_gap)
+        return np.stack([index[keep], nxt[keep]], axis=1)
+
+    def _add_echoes(self, pose: np.ndarray, ranges: np.ndarray) -> None:
+        """Echo points into the hit counts and the field; the seen free space too."""
+        points = self._echo_points(ranges)
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        if points.size:
+            x = pose[0] + c * points[:, 0] - s * points[:, 1]
+            y = pose[1] + s * points[:, 0] + c * points[:, 1]
+            flat, inside = self.grid.flat_cells(x, y)
+            np.add.at(self.hits.reshape(-1), flat[inside], 1.0)
+            self.field.insert(x, y, self._segments(ranges, points))
+        row, col = self.grid.world_to_cell(float(pose[0]), float(pose[1]))
+        rows, cols = self.grid.shape
+        r0, r1 = max(0, row - self._half), min(rows, row + self._half + 1)
+        c0, c1 = max(0, col - self._half), min(cols, col + self._half + 1)
+        if r0 >= r1 or c0 >= c1:
+            return
+        box = (slice(r0, r1), slice(c0, c1))
+        free = self.grid.explored[box] & (self.grid.log_odds[box] < 0)
+        if self.config.free_margin > 0:
+            # A wall's surface lies inside a cell the beams' cones may have marked free:
+            # only free space that far from anything else contradicts an echo.
+            free = ndimage.binary_erosion(free, self._erode, border_value=0)
+        k = self._sub
+        fine = (slice(r0 * k, r1 * k), slice(c0 * k, c1 * k))
+        self.field.set_known_free(np.repeat(np.repeat(free, k, axis=0), k, axis=1), fine)

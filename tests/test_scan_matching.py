@@ -1,0 +1,119 @@
+"""The scan matcher and the odometry-calibrating filter, against ground truth."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from agents.scan_matching import (
+    CalibratingFilter,
+    CorrelativeConfig,
+    FilterConfig,
+    LikelihoodField,
+    correlative_search,
+    cost_terms,
+)
+
+
+def _corner_field() -> LikelihoodField:
+    """Two walls, x = 0.6 and y = 0.4, as two long segments; everything seen free."""
+    field = LikelihoodField((400, 400), 0.0025, (0.0, 0.0), reach=0.03, unknown_distance=0.003)
+    xs = np.array([0.6, 0.6, 0.3, 0.7])
+    ys = np.array([0.3, 0.7, 0.4, 0.4])
+    field.insert(xs, ys, np.array([[0, 1], [2, 3]]))
+    field.set_known_free(np.ones(field.shape, dtype=bool), (slice(None), slice(None)))
+    return field
+
+
+def _points_seen_from(pose: np.ndarray) -> np.ndarray:
+    """Robot-frame points on the two walls of :func:`_corner_field`."""
+    wx = np.r_[np.full(8, 0.6), np.linspace(0.45, 0.58, 6)]
+    wy = np.r_[np.linspace(0.42, 0.6, 8), np.full(6, 0.4)]
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    dx, dy = wx - pose[0], wy - pose[1]
+    return np.stack([c * dx + s * dy, -s * dx + c * dy], axis=1)
+
+
+def test_field_holds_squared_distance_to_segments_not_to_their_ends() -> None:
+    field = _corner_field()
+    row, col = 200, int(0.6 / 0.0025) - 4  # 1.25 cm left of the wall x = 0.6, mid-segment
+    x = field.origin[0] + (col + 0.5) * field.resolution
+    assert field.hits[row, col] == pytest.approx((0.6 - x) ** 2, rel=1e-9)
+    assert field.values[0, 0] == pytest.approx(field.cap)  # seen free, far from every wall
+
+
+def test_unknown_space_costs_the_unknown_distance_at_most() -> None:
+    field = LikelihoodField((40, 40), 0.01, (0.0, 0.0), reach=0.03, unknown_distance=0.004)
+    assert np.all(field.values == pytest.approx(0.004**2))
+    with pytest.raises(ValueError, match="unknown_distance"):
+        LikelihoodField((4, 4), 0.01, (0.0, 0.0), reach=0.03, unknown_distance=0.05)
+
+
+def test_correlative_search_and_refinement_recover_an_offset_pose() -> None:
+    field = _corner_field()
+    true = np.array([0.5, 0.5, 0.3])
+    points = _points_seen_from(true)
+    predicted = true + np.array([0.012, -0.008, math.radians(2.0)])
+    weak = np.diag([1.0, 1.0, 1.0])  # a prior too weak to matter
+    steps = (0.0025, math.radians(0.5))
+    best, _ = correlative_search(
+        field, points, predicted, weak, (0.03, math.radians(6)), steps, 0.5 / 0.006**2
+    )
+    assert np.hypot(*(best[:2] - true[:2])) < 0.0025
+    assert abs(best[2] - true[2]) < math.radians(0.75)
+    # One Newton step on the differenced cost brings the position within a millimetre.
+    hess, grad, _ = cost_terms(field, points, best, steps)
+    refined = best - np.linalg.solve(hess, grad)
+    assert np.hypot(*(refined[:2] - true[:2])) < 0.001
+    assert abs(refined[2] - true[2]) < math.radians(0.75)
+
+
+def test_a_strong_prior_keeps_the_prediction() -> None:
+    field = _corner_field()
+    true = np.array([0.5, 0.5, 0.3])
+    predicted = true + np.array([0.01, 0.0, 0.0])
+    strong = np.diag([1e12, 1e12, 1e12])
+    best, _ = correlative_search(
+        field,
+        _points_seen_from(true),
+        predicted,
+        strong,
+        (0.03, math.radians(6)),
+        (0.0025, math.radians(0.5)),
+        1.0,
+    )
+    np.testing.assert_allclose(best, predicted, atol=1e-12)
+
+
+def test_filter_learns_the_distance_scale_from_pose_measurements() -> None:
+    # The odometry overstates every metre by 10 %; a sensor measures the position along x.
+    f = CalibratingFilter(np.zeros(3), FilterConfig())
+    true_x = 0.0
+    for _ in range(300):
+        f.predict(0.011, 0.0)  # odometry says 11 mm
+        true_x += 0.010  # the robot moved 10 mm
+        info = np.diag([1.0 / 0.002**2, 0.0, 0.0])  # x only: a wall ahead
+        f.update(np.array([true_x, 0.0, 0.0]), info, np.zeros(3))
+    assert f.state[3] == pytest.approx(1.0 / 1.1, abs=0.005)
+    assert f.pose[0] == pytest.approx(true_x, abs=0.002)
+
+
+def test_filter_update_leaves_unobserved_directions_alone() -> None:
+    f = CalibratingFilter(np.zeros(3))
+    f.predict(0.05, 0.0)
+    before = f.pose
+    # A measurement that fixes y only (a wall beside a corridor running along x).
+    f.update(before + np.array([0.0, 0.003, 0.0]), np.diag([0.0, 1e6, 0.0]), np.zeros(3))
+    assert f.pose[0] == pytest.approx(before[0], abs=1e-9)
+    assert f.pose[1] > before[1]
+
+
+def test_filter_config_rejects_bad_values() -> None:
+    with pytest.raises(ValueError, match="scale_bounds"):
+        FilterConfig(scale_bounds=(1.1, 1.3))
+    with pytest.raises(ValueError, match="turn_noise"):
+        FilterConfig(turn_noise=0.0)
+    with pytest.raises(ValueError, match="window_xy"):
+        CorrelativeConfig(window_xy=(0.05, 0.01))
