@@ -622,7 +622,7 @@ class CorrelativeConfig:
         filter: The odometry calibration filter's noise and priors.
     """
 
-    point_sigma: float = 0.03
+    point_sigma: float = 0.01
     field_resolution: float = 0.0025
     reach: float = 0.03
     unknown_distance: float = 0.003

@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
+from agents import make_explorer
 from agents.scan_matching import (
     CalibratingFilter,
     CorrelativeConfig,
+    CorrelativeMapper,
     FilterConfig,
     LikelihoodField,
     correlative_search,
@@ -117,3 +121,56 @@ def test_filter_config_rejects_bad_values() -> None:
         FilterConfig(turn_noise=0.0)
     with pytest.raises(ValueError, match="window_xy"):
         CorrelativeConfig(window_xy=(0.05, 0.01))
+
+
+def _drive(
+    env_id: str, world: dict[str, object] | None, odometry: dict[str, float], seed: int, steps: int
+) -> tuple[CorrelativeMapper, list[float], list[float], float]:
+    """The wall follower drives; the mapper follows. Returns the mapper, its and dead
+    reckoning's position errors per step, and the last heading error of the mapper."""
+    kwargs: dict[str, Any] = {"odometry": odometry}
+    if world is not None:
+        kwargs["world"] = world
+    env = gym.make(env_id, **kwargs)
+    explorer = make_explorer("wall_follower", env)
+    obs, info = env.reset(seed=seed)
+    explorer.reset(seed)
+    u: Any = env.unwrapped
+    mapper = CorrelativeMapper(u.grid, explorer.sonar_angles, explorer.robot_radius, 0.15)
+    mapper.update(obs["odometry"][:3], obs["sonar"])
+    errors, odometry_errors = [], []
+    for _ in range(steps):
+        obs, _, _, _, info = env.step(explorer.act(obs))
+        pose = mapper.update(obs["odometry"][:3], obs["sonar"])
+        errors.append(float(np.hypot(*(pose[:2] - info["true_pose"][:2]))))
+        odometry_errors.append(
+            float(np.hypot(*(info["estimated_pose"][:2] - info["true_pose"][:2])))
+        )
+    heading = abs((pose[2] - info["true_pose"][2] + math.pi) % (2 * math.pi) - math.pi)
+    return mapper, errors, odometry_errors, heading
+
+
+def test_matcher_keeps_the_heading_that_a_wheelbase_error_loses() -> None:
+    # The scenario of the built-in matcher's test: with the wheelbase 1 % long the
+    # odometry overstates every turn by 10 % and loses its heading within 1,000 steps.
+    drifting = {"wheelbase_ratio": 1.01, "wheel_diameter_ratio": 1.001, "slip_std": 0.005}
+    mapper, errors, odometry_errors, heading = _drive("OccGrid-Maze-v0", None, drifting, 1, 1000)
+    assert odometry_errors[-1] > 0.10
+    assert heading < math.radians(3)
+    assert errors[-1] < 0.02
+    # The turn factor learned is the true one, wheel scale over wheelbase ratio.
+    assert mapper.scale[1] == pytest.approx(0.92 / 1.01, abs=0.01)
+
+
+def test_matcher_bounds_the_drift_of_a_large_wheel_scale_error() -> None:
+    """A scripted drive (the wall follower) in a procedural layout the matcher was not tuned on.
+
+    The wheels are 12 % smaller than the odometry believes and the wheelbase 2 % longer:
+    dead reckoning overstates every distance by 14 % and every turn by 16 %.
+    """
+    drifting = {"wheel_scale": 0.88, "wheelbase_ratio": 1.02, "slip_std": 0.005}
+    world = {"kind": "rooms", "size": 1.0, "clutter": 0.5}
+    mapper, errors, odometry_errors, _ = _drive("OccGrid-Random-v0", world, drifting, 123, 1500)
+    assert max(odometry_errors) > 0.5  # dead reckoning is lost by half a metre
+    assert max(errors) < 0.25 * max(odometry_errors)
+    assert mapper.scale[0] == pytest.approx(0.88, abs=0.02)  # the distance factor is learned
