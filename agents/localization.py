@@ -19,14 +19,24 @@ from __future__ import annotations
 import collections
 import math
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 from scipy import ndimage
 
 from agents.base import Explorer
+from agents.scan_matching import CorrelativeMapper
 from occgrid_env.mapping import BeamModel, OccupancyGrid
 
-__all__ = ["MappingExplorer", "MatcherConfig", "ScanMatchingMapper", "compose", "relative"]
+__all__ = [
+    "MAPPER_KINDS",
+    "MappingExplorer",
+    "MatcherConfig",
+    "OwnMapper",
+    "ScanMatchingMapper",
+    "compose",
+    "relative",
+]
 
 
 def relative(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -365,14 +375,41 @@ def _steps(half_width: float, step: float) -> np.ndarray:
     return np.arange(-n, n + 1) * step
 
 
+class OwnMapper(Protocol):
+    """What an explorer's own mapper offers (:class:`ScanMatchingMapper` and
+    :class:`~agents.scan_matching.CorrelativeMapper` both do)."""
+
+    grid: OccupancyGrid
+    pose: np.ndarray | None
+
+    def reset(self) -> None:
+        """Forget the map and the pose."""
+
+    def update(self, odometry_pose: np.ndarray, ranges: np.ndarray) -> np.ndarray:
+        """Take one odometry pose and scan; returns the corrected pose."""
+
+    def near_echoes(self, box: tuple[slice, slice] | None = None, reach: int = 1) -> np.ndarray:
+        """Cells within ``reach`` cells of an echo point."""
+
+
+#: The own mappers an explorer can keep, by :attr:`MappingExplorer.mapper_kind`.
+MAPPER_KINDS = ("scan_matching", "correlative")
+
+
 class MappingExplorer(Explorer):
     """An explorer that may plan on its own scan-matched map instead of the env's grid.
 
     Subclasses call :meth:`reset_mapper` in ``reset`` and :meth:`localized_pose` at the top
     of ``act``; :attr:`belief` is the grid to plan on.
+
+    Attributes:
+        mapper_kind: Which own mapper :meth:`reset_mapper` builds: ``"scan_matching"``
+            (:class:`ScanMatchingMapper`, the default) or ``"correlative"``
+            (:class:`~agents.scan_matching.CorrelativeMapper`). Set it before ``reset``.
     """
 
-    mapper: ScanMatchingMapper | None = None
+    mapper: OwnMapper | None = None
+    mapper_kind: str = "scan_matching"
 
     @property
     def belief(self) -> OccupancyGrid:
@@ -387,9 +424,19 @@ class MappingExplorer(Explorer):
     def reset_mapper(self, localize: bool) -> None:
         """Forget the own map; start a new one if ``localize``."""
         self.mapper = None
-        if localize:
+        if not localize:
+            return
+        if self.mapper_kind == "correlative":
+            self.mapper = CorrelativeMapper(
+                self.grid, self.sonar_angles, self.robot_radius, self.max_range
+            )
+        elif self.mapper_kind == "scan_matching":
             self.mapper = ScanMatchingMapper(
                 self.grid, self.sonar_angles, self.robot_radius, self.max_range
+            )
+        else:
+            raise ValueError(
+                f"unknown mapper_kind {self.mapper_kind!r}; valid: {', '.join(MAPPER_KINDS)}"
             )
 
     def localized_pose(self, observation: dict[str, np.ndarray], localize: bool) -> np.ndarray:

@@ -8,9 +8,10 @@ boundary cells the sonar hit, seen from the true pose, with a belief-occupied ce
 2 cm) and their F1; and the position error of raw odometry and of the matched pose (at the
 end and the largest along the run).
 
-``--mapper correlative`` puts :class:`agents.scan_matching.CorrelativeMapper` in place of
-the explorer's own :class:`agents.localization.ScanMatchingMapper` (the explorer then plans
-on it).
+``--mapper correlative`` (the default here) gives the explorer
+:class:`agents.scan_matching.CorrelativeMapper` as its own mapper, ``--mapper
+scan_matching`` the explorers' default :class:`agents.localization.ScanMatchingMapper`;
+the explorer plans on that map.
 
 Usage:
     python scripts/eval_localization.py --worlds maze,office,gen:maze:11:size=1.5 \\
@@ -31,7 +32,7 @@ from scipy import ndimage
 
 from agents import make_explorer
 from agents.bench.runs import _make_env, parse_world
-from agents.scan_matching import CorrelativeMapper
+from agents.localization import MAPPER_KINDS
 from occgrid_env.mapping import OccupancyGrid
 
 TOLERANCE = 0.02
@@ -53,13 +54,10 @@ def run(world: str, seed: int, seconds: float, mapper: str, folder: Path) -> dic
     """One episode; returns the figures."""
     env = _make_env(parse_world(world), seed, folder, 1.0, int(round(seconds / 0.1)), {})
     explorer: Any = make_explorer("value_iteration", env)
+    explorer.mapper_kind = mapper
     obs, info = env.reset(seed=seed)
     explorer.reset(seed=seed)
     u: Any = env.unwrapped
-    if mapper == "correlative":
-        explorer.mapper = CorrelativeMapper(
-            u.grid, explorer.sonar_angles, explorer.robot_radius, u.config.sonar.max_range
-        )
     angles = np.asarray(explorer.sonar_angles)
     hit = np.zeros(u.grid.shape, dtype=bool)
     err_odo, err_own = [], []
@@ -100,7 +98,7 @@ def main() -> None:
     )
     parser.add_argument("--seeds", default="0", help="comma-separated run seeds")
     parser.add_argument("--seconds", type=float, default=300.0, help="simulated time per run")
-    parser.add_argument("--mapper", choices=("builtin", "correlative"), default="correlative")
+    parser.add_argument("--mapper", choices=MAPPER_KINDS, default="correlative")
     args = parser.parse_args()
     print("world seed | env P R F1 | own P R F1 | odo end/max cm | own end/max cm | cov | cpu s")
     with tempfile.TemporaryDirectory(prefix="eval-loc-") as tmp:

@@ -174,3 +174,18 @@ def test_matcher_bounds_the_drift_of_a_large_wheel_scale_error() -> None:
     assert max(odometry_errors) > 0.5  # dead reckoning is lost by half a metre
     assert max(errors) < 0.25 * max(odometry_errors)
     assert mapper.scale[0] == pytest.approx(0.88, abs=0.02)  # the distance factor is learned
+
+
+def test_explorers_take_the_correlative_mapper_by_mapper_kind() -> None:
+    env = gym.make("OccGrid-Tiny-v0")
+    explorer: Any = make_explorer("value_iteration", env)
+    explorer.mapper_kind = "correlative"
+    obs, _ = env.reset(seed=0)
+    explorer.reset(0)
+    assert isinstance(explorer.mapper, CorrelativeMapper)
+    for _ in range(20):
+        obs, *_ = env.step(explorer.act(obs))
+    assert explorer.mapper.pose is not None and explorer.belief is explorer.mapper.grid
+    explorer.mapper_kind = "kalman"
+    with pytest.raises(ValueError, match="unknown mapper_kind 'kalman'; valid: scan_matching"):
+        explorer.reset(0)
