@@ -5,7 +5,8 @@ being inside ``space.step``, after positions are integrated and before contacts 
 the solver still sees the wall in the same step (setting ``body.velocity`` before
 ``space.step`` tunnels), and every ray is filtered to the wall category, which is exactly what
 the robot's own shape collides with, so rays never hit the robot and never miss a wall it
-would bump into.
+would bump into. The rays are cast by the compiled kernel of :mod:`occgrid_env.raycast` on a
+copy of exactly those shapes (equal to pymunk's own ray query, without a Python call per ray).
 
 The velocity is set the way a ``velocity_func`` callback would set it, without the Python
 callback: with the space's damping at 0, Chipmunk's own velocity update is
@@ -19,9 +20,13 @@ import math
 from collections.abc import Iterable
 from typing import Any
 
+import numpy as np
 import pymunk
 
-try:  # pymunk's cffi layer: the same query as Space.segment_query_first, 3x cheaper per ray
+from occgrid_env.raycast import GeometryPack, RayGeometry
+from occgrid_env.raycast import cast_ring as _cast_ring
+
+try:  # pymunk's cffi layer: cpSpaceStep without the public step's per-call bookkeeping
     from pymunk._chipmunk import ffi as _ffi
     from pymunk._chipmunk import lib as _lib
 except ImportError:  # pragma: no cover - a pymunk without the private layer
@@ -91,10 +96,11 @@ class PhysicsWorld:
         self.body = body
         self.robot_shape = shape
         self.ray_filter = pymunk.ShapeFilter(mask=WALL_CATEGORY)
-        self._query_info: Any = None
-        self._cp_ray_filter: Any = None
         self._cp_body: Any = None
         self._make_cffi_handles()
+        self.ray_geometry: RayGeometry
+        self.ray_pack: GeometryPack
+        self.rebuild_ray_geometry()
         self.contact_begins = 0
         self._touching = 0
         self._mass = float(robot_mass)
@@ -108,9 +114,6 @@ class PhysicsWorld:
         """The C-level handles of the fast paths (none without pymunk's private layer)."""
         if _ffi is None:
             return
-        self._query_info = _ffi.new("cpSegmentQueryInfo *")
-        # The ray filter as a C struct: cffi converts a pymunk ShapeFilter on every call.
-        self._cp_ray_filter = _ffi.new("cpShapeFilter *", tuple(self.ray_filter))[0]
         self._cp_body = self.body._body
 
     def __getstate__(self) -> dict[str, Any]:
@@ -186,42 +189,43 @@ class PhysicsWorld:
                     self.space.step(dt)
                     self._stepped = True
             self._turn_rate = turn_rate
+        self.refresh_ray_geometry()
 
     def cast(self, start: tuple[float, float], end: tuple[float, float]) -> float | None:
         """Fraction of the segment start -> end at which it first hits a wall, or None."""
         hit = self.space.segment_query_first(start, end, 0.0, self.ray_filter)
         return None if hit is None else hit.alpha
 
-    def cast_ring(
-        self, directions: list[tuple[float, float]], inner: float, outer: float
-    ) -> list[float]:
+    def rebuild_ray_geometry(self) -> None:
+        """Copy the shapes the robot collides with for the compiled ray casts.
+
+        Called at construction; call it again after adding or removing shapes. Shapes on
+        moving bodies are re-read after every :meth:`step` (see :mod:`occgrid_env.raycast`).
+        """
+        self.ray_geometry = RayGeometry.from_space(self.space, self.robot_shape.filter)
+        self.ray_pack = GeometryPack([self.ray_geometry])
+        self._moving_shapes = self.ray_geometry.n_shapes > self.ray_geometry.n_static
+
+    def refresh_ray_geometry(self) -> None:
+        """Re-read the shapes on moving bodies into the ray geometry (after the space moved)."""
+        if self._moving_shapes:
+            self.ray_pack.refresh()
+
+    def pose_array(self) -> np.ndarray:
+        """:attr:`pose` as a float64 array ``(x, y, theta)``."""
+        return np.array(self.pose, dtype=np.float64)
+
+    def cast_ring(self, directions: np.ndarray, inner: float, outer: float) -> np.ndarray:
         """``cast`` for rays from the robot, ``inner`` to ``outer`` m from its centre.
 
+        One compiled call for all rays (:func:`occgrid_env.raycast.cast_ring`), against the
+        shapes the robot collides with; the fractions equal pymunk's ``segment_query_first``.
+
         Args:
-            directions: ``(cos, sin)`` of each ray relative to the robot's heading.
+            directions: ``(D, 2)``: ``(cos, sin)`` of each ray relative to the robot's heading.
 
         Returns:
-            Per ray, the fraction of its length at which it first hits a wall; 1.0 if none.
+            ``(D,)`` float64: per ray, the fraction of its length at which it first hits a
+            wall; 1.0 if none.
         """
-        x, y, theta = self.pose
-        ct, st = math.cos(theta), math.sin(theta)
-        if _lib is not None:
-            info, space, query, null, ray_filter = (
-                self._query_info,
-                self.space._space,
-                _lib.cpSpaceSegmentQueryFirst,
-                _ffi.NULL,
-                self._cp_ray_filter,
-            )
-        alphas = []
-        for cb, sb in directions:  # rotate each ray direction by the heading
-            c, s = ct * cb - st * sb, st * cb + ct * sb
-            start = (x + inner * c, y + inner * s)
-            end = (x + outer * c, y + outer * s)
-            if _lib is None:
-                alpha = self.cast(start, end)
-                alphas.append(1.0 if alpha is None else alpha)
-            else:  # the same query through pymunk's cffi layer, 3x cheaper
-                hit = query(space, start, end, 0.0, ray_filter, info)
-                alphas.append(1.0 if hit == null else info.alpha)
-        return alphas
+        return _cast_ring(self.ray_pack, self.pose_array()[None, :], directions, inner, outer)[0]

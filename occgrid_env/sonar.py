@@ -35,8 +35,8 @@ class SonarRing:
         # Every ray as (beam index, angle offset from the robot heading).
         self._ray_beam = np.repeat(np.arange(config.n_beams), spread.size)
         self._ray_angle = (self.angles[:, None] + spread[None, :]).ravel()
-        self._ray_directions = list(
-            zip(np.cos(self._ray_angle).tolist(), np.sin(self._ray_angle).tolist(), strict=True)
+        self._ray_directions = np.ascontiguousarray(
+            np.stack([np.cos(self._ray_angle), np.sin(self._ray_angle)], axis=1)
         )
         self._rays_per_beam = int(spread.size)
         self._no_draws = np.zeros(0)
@@ -45,7 +45,7 @@ class SonarRing:
         """Noise-free range per beam (m), ``max_range`` where nothing is within range."""
         r0, r1 = self.body_radius, self.body_radius + self.config.max_range
         alphas = physics.cast_ring(self._ray_directions, r0, r1)
-        ranges = np.array(alphas) * self.config.max_range
+        ranges = alphas * self.config.max_range
         if self._ray_beam.size != self.config.n_beams:  # a cone: the nearest ray per beam
             ranges = ranges.reshape(self.config.n_beams, -1).min(axis=1)
         return ranges
@@ -58,11 +58,23 @@ class SonarRing:
         random stream does not depend on what the rays hit.
         """
         cfg = self.config
-        alphas = np.array(
-            physics.cast_ring(
-                self._ray_directions, self.body_radius, self.body_radius + cfg.max_range
-            )
-        )
+        r0, r1 = self.body_radius, self.body_radius + cfg.max_range
+        return self.read_fractions(physics.cast_ring(self._ray_directions, r0, r1), rng)
+
+    @property
+    def ray_directions(self) -> np.ndarray:
+        """``(n_rays, 2)``: ``(cos, sin)`` of every ray relative to the heading (read-only)."""
+        view = self._ray_directions.view()
+        view.flags.writeable = False
+        return view
+
+    def read_fractions(self, alphas: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """:meth:`read` from rays already cast: each ray's hit fraction (1.0: no echo).
+
+        The vector env casts every robot's rays in one call and finishes each robot's scan
+        here, so both envs share this one path.
+        """
+        cfg = self.config
         shape = (cfg.n_beams,)
         noise = rng.normal(0.0, cfg.noise_std, size=shape) if cfg.noise_std > 0 else self._no_draws
         uniform = rng.random(shape) if cfg.dropout_prob > 0 else self._no_draws
