@@ -1,7 +1,9 @@
 """occgrid_env: a Gymnasium testbed for robot exploration with occupancy grids.
 
 Importing the package registers the env ids (idempotently, so SubprocVecEnv children that
-import it again are fine). It never imports torch.
+import it again are fine), each with a vector entry point: ``gymnasium.make_vec(id, num_envs=N,
+vectorization_mode="vector_entry_point")`` gives an :class:`OccGridVectorEnv`. It never
+imports torch.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from occgrid_env.config import (
 )
 from occgrid_env.env import OccGridEnv
 from occgrid_env.mapping import BeamModel, OccupancyGrid
+from occgrid_env.vector import OccGridVectorEnv
 from occgrid_env.worlds import (
     BUILTIN_WORLDS,
     World,
@@ -39,6 +42,7 @@ __all__ = [
     "EnvConfig",
     "GridConfig",
     "OccGridEnv",
+    "OccGridVectorEnv",
     "OccupancyGrid",
     "OdometryConfig",
     "RewardConfig",
@@ -73,6 +77,7 @@ for _env_id, (_kwargs, _steps) in _REGISTRATIONS.items():
         register(
             id=_env_id,
             entry_point="occgrid_env.env:OccGridEnv",
+            vector_entry_point="occgrid_env.vector:OccGridVectorEnv",
             kwargs=dict(_kwargs),
             max_episode_steps=_steps,
         )

@@ -350,9 +350,17 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     # ------------------------------------------------------------------- step
 
-    def _sense(self) -> int:
-        """One sonar scan into the belief grid (estimated pose) and the true-pose mask."""
-        ranges = self.sonar.read(self.physics, self.np_random)
+    def _sense(self, fractions: np.ndarray | None = None) -> int:
+        """One sonar scan into the belief grid (estimated pose) and the true-pose mask.
+
+        Args:
+            fractions: Each ray's hit fraction when the rays were already cast (the vector
+                env casts all its robots' rays in one call); None casts them here.
+        """
+        if fractions is None:
+            ranges = self.sonar.read(self.physics, self.np_random)
+        else:
+            ranges = self.sonar.read_fractions(fractions, self.np_random)
         self.last_ranges = ranges
         x, y, theta = self.odometry.pose.tolist()
         reachable = self.truth.reachable
@@ -380,6 +388,23 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             raise ValueError(
                 f"action must be 2 finite wheel speeds in [-1, 1] (left, right), got {action!r}"
             )
+        new_contacts = self._move(left, right)
+        new_cells = self._sense()
+        reward, terminated, info = self._score(new_contacts, new_cells)
+        if self.render_mode == "human":
+            self.render()
+        obs: dict[str, np.ndarray]
+        if skip_observation:  # fresh zeros: observations of different steps share nothing
+            obs = {key: np.zeros(shape, dtype) for key, shape, dtype in self._placeholder}
+        else:
+            obs = self._observation()
+        return obs, reward, terminated, False, info
+
+    # The step in parts, shared with occgrid_env.vector (which casts the rays of all its robots
+    # between _move and _sense in one call).
+
+    def _move(self, left: float, right: float) -> int:
+        """Drive the wheels (finite speeds, clipped to [-1, 1]); returns the new contacts."""
         cfg = self.config
         wheels = (min(max(left, -1.0), 1.0), min(max(right, -1.0), 1.0))
         forward, turn, encoder_increment = self.drive.command(wheels, self.np_random)
@@ -390,8 +415,11 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.odometry.update(encoder_increment)
         self.steps += 1
         self.sim_time = self.steps * cfg.robot.control_dt
-        new_cells = self._sense()
+        return new_contacts
 
+    def _score(self, new_contacts: int, new_cells: int) -> tuple[float, bool, dict[str, Any]]:
+        """After the scan: trajectories, reward, termination and info."""
+        cfg = self.config
         true_pose = self.physics.pose
         self.true_trajectory.append(true_pose[:2])
         self.estimated_trajectory.append(
@@ -408,14 +436,7 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         }
         info = self._info(new_cells, rewards)
         terminated = bool(info["coverage"] >= cfg.coverage_target)
-        if self.render_mode == "human":
-            self.render()
-        obs: dict[str, np.ndarray]
-        if skip_observation:  # fresh zeros: observations of different steps share nothing
-            obs = {key: np.zeros(shape, dtype) for key, shape, dtype in self._placeholder}
-        else:
-            obs = self._observation()
-        return obs, float(sum(rewards.values())), terminated, False, info
+        return float(sum(rewards.values())), terminated, info
 
     # ---------------------------------------------------------- observe/info
 
