@@ -44,9 +44,11 @@ action_repeat: 4
 wheel_actions: [[1.0, 1.0], [0.5, 1.0], [1.0, 0.5], [-0.5, 0.5], [0.5, -0.5]]
 observation_keys: [sonar, odometry, local_map, ego_map]
 n_envs: 2
-# Measured here (2 shared cores): 1 process with 2 envs trains faster than 2 subprocesses
-# (the env steps at ~2,500/s; the gradient phase dominates). vec_env: auto picks subproc.
-vec_env: dummy
+# Both robots in one vector env (agents.training.vector), the same rollouts as a DummyVecEnv of
+# the wrapped single envs (tested) without building the observations of the held steps:
+# scripts/bench_training.py measured learn 1.09x the dummy path's env steps per CPU s here.
+# Earlier, 1 process with 2 envs trained faster than 2 subprocesses (2 shared cores).
+vec_env: vector
 ppo:
   learning_rate: 3.0e-4
   lr_schedule: linear

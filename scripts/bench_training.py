@@ -8,12 +8,20 @@ kind, PPO hyperparameters and the CNN policy):
 * ``learn``: ``PPO.learn`` end to end, split into rollout collection (policy inference + env
   steps) and the gradient phase.
 
+The vec env and learn rows are measured for each ``--paths`` entry in turn in the same run
+(``dummy``: SB3's DummyVecEnv of wrapped single envs, the path before the vector env;
+``vector``: :class:`agents.training.vector.OccGridVecEnv` over one vector env), and the
+ratio of the end-to-end rates is printed.
+
 With ``action_repeat`` k each decision is k env steps: rates are in env steps (decisions x k).
+Rates are per second of this process's CPU time (``time.process_time``; torch runs one
+thread), so other load on a shared machine disturbs the comparison less than wall-clock
+rates would; a ``subproc`` path is timed by the wall clock (its envs run in children).
 
 Usage::
 
     python scripts/bench_training.py                                  # configs/ppo_random.yaml
-    python scripts/bench_training.py configs/ppo_random.yaml --steps 8192 --set vec_env=subproc
+    python scripts/bench_training.py configs/ppo_random.yaml --steps 8192 --paths dummy vector
 """
 
 from __future__ import annotations
@@ -22,7 +30,7 @@ import argparse
 import sys
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -41,18 +49,19 @@ from agents.training.train import (
 
 
 class PhaseTimer(BaseCallback):
-    """Wall time spent collecting rollouts (the rest of ``learn`` is the gradient phase)."""
+    """Time spent collecting rollouts (the rest of ``learn`` is the gradient phase)."""
 
-    def __init__(self) -> None:
+    def __init__(self, clock: Callable[[], float] = time.process_time) -> None:
         super().__init__()
+        self.clock = clock
         self.rollout_seconds = 0.0
         self._start = 0.0
 
     def _on_rollout_start(self) -> None:
-        self._start = time.perf_counter()
+        self._start = self.clock()
 
     def _on_rollout_end(self) -> None:
-        self.rollout_seconds += time.perf_counter() - self._start
+        self.rollout_seconds += self.clock() - self._start
 
     def _on_step(self) -> bool:
         return True
@@ -63,26 +72,29 @@ def raw_env_rate(factory: EnvFactory, steps: int, seed: int) -> float:
     env = factory()
     env.action_space.seed(seed)
     env.reset(seed=seed)
-    start = time.perf_counter()
+    for _ in range(steps // 10):  # warm-up: compiled kernels, the sensor model's tables
+        env.step(env.action_space.sample())
+    env.reset(seed=seed)
+    start = time.process_time()
     for _ in range(steps):
         _, _, terminated, truncated, _ = env.step(env.action_space.sample())
         if terminated or truncated:
             env.reset()
-    rate = steps / (time.perf_counter() - start)
+    rate = steps / (time.process_time() - start)
     env.close()
     return rate
 
 
-def vec_env_rate(venv: Any, steps: int) -> float:
+def vec_env_rate(venv: Any, steps: int, clock: Callable[[], float]) -> float:
     """Env steps per second of a vec env with random actions."""
     venv.reset()
     n = venv.num_envs
     venv.action_space.seed(0)
     actions = [np.array([venv.action_space.sample() for _ in range(n)]) for _ in range(64)]
-    start = time.perf_counter()
+    start = clock()
     for i in range(max(steps // n, 1)):
         venv.step(actions[i % 64])
-    return (max(steps // n, 1) * n) / (time.perf_counter() - start)
+    return (max(steps // n, 1) * n) / (clock() - start)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -92,8 +104,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, help="learn steps (default: 4 rollouts)")
     parser.add_argument("--env-steps", type=int, default=5000, help="raw env steps")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument(
+        "--paths", nargs="+", default=["dummy", "vector"], help="vec_env kinds to compare"
+    )
     args = parser.parse_args(argv)
 
+    end_to_end: dict[str, float] = {}
     with tempfile.TemporaryDirectory() as tmp:
         overrides = parse_set(args.set)
         overrides.update(out_dir=tmp, progress_bar=False, verbose=0, eval_freq=0)
@@ -106,43 +122,49 @@ def main(argv: Sequence[str] | None = None) -> int:
         factory = EnvFactory(  # the raw env: no action repeat
             config.env_id, env_kwargs, config.observation_keys, config.max_episode_steps
         )
-
-        raw = raw_env_rate(factory, args.env_steps, config.seed)
-        venv = normalize_vec_env(make_vec_env(config, env_kwargs), config)
         k = config.action_repeat
-        vec = vec_env_rate(venv, args.env_steps // k) * k
-        model = build_model(config, venv)
-        timer = PhaseTimer()
-        start = time.perf_counter()
-        model.learn(total_timesteps=steps, callback=timer)
-        seconds = time.perf_counter() - start
-        venv.close()
-
-    trained = model.num_timesteps * k  # env steps
-    kind = type(venv.venv).__name__
-    n_params = sum(p.numel() for p in model.policy.parameters())
-    print(
-        f"config {args.config}: {config.env_id}, {config.n_envs} envs in {kind}, "
-        f"keys {list(config.observation_keys)}, policy {n_params:,} parameters, "
-        f"torch threads {th.get_num_threads()}, action repeat {k}"
-    )
-    print("| measure | env steps/s |")
-    print("|---|---|")
-    print(f"| raw env (1 env, random actions) | {raw:,.0f} |")
-    print(f"| vec env ({config.n_envs} envs + VecNormalize, random actions) | {vec:,.0f} |")
-    print(
-        f"| PPO learn, end to end ({trained} env steps in {seconds:.1f} s) | "
-        f"{trained / seconds:,.0f} |"
-    )
-    gradient = seconds - timer.rollout_seconds
-    print(
-        f"| - rollout collection ({timer.rollout_seconds:.1f} s) | "
-        f"{trained / timer.rollout_seconds:,.0f} |"
-    )
-    print(
-        f"| - gradient phase ({gradient:.1f} s, {config.ppo.n_epochs} epochs) | "
-        f"{trained / gradient:,.0f} |"
-    )
+        raw = raw_env_rate(factory, args.env_steps, config.seed)
+        print(
+            f"config {args.config}: {config.env_id}, {config.n_envs} envs, "
+            f"keys {list(config.observation_keys)}, torch threads {th.get_num_threads()}, "
+            f"action repeat {k}, device {config.device}"
+        )
+        print("| path | measure | env steps/s |")
+        print("|---|---|---|")
+        print(f"| - | raw env (1 env, random actions) | {raw:,.0f} |")
+        for path in args.paths:
+            clock = time.perf_counter if path == "subproc" else time.process_time
+            venv = normalize_vec_env(make_vec_env(config, env_kwargs, vec_env=path), config)
+            vec = vec_env_rate(venv, args.env_steps // k, clock) * k
+            model = build_model(config, venv)
+            timer = PhaseTimer(clock)
+            start = clock()
+            model.learn(total_timesteps=steps, callback=timer)
+            seconds = clock() - start
+            venv.close()
+            trained = model.num_timesteps * k  # env steps
+            kind = type(venv.venv).__name__
+            end_to_end[path] = trained / seconds
+            gradient = seconds - timer.rollout_seconds
+            print(
+                f"| {path} | vec env ({config.n_envs} envs in {kind} + VecNormalize, "
+                f"random actions) | {vec:,.0f} |"
+            )
+            print(
+                f"| {path} | PPO learn, end to end ({trained} env steps in {seconds:.1f} s) | "
+                f"{trained / seconds:,.0f} |"
+            )
+            print(
+                f"| {path} | - rollout collection ({timer.rollout_seconds:.1f} s) | "
+                f"{trained / timer.rollout_seconds:,.0f} |"
+            )
+            print(
+                f"| {path} | - gradient phase ({gradient:.1f} s, {config.ppo.n_epochs} epochs) | "
+                f"{trained / gradient:,.0f} |"
+            )
+    first = args.paths[0]
+    for path in args.paths[1:]:
+        print(f"learn end to end, {path} / {first}: {end_to_end[path] / end_to_end[first]:.2f}x")
     return 0
 
 

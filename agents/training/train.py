@@ -60,6 +60,7 @@ from agents.ppo import (
     check_wheel_actions,
     load_vecnormalize,
 )
+from agents.training.vector import OccGridVecEnv
 from occgrid_env.config import ConfigError, load_yaml
 from occgrid_env.env import MAP_OBSERVATION_FLAGS
 
@@ -174,8 +175,10 @@ class TrainConfig:
         observation_keys: The observation keys the policy sees; at least one map key
             (``local_map`` or ``map``), which goes to the CNN.
         n_envs: Parallel envs.
-        vec_env: ``"subproc"``, ``"dummy"``, or ``"auto"`` (subproc when there is more than
-            one env and more than one core).
+        vec_env: ``"vector"`` (all envs in one :class:`occgrid_env.OccGridVectorEnv`, their
+            rays cast by one kernel, through :class:`agents.training.vector.OccGridVecEnv`),
+            ``"subproc"`` or ``"dummy"`` (one single env per robot in SB3's VecEnvs), or
+            ``"auto"`` (``"vector"``).
         ppo: PPO hyperparameters.
         normalize: VecNormalize options.
         curriculum: Stages applied in order (the last stage lasts to the end); empty for none.
@@ -258,10 +261,10 @@ class TrainConfig:
             "'env' or 'coverage'",
         )
         check(
-            self.vec_env in ("auto", "subproc", "dummy"),
+            self.vec_env in ("auto", "vector", "subproc", "dummy"),
             "vec_env",
             self.vec_env,
-            "'auto', 'subproc' or 'dummy'",
+            "'auto', 'vector', 'subproc' or 'dummy'",
         )
         positive_int("total_timesteps", self.total_timesteps)
         check(isinstance(self.seed, int), "seed", self.seed, "an integer")
@@ -475,11 +478,22 @@ def make_vec_env(
     n_envs: int | None = None,
     vec_env: str | None = None,
 ) -> VecEnv:
-    """``n_envs`` envs in a SubprocVecEnv or DummyVecEnv (without VecNormalize)."""
+    """``n_envs`` envs in one vector env, a SubprocVecEnv or a DummyVecEnv (no VecNormalize)."""
     n = config.n_envs if n_envs is None else n_envs
     kind = config.vec_env if vec_env is None else vec_env
     if kind == "auto":
-        kind = "subproc" if n > 1 and (os.cpu_count() or 1) > 1 else "dummy"
+        kind = "vector"
+    if kind == "vector":
+        return OccGridVecEnv(
+            config.env_id,
+            n,
+            env_kwargs,
+            config.observation_keys,
+            config.max_episode_steps,
+            config.action_repeat,
+            config.explore_reward,
+            config.wheel_actions,
+        )
     factory = EnvFactory(
         config.env_id,
         env_kwargs,
