@@ -215,17 +215,24 @@ class PhysicsWorld:
         """:attr:`pose` as a float64 array ``(x, y, theta)``."""
         return np.array(self.pose, dtype=np.float64)
 
-    def cast_ring(self, directions: np.ndarray, inner: float, outer: float) -> np.ndarray:
+    def cast_fractions(self, directions: np.ndarray, inner: float, outer: float) -> np.ndarray:
         """``cast`` for rays from the robot, ``inner`` to ``outer`` m from its centre.
 
         One compiled call for all rays (:func:`occgrid_env.raycast.cast_ring`), against the
         shapes the robot collides with; the fractions equal pymunk's ``segment_query_first``.
 
         Args:
-            directions: ``(D, 2)``: ``(cos, sin)`` of each ray relative to the robot's heading.
+            directions: ``(D, 2)`` float64: ``(cos, sin)`` of each ray relative to the heading.
 
         Returns:
             ``(D,)`` float64: per ray, the fraction of its length at which it first hits a
             wall; 1.0 if none.
         """
         return _cast_ring(self.ray_pack, self.pose_array()[None, :], directions, inner, outer)[0]
+
+    def cast_ring(
+        self, directions: Iterable[tuple[float, float]], inner: float, outer: float
+    ) -> list[float]:
+        """:meth:`cast_fractions` for any sequence of ``(cos, sin)``, as a list of floats."""
+        array = np.ascontiguousarray(np.asarray(list(directions), dtype=np.float64).reshape(-1, 2))
+        return self.cast_fractions(array, inner, outer).tolist()  # type: ignore[no-any-return]

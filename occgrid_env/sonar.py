@@ -44,7 +44,7 @@ class SonarRing:
     def true_ranges(self, physics: PhysicsWorld) -> np.ndarray:
         """Noise-free range per beam (m), ``max_range`` where nothing is within range."""
         r0, r1 = self.body_radius, self.body_radius + self.config.max_range
-        alphas = physics.cast_ring(self._ray_directions, r0, r1)
+        alphas = physics.cast_fractions(self._ray_directions, r0, r1)
         ranges = alphas * self.config.max_range
         if self._ray_beam.size != self.config.n_beams:  # a cone: the nearest ray per beam
             ranges = ranges.reshape(self.config.n_beams, -1).min(axis=1)
@@ -59,7 +59,7 @@ class SonarRing:
         """
         cfg = self.config
         r0, r1 = self.body_radius, self.body_radius + cfg.max_range
-        return self.read_fractions(physics.cast_ring(self._ray_directions, r0, r1), rng)
+        return self.read_fractions(physics.cast_fractions(self._ray_directions, r0, r1), rng)
 
     @property
     def ray_directions(self) -> np.ndarray:
