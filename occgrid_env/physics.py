@@ -8,6 +8,12 @@ the robot's own shape collides with, so rays never hit the robot and never miss 
 would bump into. The rays are cast by the compiled kernel of :mod:`occgrid_env.raycast` on a
 copy of exactly those shapes (equal to pymunk's own ray query, without a Python call per ray).
 
+Moving obstacles (:mod:`occgrid_env.movers`) are axis-aligned boxes on kinematic bodies in
+the wall category: the robot collides with them and the rays see them, exactly as walls.
+Their current geometry is :attr:`PhysicsWorld.kinematic_boxes`, one ``(xmin, ymin, xmax,
+ymax)`` row per box, beside the static :attr:`PhysicsWorld.static_rectangles`; together
+they are everything a ray can hit.
+
 The velocity is set the way a ``velocity_func`` callback would set it, without the Python
 callback: with the space's damping at 0, Chipmunk's own velocity update is
 ``v = force / mass * dt``, so a force of ``mass * v / dt`` applied before the substep makes
@@ -38,6 +44,12 @@ ROBOT_CATEGORY = 0b01
 WALL_CATEGORY = 0b10
 _ROBOT_TYPE = 1
 _WALL_TYPE = 2
+_MOVER_TYPE = 3
+
+
+def _corners(rect: Iterable[float]) -> list[tuple[float, float]]:
+    xmin, ymin, xmax, ymax = rect
+    return [(xmin, ymin), (xmax, ymin), (xmax, ymax), (xmin, ymax)]
 
 
 class PhysicsWorld:
@@ -71,8 +83,10 @@ class PhysicsWorld:
         )  # explicit so a future default cannot change rollouts
         wall_filter = pymunk.ShapeFilter(categories=WALL_CATEGORY)
         static = space.static_body
-        for xmin, ymin, xmax, ymax in rectangles:
-            box = pymunk.Poly(static, [(xmin, ymin), (xmax, ymin), (xmax, ymax), (xmin, ymax)])
+        self.static_rectangles = np.array(list(rectangles), dtype=np.float64).reshape(-1, 4)
+        self.static_rectangles.flags.writeable = False
+        for rect in self.static_rectangles.tolist():
+            box = pymunk.Poly(static, _corners(rect))
             box.filter = wall_filter
             box.collision_type = _WALL_TYPE
             box.friction = 0.3
@@ -91,6 +105,13 @@ class PhysicsWorld:
         space.on_collision(
             _ROBOT_TYPE, _WALL_TYPE, begin=self._on_contact_begin, separate=self._on_separate
         )
+        space.on_collision(
+            _ROBOT_TYPE, _MOVER_TYPE, begin=self._on_mover_begin, separate=self._on_separate
+        )
+        self._wall_filter = wall_filter
+        self._mover_shapes: list[pymunk.Poly] = []
+        self._kinematic_boxes = np.zeros((0, 4), dtype=np.float64)
+        self.mover_contact_begins = 0
 
         self.space = space
         self.body = body
@@ -136,8 +157,79 @@ class PhysicsWorld:
         self.contact_begins += 1
         self._touching += 1
 
+    def _on_mover_begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        self.mover_contact_begins += 1
+        self._on_contact_begin(arbiter, space, data)
+
     def _on_separate(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
         self._touching -= 1
+
+    @property
+    def kinematic_boxes(self) -> np.ndarray:
+        """The moving boxes now, ``(n, 4)`` rows of ``(xmin, ymin, xmax, ymax)`` (read-only)."""
+        view = self._kinematic_boxes.view()
+        view.flags.writeable = False
+        return view
+
+    def add_kinematic_boxes(self, boxes: np.ndarray) -> None:
+        """Add axis-aligned boxes that can move (see :meth:`set_kinematic_boxes`).
+
+        Each is a kinematic body's shape in the wall category: the robot collides with it and
+        the rays see it (contacts with them also count in ``mover_contact_begins``). Call
+        before the first :meth:`step` (the fast step path assumes a fixed set of bodies).
+
+        Args:
+            boxes: ``(n, 4)`` rows of ``(xmin, ymin, xmax, ymax)`` (m), each of positive area.
+        """
+        if self._stepped:
+            raise RuntimeError("add_kinematic_boxes must come before the first step")
+        boxes = self._checked_boxes(boxes)
+        for rect in boxes.tolist():
+            body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            shape = pymunk.Poly(body, _corners(rect))
+            shape.filter = self._wall_filter
+            shape.collision_type = _MOVER_TYPE
+            shape.friction = 0.3
+            self.space.add(body, shape)
+            self._mover_shapes.append(shape)
+        self._kinematic_boxes = np.concatenate([self._kinematic_boxes, boxes])
+
+    def set_kinematic_boxes(self, boxes: np.ndarray) -> None:
+        """Move the kinematic boxes to new rectangles, all at once, between steps.
+
+        A box jumps to its new place (its body has no velocity). Whoever moves them must keep
+        them clear of the robot: :mod:`occgrid_env.movers` moves a box only while its
+        old and new rectangles stay farther from the robot than it can travel in a step plus
+        the contact skin, so no contact is ever made by a box that moved.
+
+        Args:
+            boxes: ``(n, 4)`` rows of ``(xmin, ymin, xmax, ymax)``, one per added box.
+        """
+        boxes = self._checked_boxes(boxes)
+        if boxes.shape != self._kinematic_boxes.shape:
+            raise ValueError(
+                f"set_kinematic_boxes needs {len(self._mover_shapes)} boxes, got {len(boxes)}"
+            )
+        changed = np.flatnonzero(np.any(boxes != self._kinematic_boxes, axis=1))
+        for i in changed.tolist():
+            shape = self._mover_shapes[i]
+            shape.unsafe_set_vertices(_corners(boxes[i].tolist()))
+            self.space.reindex_shapes_for_body(shape.body)  # rays query the spatial index
+        self._kinematic_boxes = boxes
+
+    @staticmethod
+    def _checked_boxes(boxes: np.ndarray) -> np.ndarray:
+        array = np.array(boxes, dtype=np.float64).reshape(-1, 4)
+        if not (
+            np.isfinite(array).all()
+            and (array[:, 2] > array[:, 0]).all()
+            and (array[:, 3] > array[:, 1]).all()
+        ):
+            raise ValueError(
+                "kinematic boxes must be finite (xmin, ymin, xmax, ymax) rows with "
+                f"xmax > xmin and ymax > ymin, got {array.tolist()}"
+            )
+        return array
 
     @property
     def pose(self) -> tuple[float, float, float]:
