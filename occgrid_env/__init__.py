@@ -8,12 +8,15 @@ imports torch.
 
 from __future__ import annotations
 
+from typing import Any
+
 from gymnasium.envs.registration import register, registry
 
 from occgrid_env.config import (
     ConfigError,
     EnvConfig,
     GridConfig,
+    MoversConfig,
     OdometryConfig,
     RewardConfig,
     RobotConfig,
@@ -41,6 +44,7 @@ __all__ = [
     "ConfigError",
     "EnvConfig",
     "GridConfig",
+    "MoversConfig",
     "OccGridEnv",
     "OccGridVectorEnv",
     "OccupancyGrid",
@@ -60,6 +64,10 @@ __all__ = [
 
 __version__ = "0.1.0"
 
+#: What ``OccGrid-Dynamic-v0`` adds to its world (the office unless ``world=`` names
+#: another): boxes that move along paths and doors that open and close (section 6).
+DYNAMIC_DEFAULTS: dict[str, Any] = {"world": {"movers": {"boxes": 3, "doors": 3}}}
+
 # id -> (world kwargs, max_episode_steps). At 0.1 s per step: tiny 2.5 min, open 10 min,
 # maze and office 30 min (the paper took 8, 22 and 20 min), random 5 min.
 _REGISTRATIONS: dict[str, tuple[dict[str, object], int]] = {
@@ -69,6 +77,7 @@ _REGISTRATIONS: dict[str, tuple[dict[str, object], int]] = {
     "OccGrid-Office-v0": ({"default_world": "office"}, 18000),
     "OccGrid-Random-v0": ({"default_world": "random"}, 3000),
     "OccGrid-v0": ({}, 18000),
+    "OccGrid-Dynamic-v0": ({"default_world": "office", "defaults": DYNAMIC_DEFAULTS}, 18000),
 }
 ENV_IDS: tuple[str, ...] = tuple(_REGISTRATIONS)
 

@@ -24,6 +24,7 @@ __all__ = [
     "ConfigError",
     "EnvConfig",
     "GridConfig",
+    "MoversConfig",
     "OdometryConfig",
     "RewardConfig",
     "RobotConfig",
@@ -313,6 +314,75 @@ MAX_GENERATED_SIZE = math.isqrt(MAX_WORLD_CELLS) * 0.01
 
 
 @dataclass(frozen=True)
+class MoversConfig:
+    """Things that move in the world (the paper's section 6); none by default.
+
+    Boxes slide back and forth along paths of straight legs; doors are panels that close
+    the world's doorways (and, where it has none, corridors) and open again. Both are laid
+    out and driven by the env's RNG, so one seed gives one history; a mover whose next pose
+    would come too close to the robot waits. See :mod:`occgrid_env.movers`.
+
+    Attributes:
+        boxes: Number of moving boxes.
+        doors: Number of doors that open and close.
+        box_size: Side of a moving (square, axis-aligned) box (m).
+        box_speed: Speed of a box along its path (m/s).
+        path_length: Length of a box's path, end to end, at most (m).
+        path_legs: Straight legs of a box's path, at most.
+        door_width_max: Widest gap a door spans (m); the narrowest is what the robot passes.
+        door_thickness: Thickness of a door panel (m), at most the wall's around it.
+        door_speed: Speed of a door's closing or opening edge (m/s).
+        door_period: Mean time a door stays open, and stays closed (s).
+        clearance: Gap kept between a mover's swept area and static obstacles, other
+            movers and the robot's start (m).
+    """
+
+    boxes: int = 0
+    doors: int = 0
+    box_size: float = 0.05
+    box_speed: float = 0.02
+    path_length: float = 0.4
+    path_legs: int = 2
+    door_width_max: float = 0.3
+    door_thickness: float = 0.02
+    door_speed: float = 0.05
+    door_period: float = 20.0
+    clearance: float = 0.01
+
+    def __post_init__(self) -> None:
+        for name in ("boxes", "doors"):
+            value = getattr(self, name)
+            _check(
+                isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= 100,
+                f"world.movers.{name}",
+                value,
+                "an integer in [0, 100]",
+            )
+        _check(
+            isinstance(self.path_legs, int) and 1 <= self.path_legs <= 20,
+            "world.movers.path_legs",
+            self.path_legs,
+            "an integer in [1, 20]",
+        )
+        for name in (
+            "box_size",
+            "box_speed",
+            "path_length",
+            "door_width_max",
+            "door_thickness",
+            "door_speed",
+            "door_period",
+        ):
+            _finite_positive(f"world.movers.{name}", getattr(self, name))
+        _finite_nonneg("world.movers.clearance", self.clearance)
+
+    @property
+    def any(self) -> bool:
+        """Whether anything moves."""
+        return self.boxes > 0 or self.doors > 0
+
+
+@dataclass(frozen=True)
 class WorldConfig:
     """Which world to load, or how to generate one.
 
@@ -327,6 +397,7 @@ class WorldConfig:
             (20.48 m: 2048 x 2048 cells of 1 cm).
         corridor_width: Corridor / door width of a generated world (m).
         clutter: Amount of furniture and extra openings of a generated world, in [0, 1].
+        movers: Moving boxes and doors added to the world, whichever it is.
     """
 
     name: str = "maze"
@@ -336,6 +407,7 @@ class WorldConfig:
     size: float = 1.0
     corridor_width: float = 0.15
     clutter: float = 0.3
+    movers: MoversConfig = field(default_factory=MoversConfig)
 
     def __post_init__(self) -> None:
         _check(
@@ -533,6 +605,7 @@ def make_config(
     config: EnvConfig | Mapping[str, Any] | str | os.PathLike[str] | None = None,
     *,
     default_world: str | None = None,
+    defaults: Mapping[str, Any] | None = None,
     **overrides: Any,
 ) -> EnvConfig:
     """Build an :class:`EnvConfig` from a config object, mapping or YAML path plus overrides.
@@ -542,7 +615,9 @@ def make_config(
     plain name (``world="office"``).
 
     ``default_world`` is the world name used unless the config or overrides name one (the
-    registered ids use it, so ``world={"size": 1.5}`` keeps the id's world).
+    registered ids use it, so ``world={"size": 1.5}`` keeps the id's world). ``defaults``
+    is a nested mapping applied the same way, under the config and overrides
+    (``OccGrid-Dynamic-v0`` sets its movers with it, so ``world="maze"`` keeps them).
 
     Raises:
         ConfigError: on an unknown key or an impossible value, naming the key.
@@ -553,6 +628,8 @@ def make_config(
         base = EnvConfig(world=WorldConfig(name=default_world))
     else:
         base = EnvConfig()
+    if defaults and not isinstance(config, EnvConfig):
+        base = _build(EnvConfig, "", defaults, base)
     values: dict[str, Any] = {}
     if isinstance(config, (str, os.PathLike)):
         values = load_yaml(config)

@@ -15,6 +15,7 @@ from gymnasium import spaces
 from occgrid_env.config import ConfigError, EnvConfig, make_config
 from occgrid_env.mapping import MAX_GRID_CELLS, BeamModel, OccupancyGrid
 from occgrid_env.metrics import MAP_TOLERANCE, GroundTruth, MapAccuracy, map_accuracy
+from occgrid_env.movers import MoverSet, robot_margin
 from occgrid_env.observations import GlobalMapObservation, LocalMapObservation
 from occgrid_env.odometry import DeadReckoning
 from occgrid_env.physics import PhysicsWorld
@@ -104,6 +105,12 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     since belief cells would also pay for odometry drifting through a wall the robot pushes
     against), ``collision`` (per new contact), ``time`` (per step).
 
+    ## Moving obstacles
+    ``world.movers`` adds boxes that slide along paths and doors that open and close to any
+    world (:mod:`occgrid_env.movers`), laid out and driven by the env's RNG; they wait rather
+    than touch the robot, the sonar sees them, and coverage then counts the static reachable
+    free space without any mover's swept area. ``env.unwrapped.movers`` holds them.
+
     ## Starting State
     The world's start pose, ``world.start_pose`` if given, else (or with
     ``world.random_start``) a collision-free pose drawn from the env's RNG;
@@ -121,7 +128,9 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     ## Arguments
     ``config``: an :class:`EnvConfig`, a mapping or a YAML path; ``default_world``: the
-    world used unless the config names one (set by each registered id); ``render_mode``:
+    world used unless the config names one (set by each registered id); ``defaults``: a
+    nested mapping of options under the config and overrides (``OccGrid-Dynamic-v0``'s
+    movers); ``render_mode``:
     ``"rgb_array"`` or ``"human"``; any other keyword overrides a config section
     (``world="office"``, ``sonar={"noise_std": 0.0}``, ``coverage_target=0.9``). Unknown
     keys raise :class:`~occgrid_env.config.ConfigError`.
@@ -155,9 +164,12 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         config: EnvConfig | Mapping[str, Any] | str | os.PathLike[str] | None = None,
         render_mode: str | None = None,
         default_world: str | None = None,
+        defaults: Mapping[str, Any] | None = None,
         **overrides: Any,
     ) -> None:
-        self.config = make_config(config, default_world=default_world, **overrides)
+        self.config = make_config(
+            config, default_world=default_world, defaults=defaults, **overrides
+        )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode={render_mode!r} is invalid: must be one of "
@@ -218,6 +230,7 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.grid: OccupancyGrid
         self.true_pose_explored: OccupancyGrid
         self.truth: GroundTruth
+        self.movers: MoverSet | None = None
         self._truth_key: tuple[Any, ...] | None = None
         self.last_ranges = np.zeros(cfg.sonar.n_beams, dtype=np.float32)
         self.true_trajectory: list[tuple[float, float]] = []
@@ -324,14 +337,27 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             start_pose,
             contact_skin=cfg.robot.contact_skin,
         )
+        self.movers = None
+        if cfg.world.movers.any:
+            # Their own generator, spawned from the env's: the movers' history per seed does
+            # not depend on how many noise draws the sonar and wheels made.
+            rng = np.random.default_rng(int(self.np_random.integers(2**63)))
+            margin = robot_margin(cfg.robot.max_speed, cfg.robot.control_dt, cfg.robot.contact_skin)
+            self.movers = MoverSet(
+                world, cfg.world.movers, rng, start_pose[:2], cfg.robot.radius, margin
+            )
+            self.movers.attach(self.physics)
         self.drive.reset()
         self.odometry.reset(start_pose)
         bounds = world.bounds
         self.grid = OccupancyGrid.covering(bounds, cfg.grid)
         self.true_pose_explored = OccupancyGrid.covering(bounds, cfg.grid)
-        key = (world, start_pose[:2])
+        swept = None if self.movers is None else self.movers.swept
+        key = (world, start_pose[:2], None if swept is None else swept.tobytes())
         if self._truth_key is None or self._truth_key[0] is not world or self._truth_key != key:
-            self.truth = GroundTruth(world, self.grid, cfg.robot.radius, start_pose[:2])
+            self.truth = GroundTruth(
+                world, self.grid, cfg.robot.radius, start_pose[:2], excluded=swept
+            )
             self._truth_key = key
         self._explore_scale = 1.0 / self.truth.n_reachable
 
@@ -409,6 +435,8 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         wheels = (min(max(left, -1.0), 1.0), min(max(right, -1.0), 1.0))
         forward, turn, encoder_increment = self.drive.command(wheels, self.np_random)
         contacts_before = self.physics.contact_begins
+        if self.movers is not None:  # placed for the whole step, clear of the robot
+            self.movers.step(self.physics.pose[:2], cfg.robot.control_dt)
         self.physics.step(forward, turn, cfg.robot.control_dt, cfg.robot.physics_substeps)
         new_contacts = self.physics.contact_begins - contacts_before
         self.collisions += new_contacts

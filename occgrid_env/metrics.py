@@ -71,6 +71,8 @@ class GroundTruth:
         grid: The lattice to score on (the belief grid's shape, resolution and origin).
         robot_radius: Radius used to decide which free space the robot can reach (m).
         start_xy: Where the robot starts; reachability is measured from here.
+        excluded: Cells of the world's lattice left out of the reachable space (the swept
+            areas of moving obstacles, whose true state changes), or None.
 
     Attributes:
         occupied: True obstacles on the grid lattice (outside the world counts as occupied).
@@ -85,12 +87,15 @@ class GroundTruth:
         grid: OccupancyGrid,
         robot_radius: float,
         start_xy: tuple[float, float],
+        excluded: np.ndarray | None = None,
     ) -> None:
         self.shape: tuple[int, int] = grid.shape
         self.resolution = float(grid.resolution)
         self.origin = (float(grid.origin[0]), float(grid.origin[1]))
         self.occupied, inside = lattice_occupancy(world, grid)
         reachable = world.reachable_free(start_xy, robot_radius)
+        if excluded is not None:
+            reachable &= ~np.asarray(excluded, dtype=bool)
         world_reachable = _sample(world, grid, reachable, outside=False)
         self.reachable = inside & world_reachable & ~self.occupied
         near = ndimage.binary_dilation(self.reachable, structure=np.ones((3, 3), bool))

@@ -10,6 +10,18 @@ world:
   size: 1.0                # side of a generated world (m), at most 20.48 (2048 x 2048 cells)
   corridor_width: 0.15     # corridors and doors of a generated world (m)
   clutter: 0.3             # furniture and extra openings of a generated world, 0..1
+  movers:                  # things that move, added to any world (section 6); none here
+    boxes: 0               # boxes sliding back and forth along paths
+    doors: 0               # doors that open and close (doorways first, then corridors)
+    box_size: 0.05         # side of a box (m)
+    box_speed: 0.02        # m/s along its path
+    path_length: 0.4       # a box's path end to end, at most (m)
+    path_legs: 2           # straight legs of a box's path, at most
+    door_width_max: 0.3    # widest gap a door spans (m)
+    door_thickness: 0.02   # door panel (m)
+    door_speed: 0.05       # of the closing / opening edge (m/s)
+    door_period: 20.0      # mean stay open, and shut (s)
+    clearance: 0.01        # kept from walls, other movers and the start (m)
 robot:                     # Khepera-like 55 mm disc
   radius: 0.0275
   wheel_radius: 0.0075
