@@ -24,6 +24,7 @@ PANEL = 360  # pixels per panel side
 TRUE_PATH = (30, 160, 60)
 ESTIMATED_PATH = (210, 40, 40)
 RAY = (60, 120, 230)
+MOVER = (200, 140, 40)
 
 
 def belief_image(probabilities: np.ndarray, explored: np.ndarray) -> np.ndarray:
@@ -74,6 +75,8 @@ class Renderer:
         radius = env.config.robot.radius * scale
         x, y, theta = env.physics.pose
         draw = ImageDraw.Draw(left)
+        for bx0, by0, bx1, by1 in env.physics.kinematic_boxes.tolist():  # movers, where now
+            draw.rectangle([px(bx0, by1), px(bx1, by0)], fill=MOVER)
         max_range = env.config.sonar.max_range
         for angle, rng in zip(env.sonar.angles, env.last_ranges, strict=True):
             c, s = math.cos(theta + angle), math.sin(theta + angle)
