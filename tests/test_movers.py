@@ -302,3 +302,14 @@ def test_tiny_synthetic_world_with_one_door() -> None:
         spans.add(round(float(box[3] - box[1]), 3))
     assert max(spans) == pytest.approx(0.15 + 0.005)  # shut: the whole gap (plus the sliver)
     assert min(spans) == pytest.approx(0.005)  # open: only the sliver inside the jamb
+
+
+def test_the_decay_preset_keeps_the_dynamic_worlds_movers() -> None:
+    config_file = Path(__file__).parents[1] / "configs" / "env" / "dynamic.yaml"
+    config = unwrapped(gym.make("OccGrid-Dynamic-v0", config=str(config_file))).config
+    assert config.grid.gamma == 0.999
+    assert (config.world.name, config.world.movers.boxes, config.world.movers.doors) == (
+        "office",
+        3,
+        3,
+    )
