@@ -193,6 +193,7 @@ class PhysicsWorld:
             self.space.add(body, shape)
             self._mover_shapes.append(shape)
         self._kinematic_boxes = np.concatenate([self._kinematic_boxes, boxes])
+        self.rebuild_ray_geometry()  # the compiled rays must see the new shapes too
 
     def set_kinematic_boxes(self, boxes: np.ndarray) -> None:
         """Move the kinematic boxes to new rectangles, all at once, between steps.
@@ -216,6 +217,8 @@ class PhysicsWorld:
             shape.unsafe_set_vertices(_corners(boxes[i].tolist()))
             self.space.reindex_shapes_for_body(shape.body)  # rays query the spatial index
         self._kinematic_boxes = boxes
+        if changed.size:
+            self.refresh_ray_geometry()  # and the compiled rays their copy of the shapes
 
     @staticmethod
     def _checked_boxes(boxes: np.ndarray) -> np.ndarray:
