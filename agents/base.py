@@ -3,11 +3,18 @@
 An explorer is built for the env it will act in, reads the observations and the robot's own
 belief grid (``env.unwrapped.grid``) and never the true world. Each step it returns an action
 in the env's action space: two wheel speeds in [-1, 1].
+
+An explorer is named by a registered name (:data:`EXPLORERS`, :func:`register_explorer`), by
+an entry point of the group ``occgrid.explorers`` in an installed package
+(``[project.entry-points."occgrid.explorers"] mine = "mypkg.explore:MyExplorer"``), or
+directly as ``module:Class`` (``mypkg.explore:MyExplorer``).
 """
 
 from __future__ import annotations
 
 import importlib
+import importlib.metadata
+import re
 from collections.abc import Callable
 from typing import Any
 
@@ -17,7 +24,15 @@ import numpy as np
 from occgrid_env.env import OccGridEnv
 from occgrid_env.mapping import OccupancyGrid
 
-__all__ = ["EXPLORERS", "Explorer", "make_explorer", "register_explorer"]
+__all__ = [
+    "ENTRY_POINT_GROUP",
+    "EXPLORERS",
+    "Explorer",
+    "explorer_class",
+    "make_explorer",
+    "register_explorer",
+    "split_explorer_name",
+]
 
 
 class Explorer:
@@ -94,22 +109,74 @@ def register_explorer(name: str, target: str) -> None:
     EXPLORERS[name] = target
 
 
+#: Entry-point group through which installed packages offer explorers.
+ENTRY_POINT_GROUP = "occgrid.explorers"
+_TARGET = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_]\w*$")
+
+
+def _entry_points() -> dict[str, str]:
+    return {ep.name: ep.value for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def split_explorer_name(name: str) -> tuple[str, str]:
+    """``(target, path)`` of an explorer name: ``"module:Class"`` and the ``:PATH`` part.
+
+    ``name`` is ``NAME[:PATH]`` with ``NAME`` registered or an entry point, or
+    ``module:Class[:PATH]``.
+
+    Raises:
+        ValueError: For a name that is none of these, listing the valid forms.
+    """
+    base, _, rest = name.partition(":")
+    if base in EXPLORERS:
+        return EXPLORERS[base], rest
+    entry = _entry_points().get(base)
+    if entry is not None:
+        return entry, rest
+    head, _, path = rest.partition(":")
+    if _TARGET.match(f"{base}:{head}"):
+        return f"{base}:{head}", path
+    names = sorted({*EXPLORERS, *_entry_points()})
+    raise ValueError(
+        f"unknown explorer {name!r}; valid names: {', '.join(names)}, or module:Class "
+        f"(an Explorer subclass), optionally followed by :PATH"
+    )
+
+
+def explorer_class(name: str) -> type[Explorer]:
+    """The class an explorer name stands for (see :func:`split_explorer_name`).
+
+    Raises:
+        ValueError: For an unknown name, a module that cannot be imported, a missing class or
+            one that is not an :class:`Explorer`.
+    """
+    target, _ = split_explorer_name(name)
+    module_name, _, class_name = target.partition(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise ValueError(
+            f"explorer {name!r}: module {module_name} cannot be imported ({exc})"
+        ) from exc
+    cls = getattr(module, class_name, None)
+    if not (isinstance(cls, type) and issubclass(cls, Explorer)):
+        raise ValueError(f"explorer {name!r}: {target} is not an Explorer subclass")
+    return cls
+
+
 def make_explorer(name: str, env: gym.Env[Any, Any], **kwargs: Any) -> Explorer:
     """Build the explorer called ``name`` for ``env``.
 
-    ``name`` may carry a path after a colon (``"ppo:runs/model.zip"``), passed as ``path=``.
+    ``name`` is a registered name, an entry point or ``module:Class``, and may carry a path
+    after a colon (``"ppo:runs/model.zip"``), passed as ``path=``.
 
     Raises:
         ValueError: for an unknown name, listing the valid ones.
     """
-    base, _, path = name.partition(":")
-    if base not in EXPLORERS:
-        raise ValueError(f"unknown explorer {name!r}; valid names: {', '.join(sorted(EXPLORERS))}")
+    _, path = split_explorer_name(name)
     if path:
         kwargs.setdefault("path", path)
-    module_name, _, class_name = EXPLORERS[base].partition(":")
-    cls = getattr(importlib.import_module(module_name), class_name)
-    explorer: Explorer = cls(env, **kwargs)
+    explorer: Explorer = explorer_class(name)(env, **kwargs)
     return explorer
 
 

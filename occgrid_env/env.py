@@ -133,7 +133,10 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     movers); ``render_mode``:
     ``"rgb_array"`` or ``"human"``; any other keyword overrides a config section
     (``world="office"``, ``sonar={"noise_std": 0.0}``, ``coverage_target=0.9``). Unknown
-    keys raise :class:`~occgrid_env.config.ConfigError`.
+    keys raise :class:`~occgrid_env.config.ConfigError`. ``world`` may also be a ready
+    :class:`~occgrid_env.worlds.World` (a generated layout, a map built in code): the env uses
+    it as it is and ``config.world.name`` records its name; ``world="random"`` (with
+    ``kind``, ``size``, ``corridor_width``, ``clutter``) generates a new layout at every reset.
 
     ## Example
     >>> import gymnasium as gym, occgrid_env
@@ -167,6 +170,11 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         defaults: Mapping[str, Any] | None = None,
         **overrides: Any,
     ) -> None:
+        given_world: World | None = None
+        if isinstance(overrides.get("world"), World):
+            # A ready World (e.g. a generated layout): the config keeps only its name.
+            given_world = overrides.pop("world")
+            overrides["world"] = {"name": given_world.name}
         self.config = make_config(
             config, default_world=default_world, defaults=defaults, **overrides
         )
@@ -177,10 +185,11 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             )
         self.render_mode = render_mode
         cfg = self.config
-        self._random_worlds = str(cfg.world.name) == "random"
-        self._fixed_world: World | None = None
+        self._random_worlds = given_world is None and str(cfg.world.name) == "random"
+        self._fixed_world: World | None = given_world
         if not self._random_worlds:
-            self._fixed_world = load_world(cfg.world.name)
+            if self._fixed_world is None:
+                self._fixed_world = load_world(cfg.world.name)
             self._fixed_world.validate_start(cfg.robot.radius)
         # Fail now, naming the keys, rather than at reset for want of memory.
         size = cfg.world.size

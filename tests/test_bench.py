@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 from pathlib import Path
 from typing import Any
 
@@ -13,6 +12,7 @@ import pytest
 from PIL import Image
 
 from agents import bench
+from agents.base import Explorer
 from agents.bench.runs import (
     RECORD_KEYS,
     WALL_CLOCK_KEYS,
@@ -90,14 +90,25 @@ def test_sweep_writes_every_output(sweep: bench.SweepResult) -> None:
         assert record["map_wall_p95_m"] >= 0.0
         assert record["decision_ms_mean"] > 0
         curve = record["coverage_curve"]["coverage"]
-        assert curve == sorted(curve) and math.isclose(curve[0], curve[0])
+        every = round(record["coverage_curve"]["dt_s"] / 0.1)  # samples of the 0.1 s steps
+        assert len(curve) == record["steps"] // every + 1
+        # Coverage never falls; the first sample is the scan at reset, the last at most the end.
+        assert curve == sorted(curve)
+        assert 0.0 < curve[0] < record["coverage_final"]
+        assert curve[-1] <= record["coverage_final"] + 1e-5
     with open(out / "results.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 4 and list(rows[0]) == list(RECORD_KEYS)
     summary = (out / "summary.md").read_text()
-    assert "## tiny (2 seeds)" in summary and "`wall_follower`" in summary
+    assert "## tiny (2 seeds, 20 s)" in summary and "`wall_follower`" in summary
     pngs = sorted(p.name for p in out.glob("*.png"))
-    assert pngs == ["coverage.png", "coverage_tiny.png", "maps_tiny.png", "trajectories_tiny.png"]
+    assert pngs == [
+        "coverage.png",
+        "coverage_tiny.png",
+        "maps_tiny.png",
+        "time_to_coverage.png",
+        "trajectories_tiny.png",
+    ]
     for name in pngs:
         with Image.open(out / name) as image:
             image.verify()
@@ -184,7 +195,7 @@ def test_cli_reports_errors_and_runs(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert "unknown explorer 'bogus'" in capsys.readouterr().err and not out.exists()
     argv = ["--explorers", "random", "--worlds", "tiny", "--seeds", "1", "--max-sim-time", "5"]
     assert bench.main([*argv, "--out", str(out), "--no-plots"]) == 0
-    assert "## tiny (1 seeds)" in capsys.readouterr().out
+    assert "## tiny (1 seeds, 5 s)" in capsys.readouterr().out
     assert len(json.loads((out / "results.json").read_text())) == 1
 
 
@@ -216,7 +227,8 @@ def test_ros_map_and_generated_worlds(tmp_path: Path) -> None:
     )
     assert [r["world"] for r in result.records] == [str(yaml_path), "gen:rooms:1:size=0.6"]
     assert all(r["coverage_final"] > 0 for r in result.records)
-    assert len(list((tmp_path / "out" / "worlds").glob("*.yaml"))) == 1
+    # The env gets generated layouts as World objects: no map files are written for them.
+    assert not (tmp_path / "out" / "worlds").exists()
 
 
 def test_ray_backend_matches_local(tmp_path: Path) -> None:
@@ -233,20 +245,244 @@ def test_ray_backend_matches_local(tmp_path: Path) -> None:
 
 def test_run_one_is_a_pure_function_of_its_spec(tmp_path: Path) -> None:
     spec = RunSpec(parse_explorer("random"), parse_world("tiny"), 3, 5.0, 0.99)
-    a, b = run_one(spec, tmp_path), run_one(spec, tmp_path)
+    a, b = run_one(spec), run_one(spec)
     assert _deterministic([a.record]) == _deterministic([b.record])
     assert np.array_equal(a.arrays["belief"], b.arrays["belief"])
     assert a.arrays["true_trajectory"].shape == (a.record["steps"] + 1, 3)
 
 
 def test_paper_table(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from agents.bench import paper
-
-    argv = ["--explorers", "random", "--worlds", "tiny,open", "--seeds", "1"]
+    argv = ["paper", "--explorers", "random", "--worlds", "tiny,open", "--seeds", "1"]
     argv += ["--max-sim-time", "5", "--out", str(tmp_path), "--quiet"]
-    assert paper.main(argv) == 0
+    assert bench.main(argv) == 0
     table = (tmp_path / "paper_table.md").read_text()
     assert table in capsys.readouterr().out
     assert "| open | 8 |" in table and "| tiny | — |" in table
     assert "| largest heading error (deg) | about 3 |" in table
     assert "| final position error (% of route) | about 10 |" in table
+
+
+# ----------------------------------------------------------------- the command line
+
+
+def test_paper_forwards_every_option(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``--paper`` (and ``paper``) take the sweep options instead of dropping them."""
+    argv = ["--explorers", "random", "--worlds", "tiny", "--seeds", "2", "--seed-start", "3"]
+    argv += ["--max-sim-time", "3", "--out", str(tmp_path), "--quiet", "--no-plots"]
+    assert bench.main(["--paper", *argv]) == 0
+    records = json.loads((tmp_path / "results.json").read_text())
+    assert [(r["explorer"], r["world"], r["seed"]) for r in records] == [
+        ("random", "tiny", 3),
+        ("random", "tiny", 4),
+    ]
+    assert "| tiny | — |" in (tmp_path / "paper_table.md").read_text()
+    stamp = (tmp_path / "runs" / "random__tiny__3.json").stat().st_mtime_ns
+    assert bench.main(["paper", *argv]) == 0  # resumed: nothing ran again
+    assert (tmp_path / "runs" / "random__tiny__3.json").stat().st_mtime_ns == stamp
+    assert bench.main(["paper", *argv, "--rerun"]) == 0
+    assert (tmp_path / "runs" / "random__tiny__3.json").stat().st_mtime_ns != stamp
+    capsys.readouterr()
+
+
+def test_split_specs_keeps_list_valued_options() -> None:
+    assert bench.sweep.split_specs(
+        ["ppo:m.zip@wheel_actions=[[1, 1],[0.5,-0.5]],random", "frontier@x={a: 1, b: 2}"]
+    ) == ["ppo:m.zip@wheel_actions=[[1, 1],[0.5,-0.5]]", "random", "frontier@x={a: 1, b: 2}"]
+    spec = parse_explorer("ppo:m.zip@wheel_actions=[[1, 1],[0.5,-0.5]]")
+    assert spec.kwargs == {"wheel_actions": [[1, 1], [0.5, -0.5]]} and spec.path == "m.zip"
+    with pytest.raises(BenchSpecError, match="unbalanced"):
+        bench.sweep.split_specs("ppo@wheel_actions=[[1,1],random")
+
+
+class ListOptionExplorer(Explorer):
+    """A test explorer that takes a list-valued option: drives with its first pair."""
+
+    def __init__(self, env: Any, wheel_actions: Any = None) -> None:
+        super().__init__(env)
+        if not (isinstance(wheel_actions, list) and all(len(a) == 2 for a in wheel_actions)):
+            raise ValueError(f"wheel_actions must be a list of pairs, got {wheel_actions!r}")
+        self.wheel_actions = np.asarray(wheel_actions, dtype=np.float64)
+
+    def act(self, observation: dict[str, np.ndarray]) -> np.ndarray:
+        return self.wheel_actions[0]
+
+
+def test_module_class_explorer_with_list_option_from_cli_and_spec_file(tmp_path: Path) -> None:
+    target = f"{__name__}:ListOptionExplorer"
+    argv = ["--explorers", f"{target}@wheel_actions=[[0.5,0.5],[1,-1]],random"]
+    argv += ["--worlds", "tiny", "--seeds", "1", "--max-sim-time", "3", "--jobs", "1"]
+    out = tmp_path / "cli"
+    assert bench.main([*argv, "--out", str(out), "--quiet", "--no-plots"]) == 0
+    records = json.loads((out / "results.json").read_text())
+    assert [r["explorer"] for r in records] == [
+        f"{target}@wheel_actions=[[0.5,0.5],[1,-1]]",
+        "random",
+    ]
+    spec = tmp_path / "bench.yaml"
+    spec.write_text(
+        "explorers:\n"
+        f"  - name: {target}\n"
+        "    label: straight\n"
+        "    options: {wheel_actions: [[0.5, 0.5], [1, -1]]}\n"
+        "  - random\n"
+        "worlds: [tiny, open]\n"
+        "world_times: {open: 2}\n"
+        "seeds: 1\n"
+        "max_sim_time_s: 3\n"
+    )
+    out = tmp_path / "spec"
+    argv = ["run", "--spec", str(spec), "--jobs", "1", "--out", str(out), "--quiet", "--no-plots"]
+    assert bench.main(argv) == 0
+    records = json.loads((out / "results.json").read_text())
+    assert [(r["explorer"], r["world"], r["max_sim_time_s"]) for r in records] == [
+        ("straight", "tiny", 3.0),
+        ("straight", "open", 2.0),
+        ("random", "tiny", 3.0),
+        ("random", "open", 2.0),
+    ]
+    sweep = json.loads((out / "sweep.json").read_text())
+    assert sweep["max_sim_time_s_per_world"] == {"tiny": 3.0, "open": 2.0}
+    spec.write_text("explorers: [random]\nworld: [tiny]\n")
+    assert bench.main(argv) == 2  # the typo 'world' is named, nothing runs
+
+
+def test_bad_spec_file_and_world_time(tmp_path: Path) -> None:
+    from agents.bench.cli import load_spec_file
+
+    spec = tmp_path / "bench.yaml"
+    spec.write_text("explorers:\n  - name: random\n    opts: {}\n")
+    with pytest.raises(BenchSpecError, match="unknown key 'opts'"):
+        load_spec_file(spec)
+    with pytest.raises(BenchSpecError, match="'maze' is none of the sweep's worlds"):
+        _sweep(tmp_path / "out", world_times={"maze": 10.0})
+    with pytest.raises(BenchSpecError, match="--world-time tiny="):
+        _sweep(tmp_path / "out", world_times={"tiny": -1.0})
+
+
+def test_unreadable_run_file_is_rerun_with_a_warning(tmp_path: Path) -> None:
+    first = _sweep(tmp_path, explorers=["random"], seeds=2, plots=False)
+    npz = tmp_path / "runs" / "random__tiny__1.npz"
+    data = npz.read_bytes()
+    npz.write_bytes(data[: len(data) // 2])  # cut short, as by a kill or a full disk
+    with pytest.warns(RuntimeWarning, match="random__tiny__1.npz cannot be read"):
+        second = _sweep(tmp_path, explorers=["random"], seeds=2, plots=False)
+    assert second.ran == ["random__tiny__1"] and second.skipped == ["random__tiny__0"]
+    assert _deterministic(first.records) == _deterministic(second.records)
+    assert len(np.load(npz)["belief"]) > 0
+
+
+def _children(pid: int) -> set[int]:
+    """Processes whose parent is ``pid`` (Linux /proc)."""
+    found = set()
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            found.add(int(stat.parent.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
+def test_killed_bench_takes_its_workers_along(tmp_path: Path) -> None:
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    argv = [sys.executable, "-m", "agents.bench", "run", "--explorers", "random", "--worlds"]
+    argv += ["tiny", "--seeds", "4", "--max-sim-time", "3000", "--coverage-target", "1.0"]
+    argv += ["--jobs", "2", "--out", str(tmp_path), "--quiet", "--no-plots"]
+    driver = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 240
+        workers: set[int] = set()
+        # The pool's workers are the driver's children that run Python (not the resource
+        # tracker, which exits on its own); wait until both are busy with runs.
+        while time.monotonic() < deadline and len(workers) < 2:
+            time.sleep(0.5)
+            workers = {
+                pid
+                for pid in _children(driver.pid)
+                if "spawn_main" in Path(f"/proc/{pid}/cmdline").read_text(errors="replace")
+            }
+            assert driver.poll() is None, "the sweep ended before it could be killed"
+        assert len(workers) == 2
+        driver.send_signal(signal.SIGKILL)
+        driver.wait()
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and any(_alive(pid) for pid in workers):
+            time.sleep(0.2)
+        assert not any(_alive(pid) for pid in workers)
+    finally:
+        if driver.poll() is None:
+            driver.kill()
+
+
+# ----------------------------------------------------------------- outputs to cite
+
+
+def test_provenance_in_sweep_json_and_summary(sweep: bench.SweepResult) -> None:
+    origin = json.loads((sweep.out / "sweep.json").read_text())["provenance"]
+    assert set(origin) == {
+        "git_commit",
+        "git_dirty",
+        "packages",
+        "python",
+        "platform",
+        "date_utc",
+        "command",
+    }
+    assert origin["command"].startswith("occgrid-bench run --explorers random,wall_follower")
+    assert {"numpy", "gymnasium", "pymunk"} <= set(origin["packages"])
+    summary = (sweep.out / "summary.md").read_text()
+    assert origin["command"] in summary and f"numpy {origin['packages']['numpy']}" in summary
+    if origin["git_commit"] is not None:
+        assert len(origin["git_commit"]) == 40 and origin["git_commit"] in summary
+    # Two tables per world: coverage and time apart from map and pose.
+    assert "### tiny: coverage and time" in summary and "### tiny: map and pose" in summary
+    coverage_table = summary.split("### tiny: coverage and time")[1].split("###")[0]
+    assert "t95 (min)" in coverage_table and "IoU occ" not in coverage_table
+
+
+def test_palette_is_colour_blind_safe_and_stable() -> None:
+    from agents.bench.report import PALETTE, explorer_styles
+
+    records = [{"explorer": e} for e in ("a", "b", "a", "c")]
+    styles = explorer_styles(records)
+    assert [styles[e]["color"] for e in "abc"] == list(PALETTE[:3])
+    assert PALETTE[:3] == ("#0072B2", "#E69F00", "#009E73")  # Okabe-Ito
+
+
+def test_compare_exits_non_zero_on_a_regression(
+    sweep: bench.SweepResult, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    records = json.loads((sweep.out / "results.json").read_text())
+    same = tmp_path / "same.json"
+    same.write_text(json.dumps(records))
+    better = [dict(r) for r in records]
+    for r in better:
+        if r["explorer"] == "random":
+            r["coverage_final"] += 0.05  # random covers about 0.94 here
+    better_path = tmp_path / "better.json"
+    better_path.write_text(json.dumps(better))
+    argv = ["run", "--explorers", ",".join(EXPLORERS), "--worlds", "tiny", "--seeds", "2"]
+    argv += ["--max-sim-time", str(SIM_TIME), "--out", str(sweep.out), "--no-plots", "--quiet"]
+    assert bench.main([*argv, "--compare", str(same)]) == 0
+    assert "no regression" in capsys.readouterr().out
+    # The baseline covered 5 points more: beyond a 0.01 tolerance, within 0.1.
+    assert bench.main([*argv, "--compare", str(better_path), "--tolerance", "0.01"]) == 1
+    report = capsys.readouterr().out
+    assert "1 regression(s)" in report and "| `random` | tiny | coverage_final |" in report
+    assert bench.main([*argv, "--compare", str(better_path), "--tolerance", "0.1"]) == 0
+    capsys.readouterr()
+    assert bench.main([*argv, "--compare", str(tmp_path / "absent.json")]) == 2

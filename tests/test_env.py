@@ -235,9 +235,7 @@ def wall_world() -> World:
 
 
 def env_in(world: World, **kwargs: object) -> OccGridEnv:
-    env = OccGridEnv(default_world="tiny", **kwargs)
-    env._fixed_world = world
-    return env
+    return OccGridEnv(world=world, **kwargs)
 
 
 def test_sonar_range_to_a_known_wall_within_noise() -> None:

@@ -1,6 +1,4 @@
-"""The paper's results table, reproduced: ``python -m agents.bench.paper``.
-
-(Also ``occgrid-bench --paper``.)
+"""The paper's results table, reproduced: ``occgrid-bench paper`` (or ``occgrid-bench --paper``).
 
 Runs the paper's explorer, value iteration over the belief grid, in its published form
 (``value_iteration@preset=paper``) and in this project's default form (``value_iteration``) on
@@ -15,23 +13,20 @@ each, and prints
   travelled (the paper: it approaches about 10 %).
 
 The sweep's usual outputs (``results.json``, ``summary.md``, PNGs) go to ``--out`` as well,
-with ``paper_table.md`` holding the two tables; finished runs are skipped on a rerun.
+with ``paper_table.md`` holding the two tables; finished runs are skipped on a rerun (and
+``--rerun``, ``--seeds``, ``--explorers``, ``--worlds``, ``--backend``, ``--ray-address`` work
+as for ``occgrid-bench run``). This module only holds the setting and the tables; the sweep
+itself is :mod:`agents.bench.sweep`'s, driven by :mod:`agents.bench.cli`.
 """
 
 from __future__ import annotations
 
-import argparse
-import sys
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from agents.bench.cli import BACKENDS, run_sweep
-from agents.bench.runs import BenchSpecError
-
-__all__ = ["PAPER_EXPLORERS", "PAPER_MINUTES", "PAPER_WORLDS", "main", "paper_tables"]
+__all__ = ["PAPER_EXPLORERS", "PAPER_MINUTES", "PAPER_WORLDS", "paper_tables"]
 
 #: The paper's full-exploration times (min), section 6.
 PAPER_MINUTES: dict[str, float] = {"open": 8.0, "maze": 22.0, "office": 20.0}
@@ -121,60 +116,3 @@ def paper_tables(records: Sequence[dict[str, Any]], explorers: Sequence[str]) ->
         lines.append(f"| {label} | {paper_value} | " + " | ".join(cells) + " |")
     lines.append("")
     return "\n".join(lines)
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``python -m agents.bench.paper``; returns the exit status."""
-    parser = argparse.ArgumentParser(
-        prog="python -m agents.bench.paper",
-        description="Reproduce the paper's exploration times and odometry errors.",
-    )
-    parser.add_argument("--seeds", type=int, default=DEFAULT_SEEDS)
-    parser.add_argument(
-        "--max-sim-time", type=float, default=DEFAULT_MAX_SIM_TIME_S, metavar="SECONDS"
-    )
-    parser.add_argument("--out", default=DEFAULT_OUT)
-    parser.add_argument("--jobs", type=int, default=1)
-    parser.add_argument("--backend", choices=BACKENDS, default="local")
-    parser.add_argument(
-        "--explorers",
-        default=",".join(PAPER_EXPLORERS),
-        help="comma-separated explorer specs (default: %(default)s)",
-    )
-    parser.add_argument("--worlds", default=",".join(PAPER_WORLDS))
-    parser.add_argument("--quiet", action="store_true")
-    args = parser.parse_args(argv)
-    explorers = [e.strip() for e in args.explorers.split(",") if e.strip()]
-    try:
-        result = run_sweep(
-            explorers,
-            [w.strip() for w in args.worlds.split(",") if w.strip()],
-            seeds=args.seeds,
-            max_sim_time_s=args.max_sim_time,
-            out=args.out,
-            jobs=args.jobs,
-            backend=args.backend,
-            progress=not args.quiet,
-            title="The paper's setting",
-        )
-    except BenchSpecError as exc:
-        print(f"agents.bench.paper: error: {exc}", file=sys.stderr)
-        return 2
-    tables = paper_tables(result.records, explorers)
-    header = (
-        f"# The paper's table, reproduced\n\n`python -m agents.bench.paper --seeds {args.seeds} "
-        f"--max-sim-time {args.max_sim_time:g}`: {len(result.records)} runs.\n\n"
-    )
-    (Path(args.out) / "paper_table.md").write_text(header + tables, encoding="utf-8")
-    print(header + tables)
-    if not args.quiet:
-        print(
-            f"{len(result.ran)} runs done, {len(result.skipped)} already finished, "
-            f"{len(result.failed)} failed; {result.wall_s:.0f} s wall clock; outputs in "
-            f"{args.out}/"
-        )
-    return 1 if result.failed else 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -23,20 +23,27 @@ __all__ = [
     "plot_coverage",
     "plot_coverage_grid",
     "plot_maps",
+    "plot_time_to_coverage",
     "plot_trajectories",
     "summary_markdown",
     "write_report",
     "write_results",
 ]
 
-#: Columns of the summary tables: (record key, header, scale, decimals).
-_SUMMARY_COLUMNS: tuple[tuple[str, str, float, int], ...] = (
+Column = tuple[str, str, float, int]
+
+#: The coverage and time table: (record key, header, scale, decimals).
+COVERAGE_COLUMNS: tuple[Column, ...] = (
     ("coverage_final", "coverage", 100.0, 1),
     *((f"t{level}_s", f"t{level} (min)", 1.0 / 60.0, 1) for level in COVERAGE_LEVELS),
     ("auc", "AUC", 1.0, 3),
     ("path_length_m", "path (m)", 1.0, 1),
     ("rotations", "rotations", 1.0, 1),
     ("collisions", "collisions", 1.0, 1),
+    ("decision_ms_mean", "decision (ms)", 1.0, 2),
+)
+#: The map and pose table; columns whose key no record has are left out (older run files).
+MAP_POSE_COLUMNS: tuple[Column, ...] = (
     ("map_occ_precision", "occ prec", 1.0, 2),
     ("map_occ_recall", "occ recall", 1.0, 2),
     ("map_occ_f1", "occ F1", 1.0, 2),
@@ -44,10 +51,38 @@ _SUMMARY_COLUMNS: tuple[tuple[str, str, float, int], ...] = (
     ("map_wall_p95_m", "wall p95 (cm)", 100.0, 1),
     ("own_map_occ_f1", "own map F1", 1.0, 2),
     ("own_map_wall_p95_m", "own wall p95 (cm)", 100.0, 1),
-    ("pose_error_m", "pose err (m)", 1.0, 3),
+    ("pose_error_m", "pose err (cm)", 100.0, 1),
     ("heading_error_max_deg", "max heading err (deg)", 1.0, 1),
-    ("decision_ms_mean", "decision (ms)", 1.0, 2),
+    ("position_error_pct_route", "pose err (% route)", 1.0, 1),
 )
+
+#: Okabe & Ito's colour-blind-safe palette (Color Universal Design), black last; explorers
+#: keep their colour (and line style) in every figure of a sweep.
+PALETTE: tuple[str, ...] = (
+    "#0072B2",  # blue
+    "#E69F00",  # orange
+    "#009E73",  # bluish green
+    "#CC79A7",  # reddish purple
+    "#56B4E9",  # sky blue
+    "#D55E00",  # vermillion
+    "#F0E442",  # yellow
+    "#000000",  # black
+)
+_LINESTYLES: tuple[str, ...] = ("-", "--", "-.", ":")
+#: What the shaded band of a coverage curve is, said on every figure.
+BAND_LABEL = "line: mean over seeds; band: min to max over seeds"
+
+
+def explorer_styles(records: Sequence[dict[str, Any]]) -> dict[str, dict[str, str]]:
+    """Colour and line style of each explorer, in first-seen order (stable across figures)."""
+    explorers = _ordered([r["explorer"] for r in records])
+    return {
+        e: {
+            "color": PALETTE[i % len(PALETTE)],
+            "linestyle": _LINESTYLES[(i // len(PALETTE)) % len(_LINESTYLES)],
+        }
+        for i, e in enumerate(explorers)
+    }
 
 
 def _ordered(values: Sequence[str]) -> list[str]:
@@ -111,17 +146,54 @@ def _overview(records: Sequence[dict[str, Any]]) -> list[str]:
     return lines
 
 
+def _provenance_lines(origin: dict[str, Any]) -> list[str]:
+    commit = origin.get("git_commit")
+    if commit is None:
+        code = "not a git checkout"
+    else:
+        code = f"git {commit}" + (" (with uncommitted changes)" if origin.get("git_dirty") else "")
+    packages = ", ".join(f"{k} {v}" for k, v in origin.get("packages", {}).items())
+    return [
+        f"`{origin.get('command', '')}`",
+        "",
+        f"Code: {code}; run {origin.get('date_utc', '?')}; Python {origin.get('python', '?')} "
+        f"on {origin.get('platform', '?')}; {packages}.",
+        "",
+    ]
+
+
+def _table(runs: Sequence[dict[str, Any]], columns: Sequence[Column], heading: str) -> list[str]:
+    present = [c for c in columns if any(r.get(c[0]) is not None for r in runs)]
+    if not present:
+        return []
+    lines = [heading, ""]
+    lines.append("| " + " | ".join(["explorer", *(col[1] for col in present)]) + " |")
+    lines.append("|" + "|".join(["---"] + ["---:"] * len(present)) + "|")
+    for explorer in _ordered([r["explorer"] for r in runs]):
+        mine = [r for r in runs if r["explorer"] == explorer]
+        cells = [
+            _cell([r.get(key) for r in mine], scale, decimals)
+            for key, _, scale, decimals in present
+        ]
+        lines.append("| " + " | ".join([f"`{explorer}`", *cells]) + " |")
+    lines.append("")
+    return lines
+
+
 def summary_markdown(
-    records: Sequence[dict[str, Any]], title: str = "Benchmark", command: str | None = None
+    records: Sequence[dict[str, Any]],
+    title: str = "Benchmark",
+    provenance: dict[str, Any] | None = None,
 ) -> str:
-    """One Markdown table per world: mean ± sample standard deviation over seeds per explorer.
+    """Two Markdown tables per world (coverage and time; map and pose): mean ± sample
+    standard deviation over seeds per explorer, under the sweep's provenance.
 
     Times to a coverage level are averaged over the runs that reached it; ``(k/n)`` says how
     many did, ``—`` that none did.
     """
     lines = [f"# {title}", ""]
-    if command:
-        lines += [f"`{command}`", ""]
+    if provenance:
+        lines += _provenance_lines(provenance)
     if not records:
         return "\n".join([*lines, "No finished runs.", ""])
     budget = sorted({r["max_sim_time_s"] for r in records})
@@ -142,19 +214,12 @@ def summary_markdown(
     for world in _ordered([r["world"] for r in records]):
         runs = [r for r in records if r["world"] == world]
         seeds = sorted({r["seed"] for r in runs})
-        lines.append(f"## {world} ({len(seeds)} seeds)")
+        budgets = sorted({r["max_sim_time_s"] for r in runs})
+        limit = ", ".join(f"{b:g}" for b in budgets)
+        lines.append(f"## {world} ({len(seeds)} seeds, {limit} s)")
         lines.append("")
-        header = ["explorer", *(col[1] for col in _SUMMARY_COLUMNS)]
-        lines.append("| " + " | ".join(header) + " |")
-        lines.append("|" + "|".join(["---"] + ["---:"] * len(_SUMMARY_COLUMNS)) + "|")
-        for explorer in _ordered([r["explorer"] for r in runs]):
-            mine = [r for r in runs if r["explorer"] == explorer]
-            cells = [
-                _cell([r.get(key) for r in mine], scale, decimals)
-                for key, _, scale, decimals in _SUMMARY_COLUMNS
-            ]
-            lines.append("| " + " | ".join([f"`{explorer}`", *cells]) + " |")
-        lines.append("")
+        lines += _table(runs, COVERAGE_COLUMNS, f"### {world}: coverage and time")
+        lines += _table(runs, MAP_POSE_COLUMNS, f"### {world}: map and pose")
     return "\n".join(lines)
 
 
@@ -180,18 +245,25 @@ def _curve(record: dict[str, Any], times: np.ndarray) -> np.ndarray:
     return held
 
 
-def _coverage_axes(ax: Any, records: Sequence[dict[str, Any]], world: str) -> None:
+def _coverage_axes(
+    ax: Any,
+    records: Sequence[dict[str, Any]],
+    world: str,
+    styles: dict[str, dict[str, str]] | None = None,
+) -> None:
     runs = [r for r in records if r["world"] == world]
+    styles = styles or explorer_styles(records)
     budget = max(r["max_sim_time_s"] for r in runs)
     dt = min(r["coverage_curve"]["dt_s"] for r in runs)
     times = np.arange(0.0, budget + 1e-9, dt)
     for explorer in _ordered([r["explorer"] for r in runs]):
         curves = np.stack([_curve(r, times) for r in runs if r["explorer"] == explorer]) * 100
         minutes = times / 60.0
-        (line,) = ax.plot(minutes, curves.mean(axis=0), label=f"{explorer} (n={len(curves)})")
+        style = styles[explorer]
+        ax.plot(minutes, curves.mean(axis=0), label=f"{explorer} (n={len(curves)})", **style)
         if len(curves) > 1:
             ax.fill_between(
-                minutes, curves.min(axis=0), curves.max(axis=0), color=line.get_color(), alpha=0.2
+                minutes, curves.min(axis=0), curves.max(axis=0), color=style["color"], alpha=0.2
             )
     ax.set_title(world)
     ax.set_xlabel("simulated time (min)")
@@ -206,7 +278,7 @@ def plot_coverage(records: Sequence[dict[str, Any]], world: str, path: Path) -> 
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     _coverage_axes(ax, records, world)
-    ax.legend(fontsize=8, loc="lower right")
+    ax.legend(fontsize=8, loc="lower right", title=BAND_LABEL, title_fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110, bbox_inches="tight", pad_inches=0.08)
     plt.close(fig)
@@ -219,8 +291,9 @@ def plot_coverage_grid(records: Sequence[dict[str, Any]], path: Path) -> None:
     cols = min(3, len(worlds))
     rows = math.ceil(len(worlds) / cols)
     fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.6 * rows), squeeze=False)
+    styles = explorer_styles(records)
     for ax, world in zip(axes.flat, worlds, strict=False):
-        _coverage_axes(ax, records, world)
+        _coverage_axes(ax, records, world, styles)
     for ax in list(axes.flat)[len(worlds) :]:
         ax.axis("off")
     handles, labels = axes.flat[0].get_legend_handles_labels()
@@ -231,8 +304,87 @@ def plot_coverage_grid(records: Sequence[dict[str, Any]], path: Path) -> None:
         ncol=min(6, len(labels)),
         fontsize=9,
         frameon=False,
+        title=BAND_LABEL,
+        title_fontsize=8,
     )
-    fig.tight_layout(rect=(0, 0.07, 1, 1))
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
+    fig.savefig(path, dpi=100, bbox_inches="tight", pad_inches=0.08)
+    plt.close(fig)
+
+
+def plot_time_to_coverage(records: Sequence[dict[str, Any]], path: Path) -> None:
+    """Simulated time to each coverage level (log scale), per world and explorer.
+
+    Coverage curves of the good explorers lie on top of each other near 100 %; the time each
+    takes to get to 50, 90, 95 and 99 % tells them apart. A marker is the mean over the seeds
+    that got there, the bar spans their min to max, the label says how many got there
+    (``k/n``); an explorer that never got to a level has no marker there.
+    """
+    plt = _pyplot()
+    worlds = _ordered([r["world"] for r in records])
+    explorers = _ordered([r["explorer"] for r in records])
+    styles = explorer_styles(records)
+    cols = min(3, len(worlds))
+    rows = math.ceil(len(worlds) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.4 * rows), squeeze=False)
+    markers = "osD^v<>p"
+    spread = 0.6 / max(len(explorers), 1)
+    for ax, world in zip(axes.flat, worlds, strict=False):
+        for i, explorer in enumerate(explorers):
+            mine = [r for r in records if r["world"] == world and r["explorer"] == explorer]
+            if not mine:
+                continue
+            for j, level in enumerate(COVERAGE_LEVELS):
+                reached = [r[f"t{level}_s"] / 60.0 for r in mine if r.get(f"t{level}_s")]
+                y = j + (i - (len(explorers) - 1) / 2) * spread
+                if not reached:
+                    continue
+                mean = float(np.mean(reached))
+                ax.errorbar(
+                    [mean],
+                    [y],
+                    xerr=[[mean - min(reached)], [max(reached) - mean]],
+                    fmt=markers[i % len(markers)],
+                    color=styles[explorer]["color"],
+                    ms=5,
+                    capsize=2,
+                    label=explorer if j == 0 or ax.get_legend_handles_labels()[1] == [] else None,
+                )
+                if len(reached) < len(mine):
+                    ax.annotate(
+                        f"{len(reached)}/{len(mine)}",
+                        (max(reached), y),
+                        xytext=(4, -3),
+                        textcoords="offset points",
+                        fontsize=6,
+                        color=styles[explorer]["color"],
+                    )
+        budget = max(r["max_sim_time_s"] for r in records if r["world"] == world) / 60.0
+        ax.set_xscale("log")
+        ax.set_xlim(right=budget * 1.3)
+        ax.axvline(budget, color="0.5", lw=0.8, ls=":")
+        ax.set_yticks(range(len(COVERAGE_LEVELS)), [f"{lv} %" for lv in COVERAGE_LEVELS])
+        ax.set_ylim(-0.6, len(COVERAGE_LEVELS) - 0.4)
+        ax.set_xlabel("simulated time to reach (min, log scale; dotted: limit)")
+        ax.set_title(world)
+        ax.grid(alpha=0.3, which="both", axis="x")
+    for ax in list(axes.flat)[len(worlds) :]:
+        ax.axis("off")
+    handles: dict[str, Any] = {}
+    for ax in axes.flat:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            handles.setdefault(label, handle)
+    fig.legend(
+        list(handles.values()),
+        list(handles),
+        loc="lower center",
+        ncol=min(6, max(len(handles), 1)),
+        fontsize=9,
+        frameon=False,
+        title="marker: mean over the seeds that got there; bar: their min to max; k/n: how many",
+        title_fontsize=8,
+    )
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
     fig.savefig(path, dpi=100, bbox_inches="tight", pad_inches=0.08)
     plt.close(fig)
 
@@ -328,8 +480,8 @@ def plot_trajectories(
         )
         true = arrays["true_trajectory"]
         est = arrays["estimated_trajectory"]
-        ax.plot(true[:, 0], true[:, 1], lw=0.8, color="tab:blue", label="true")
-        ax.plot(est[:, 0], est[:, 1], lw=0.8, color="tab:red", label="estimated")
+        ax.plot(true[:, 0], true[:, 1], lw=0.8, color=PALETTE[0], label="true")
+        ax.plot(est[:, 0], est[:, 1], lw=0.8, color=PALETTE[5], ls="--", label="estimated")
         ax.plot(true[0, 0], true[0, 1], "ko", ms=3)
         ax.set_title(
             f"{record['explorer']} (seed {record['seed']})\npose error "
@@ -352,7 +504,7 @@ def write_report(
     *,
     plots: bool = True,
     title: str = "Benchmark",
-    command: str | None = None,
+    provenance: dict[str, Any] | None = None,
 ) -> list[Path]:
     """Write every output of a sweep into ``out`` and return the paths written.
 
@@ -362,15 +514,19 @@ def write_report(
         arrays: The matching run arrays (None where a run's ``.npz`` is missing).
         plots: Also draw the PNGs.
         title: Heading of ``summary.md``.
-        command: The command that reproduces the sweep, quoted under the heading.
+        provenance: What produced the sweep (:func:`agents.bench.provenance.provenance`),
+            written under the heading.
     """
     write_results(out, records)
-    _atomic_text(out / "summary.md", summary_markdown(records, title, command))
+    _atomic_text(out / "summary.md", summary_markdown(records, title, provenance))
     written = [out / "results.json", out / "results.csv", out / "summary.md"]
     if not plots or not records:
         return written
     path = out / "coverage.png"
     plot_coverage_grid(records, path)
+    written.append(path)
+    path = out / "time_to_coverage.png"
+    plot_time_to_coverage(records, path)
     written.append(path)
     for world in _ordered([r["world"] for r in records]):
         name = slug(world)

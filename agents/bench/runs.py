@@ -4,9 +4,12 @@ The benchmark names its inputs with short strings so they fit on a command line:
 
 **Explorer spec**: ``NAME[:PATH][@KEY=VALUE]...``. ``NAME`` is a name registered in
 :data:`agents.base.EXPLORERS` (``value_iteration``, ``frontier``, ``random``,
-``wall_follower``, ``ppo``); ``:PATH`` is passed to the explorer as ``path=`` (``ppo:model.zip``);
-each ``@KEY=VALUE`` is a keyword argument of the explorer, the value read as YAML
-(``value_iteration@preset=paper``, ``frontier@min_size=5``).
+``wall_follower``, ``ppo``), an entry point of the group ``occgrid.explorers``, or
+``module:Class`` (see :mod:`agents.base`); ``:PATH`` is passed to the explorer as ``path=``
+(``ppo:model.zip``); each ``@KEY=VALUE`` is a keyword argument of the explorer, the value read
+as YAML (``value_iteration@preset=paper``, ``frontier@min_size=5``,
+``ppo:zoo.zip@wheel_actions=[[1,1],[0.5,-0.5]]``, ``ppo@deterministic=false``). A YAML spec
+file (:func:`explorer_from_mapping`) says the same with one key per option.
 
 **World spec**, one of:
 
@@ -27,11 +30,9 @@ mean time of the explorer's ``act`` per step.
 from __future__ import annotations
 
 import hashlib
-import importlib
+import json
 import math
-import os
 import re
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -42,10 +43,10 @@ import numpy as np
 import yaml
 
 import occgrid_env  # noqa: F401  (registers the env ids)
-from agents.base import EXPLORERS, make_explorer
+from agents.base import explorer_class, make_explorer, split_explorer_name
 from occgrid_env.config import make_config
 from occgrid_env.metrics import MAP_ACCURACY_KEYS, map_iou, pose_error
-from occgrid_env.worlds import BUILTIN_WORLDS, World, generate_world, load_world, save_ros_map
+from occgrid_env.worlds import BUILTIN_WORLDS, World, generate_world, load_world
 
 __all__ = [
     "COVERAGE_LEVELS",
@@ -55,6 +56,7 @@ __all__ = [
     "RunResult",
     "RunSpec",
     "WorldSpec",
+    "explorer_from_mapping",
     "parse_explorer",
     "parse_world",
     "run_one",
@@ -137,7 +139,8 @@ class ExplorerSpec:
 
     Attributes:
         label: The spec as written; names the explorer in every output.
-        name: What :func:`agents.base.make_explorer` gets (``NAME`` or ``NAME:PATH``).
+        name: What :func:`agents.base.make_explorer` gets (``NAME`` or ``NAME:PATH``, ``NAME``
+            possibly ``module:Class``).
         kwargs: Keyword arguments from ``@KEY=VALUE`` parts.
     """
 
@@ -146,14 +149,9 @@ class ExplorerSpec:
     kwargs: dict[str, Any] = field(default_factory=dict)
 
     @property
-    def base(self) -> str:
-        """The registered name without path or options."""
-        return self.name.partition(":")[0]
-
-    @property
     def path(self) -> str:
         """The ``:PATH`` part, or ``""``."""
-        return self.name.partition(":")[2]
+        return split_explorer_name(self.name)[1]
 
 
 def parse_explorer(text: str) -> ExplorerSpec:
@@ -178,27 +176,66 @@ def parse_explorer(text: str) -> ExplorerSpec:
             kwargs[key] = yaml.safe_load(value) if value else ""
         except yaml.YAMLError as exc:
             raise BenchSpecError(f"explorer {label!r}: option {option!r}: {exc}") from exc
-    base = name.partition(":")[0]
-    if base not in EXPLORERS:
-        raise BenchSpecError(
-            f"unknown explorer {label!r}; valid names: {', '.join(sorted(EXPLORERS))} "
-            "(optionally NAME:PATH and @KEY=VALUE options)"
-        )
+    try:
+        split_explorer_name(name)
+    except ValueError as exc:
+        raise BenchSpecError(f"{exc} (spec {label!r}; @KEY=VALUE options may follow)") from None
     return ExplorerSpec(label, name, kwargs)
 
 
-def _explorer_class(spec: ExplorerSpec) -> type:
-    module_name, _, class_name = EXPLORERS[spec.base].partition(":")
-    try:
-        module = importlib.import_module(module_name)
-    except ImportError as exc:
+_MAPPING_KEYS = ("name", "path", "label", "options")
+
+
+def explorer_from_mapping(entry: Any, where: str = "explorer") -> ExplorerSpec:
+    """An explorer spec from a YAML mapping (or a spec string), for spec files.
+
+    The mapping has ``name`` (as in a spec string, without ``:PATH``), and optionally
+    ``path``, ``options`` (keyword arguments, any YAML value: lists stay lists) and ``label``
+    (the name in every output; default: the equivalent spec string).
+
+    Raises:
+        BenchSpecError: For an unknown key, a missing name or options that are not a mapping,
+            naming ``where``.
+    """
+    if isinstance(entry, str):
+        return parse_explorer(entry)
+    if not isinstance(entry, dict):
+        raise BenchSpecError(f"{where}: expected a spec string or a mapping, got {entry!r}")
+    unknown = sorted(set(entry) - set(_MAPPING_KEYS))
+    if unknown:
         raise BenchSpecError(
-            f"explorer {spec.label!r}: its module {module_name} cannot be imported ({exc})"
-        ) from exc
-    cls = getattr(module, class_name, None)
-    if not isinstance(cls, type):
-        raise BenchSpecError(f"explorer {spec.label!r}: {module_name} has no class {class_name}")
-    return cls
+            f"{where}: unknown key {unknown[0]!r}; valid keys: {', '.join(_MAPPING_KEYS)}"
+        )
+    name, path = entry.get("name"), entry.get("path")
+    options = entry.get("options") or {}
+    if not isinstance(name, str) or not name.strip():
+        raise BenchSpecError(f"{where}: 'name' must be an explorer name, got {name!r}")
+    if path is not None and not isinstance(path, str):
+        raise BenchSpecError(f"{where}: 'path' must be a string, got {path!r}")
+    if not isinstance(options, dict) or not all(
+        isinstance(k, str) and k.isidentifier() for k in options
+    ):
+        raise BenchSpecError(f"{where}: 'options' must map keyword names to values")
+    full = name.strip() + (f":{path}" if path else "")
+    try:
+        split_explorer_name(full)
+    except ValueError as exc:
+        raise BenchSpecError(f"{where}: {exc}") from None
+    label = entry.get("label")
+    if label is None:
+        label = full + "".join(
+            f"@{k}={json.dumps(v, separators=(',', ':'))}" for k, v in options.items()
+        )
+    if not isinstance(label, str) or not label.strip():
+        raise BenchSpecError(f"{where}: 'label' must be a non-empty string, got {label!r}")
+    return ExplorerSpec(label.strip(), full, dict(options))
+
+
+def _explorer_class(spec: ExplorerSpec) -> type:
+    try:
+        return explorer_class(spec.name)
+    except ValueError as exc:
+        raise BenchSpecError(f"explorer {spec.label!r}: {exc}") from exc
 
 
 def explorer_env_kwargs(spec: ExplorerSpec) -> dict[str, Any]:
@@ -257,7 +294,7 @@ class WorldSpec:
         layout_seed: For ``gen``: the layout's seed, or None for one layout per run seed.
         params: For ``gen``: ``size``, ``corridor`` and ``clutter``.
         world: For ``yaml``: the map, loaded once by the driver so that remote workers need
-            no copy of the file.
+            no copy of the file; the env gets the World itself.
     """
 
     label: str
@@ -268,7 +305,7 @@ class WorldSpec:
     world: World | None = field(default=None, compare=False, repr=False)
 
     def resolve(self, run_seed: int) -> World | None:
-        """The world of a run (None for a built-in: the env loads it by name)."""
+        """The world of a run, handed to the env as it is (None for a built-in: by name)."""
         if self.kind == "builtin":
             return None
         if self.kind == "yaml":
@@ -358,43 +395,26 @@ def validate_world(spec: WorldSpec, seeds: range) -> None:
         BenchSpecError: Naming the world, e.g. a map with no room for the robot.
     """
     check_seeds = list(seeds) if spec.kind == "gen" and spec.layout_seed is None else [seeds[0]]
-    with tempfile.TemporaryDirectory(prefix="occgrid-bench-") as tmp:
-        for seed in check_seeds:
-            try:
-                env = _make_env(spec, seed, Path(tmp), 0.99, 10, {})
-                env.reset(seed=seed)
-                env.close()
-            except Exception as exc:  # reported by world name before any run starts
-                raise BenchSpecError(f"world {spec.label!r}: {type(exc).__name__}: {exc}") from exc
-
-
-def _materialise(world: World, folder: Path) -> Path:
-    """Write ``world`` as a ROS map in ``folder`` (once per layout) and return its YAML path."""
-    digest = hashlib.sha1(np.packbits(world.occupied).tobytes()).hexdigest()[:12]
-    path = folder / f"{slug(world.name)}-{world.occupied.shape[0]}x{world.occupied.shape[1]}"
-    path = path.with_name(f"{path.name}-{digest}.yaml")
-    if not path.exists():
-        folder.mkdir(parents=True, exist_ok=True)
-        save_ros_map(path, world.occupied, world.resolution, world.origin)
-    return path
+    for seed in check_seeds:
+        try:
+            env = _make_env(spec, seed, 0.99, 10, {})
+            env.reset(seed=seed)
+            env.close()
+        except Exception as exc:  # reported by world name before any run starts
+            raise BenchSpecError(f"world {spec.label!r}: {type(exc).__name__}: {exc}") from exc
 
 
 def _make_env(
     spec: WorldSpec,
     seed: int,
-    map_dir: Path,
     coverage_target: float,
     max_steps: int,
     env_kwargs: dict[str, Any],
 ) -> gym.Env[Any, Any]:
     world = spec.resolve(seed)
-    if world is None or (spec.kind == "yaml" and Path(spec.name).is_file()):
-        world_cfg: dict[str, Any] = {"name": spec.name}
-    else:
-        world_cfg = {"name": str(_materialise(world, map_dir)), "start_pose": world.start_pose}
     return gym.make(
         "OccGrid-v0",
-        world=world_cfg,
+        world=spec.name if world is None else world,
         coverage_target=coverage_target,
         max_episode_steps=max_steps,
         disable_env_checker=True,
@@ -461,26 +481,20 @@ def _wrap(angle: float) -> float:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
-def run_one(spec: RunSpec, map_dir: str | os.PathLike[str] | None = None) -> RunResult:
+def run_one(spec: RunSpec) -> RunResult:
     """Run one episode and measure it.
 
     Args:
         spec: What to run.
-        map_dir: Where generated worlds are written as ROS maps (a temporary folder if None).
 
     Returns:
         The record and the arrays of the run. Everything but ``decision_ms_mean`` is a
         deterministic function of ``spec``.
     """
-    if map_dir is None:
-        with tempfile.TemporaryDirectory(prefix="occgrid-bench-") as tmp:
-            return run_one(spec, tmp)
     env_kwargs = explorer_env_kwargs(spec.explorer)
     dt = make_config(**env_kwargs).robot.control_dt
     max_steps = max(1, int(round(spec.max_sim_time_s / dt)))
-    env = _make_env(
-        spec.world, spec.seed, Path(map_dir), spec.coverage_target, max_steps, env_kwargs
-    )
+    env = _make_env(spec.world, spec.seed, spec.coverage_target, max_steps, env_kwargs)
     try:
         return _episode(spec, env, max_steps, dt)
     finally:
