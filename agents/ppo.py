@@ -8,17 +8,27 @@ and acts deterministically by default::
     explorer = agents.make_explorer("ppo", env)                      # the shipped policy
     explorer = agents.make_explorer("ppo", env, path="runs/x/best_model.zip")
 
-This module is the only place in ``agents`` (with ``agents.training.train``) that imports torch and
-stable-baselines3; ``import agents`` and ``import occgrid_env`` stay torch-free.
+The statistics are stored as plain arrays (``<stem>_vecnormalize.npz``, read with
+``allow_pickle=False``), so loading them runs no code. A stable-baselines3 model ``.zip``
+itself holds pickled objects (its schedules): load only models from sources you trust.
+rl-zoo3 writes its statistics as a pickle (``vecnormalize.pkl``); convert one you trust once
+with ``python -m agents.ppo convert PATH/vecnormalize.pkl`` (:func:`convert_vecnormalize`).
+
+This module is the only place in ``agents`` (with ``agents.training``) that imports torch
+and stable-baselines3; ``import agents`` and ``import occgrid_env`` stay torch-free.
 """
 
 from __future__ import annotations
 
+import argparse
 import collections
 import math
 import os
 import pickle
+import sys
 import zipfile
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -36,11 +46,13 @@ from occgrid_env.env import MAP_OBSERVATION_FLAGS
 __all__ = [
     "DEFAULT_POLICY",
     "ActionRepeat",
-    "CoverageReward",
     "DiscreteWheels",
+    "NormalizeStats",
     "PPOExplorer",
+    "convert_vecnormalize",
     "load_policy",
     "load_vecnormalize",
+    "save_vecnormalize",
     "vecnormalize_path_for",
 ]
 
@@ -67,7 +79,7 @@ class ActionRepeat(gym.Wrapper[Any, Any, Any, Any]):
     told not to compute them (``skip_next_observation``) when every wrapper between this one
     and the env is known to leave observations alone or to filter them statelessly
     (``TimeLimit``, ``OrderEnforcing``, ``PassiveEnvChecker``, ``FilterObservation``,
-    :class:`CoverageReward`, :class:`DiscreteWheels`); if such a step ends the episode, its
+    :class:`DiscreteWheels`); if such a step ends the episode, its
     observation is computed then from the unchanged state. The observations returned are
     the same as without skipping.
 
@@ -125,7 +137,7 @@ def _observation_filters(env: gym.Env[Any, Any]) -> list[FilterObservation] | No
     while isinstance(env, gym.Wrapper):
         if type(env) is FilterObservation:
             filters.append(env)
-        elif type(env) not in _PASS_THROUGH + (CoverageReward, DiscreteWheels):
+        elif type(env) not in _PASS_THROUGH + (DiscreteWheels,):
             return None
         env = env.env
     if not callable(getattr(env, "skip_next_observation", None)):
@@ -176,59 +188,222 @@ class DiscreteWheels(gym.ActionWrapper[Any, int, np.ndarray]):
         return self._table[index].copy()
 
 
-class CoverageReward(gym.Wrapper[Any, Any, Any, Any]):
-    """Reward exploration by the true coverage gained instead of the belief grid's new cells.
-
-    The env's ``explore`` term counts newly explored cells of the robot's belief grid, which
-    dead reckoning builds: a robot pushing against a wall keeps turning its wheels, its
-    estimated pose slides on through the wall and the belief grid gains "explored" cells the
-    robot never saw (measured: 1000 steps into walls earn 0.19 of explore reward for 0.10 of
-    coverage). A policy learns that. This wrapper pays ``reward.explore`` times the increase of
-    ``info["coverage"]`` (explored reachable space, from the true pose; used for training
-    only, the policy still sees only its observations) plus the env's collision and time terms.
-
-    Args:
-        env: An occgrid_env env (or a wrapper of one).
-    """
-
-    def __init__(self, env: gym.Env[Any, Any]) -> None:
-        super().__init__(env)
-        self.weight = float(env.unwrapped.config.reward.explore)  # type: ignore[attr-defined]
-        self._coverage = 0.0
-
-    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
-        """Reset the env and the coverage reference."""
-        obs, info = self.env.reset(**kwargs)
-        self._coverage = float(info["coverage"])
-        return obs, info
-
-    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        """Step the env; the reward's explore term becomes the coverage gained."""
-        obs, _, terminated, truncated, info = self.env.step(action)
-        coverage = float(info["coverage"])
-        terms = info["rewards"]
-        reward = self.weight * (coverage - self._coverage) + terms["collision"] + terms["time"]
-        self._coverage = coverage
-        return obs, float(reward), terminated, truncated, info
+STATS_SUFFIX = "_vecnormalize.npz"
+_STATS_VERSION = 1
 
 
 def vecnormalize_path_for(model_path: str | os.PathLike[str]) -> Path | None:
     """The VecNormalize statistics saved beside a model, or None if there are none.
 
-    Looks for ``<stem>_vecnormalize.pkl`` (what ``occgrid-train`` writes), then
-    ``vecnormalize.pkl`` in the same folder (what rl-zoo3 writes, also one level down in
-    ``<env id>/``).
+    Looks for ``<stem>_vecnormalize.npz`` (what ``occgrid-train`` writes), then
+    ``vecnormalize.npz`` in the same folder or one level down in ``<stem>/`` (where rl-zoo3
+    keeps its ``vecnormalize.pkl``, once converted by :func:`convert_vecnormalize`).
+
+    Raises:
+        ValueError: If only a pickled ``.pkl`` is there (it is not loaded: a pickle can run
+            code), saying how to convert it.
     """
     path = Path(model_path)
-    candidates = [
-        path.with_name(f"{path.stem}_vecnormalize.pkl"),
-        path.with_name("vecnormalize.pkl"),
-        path.with_suffix("") / "vecnormalize.pkl",
-    ]
-    for candidate in candidates:
+    folders = [path.parent, path.with_suffix("")]
+    for candidate in [path.with_name(f"{path.stem}{STATS_SUFFIX}")] + [
+        f / "vecnormalize.npz" for f in folders
+    ]:
         if candidate.is_file():
             return candidate
+    for pickled in [path.with_name(f"{path.stem}_vecnormalize.pkl")] + [
+        f / "vecnormalize.pkl" for f in folders
+    ]:
+        if pickled.is_file():
+            raise ValueError(
+                f"PPO model {str(path)!r} has its VecNormalize statistics only as a pickle "
+                f"({pickled}), which is not loaded (unpickling runs code). If you trust it, "
+                f"convert it once: python -m agents.ppo convert {pickled}"
+            )
     return None
+
+
+@dataclass(frozen=True)
+class NormalizeStats:
+    """VecNormalize's observation statistics as plain arrays, and its normalisation.
+
+    Attributes:
+        keys: The normalised observation keys (the others pass unchanged).
+        mean: Running mean per key.
+        var: Running variance per key.
+        count: Samples behind each key's statistics.
+        clip_obs: Normalised values are clipped to [-clip_obs, clip_obs].
+        epsilon: Added to the variance before the square root.
+        ret_mean: Running mean of the discounted return (training resumes with it).
+        ret_var: Its variance.
+        ret_count: Its sample count.
+    """
+
+    keys: tuple[str, ...]
+    mean: dict[str, np.ndarray]
+    var: dict[str, np.ndarray]
+    count: dict[str, float]
+    clip_obs: float
+    epsilon: float
+    ret_mean: np.ndarray
+    ret_var: np.ndarray
+    ret_count: float
+
+    @classmethod
+    def from_vecnormalize(cls, venv: VecNormalize) -> NormalizeStats:
+        """The statistics of a VecNormalize (Dict observations)."""
+        keys = tuple(venv.norm_obs_keys or []) if venv.norm_obs else ()
+        rms: Any = venv.obs_rms
+        return cls(
+            keys=keys,
+            mean={k: np.array(rms[k].mean, dtype=np.float64) for k in keys},
+            var={k: np.array(rms[k].var, dtype=np.float64) for k in keys},
+            count={k: float(rms[k].count) for k in keys},
+            clip_obs=float(venv.clip_obs),
+            epsilon=float(venv.epsilon),
+            ret_mean=np.array(venv.ret_rms.mean, dtype=np.float64),
+            ret_var=np.array(venv.ret_rms.var, dtype=np.float64),
+            ret_count=float(venv.ret_rms.count),
+        )
+
+    def apply_to(self, venv: VecNormalize) -> None:
+        """Give a VecNormalize these statistics (to resume training with them).
+
+        Raises:
+            ValueError: If its normalised keys or their shapes differ.
+        """
+        keys = tuple(venv.norm_obs_keys or []) if venv.norm_obs else ()
+        if keys != self.keys:
+            raise ValueError(f"statistics normalise keys {self.keys}, the env {keys}")
+        rms: Any = venv.obs_rms
+        for k in keys:
+            if rms[k].mean.shape != self.mean[k].shape:
+                raise ValueError(
+                    f"statistics of {k!r} have shape {self.mean[k].shape}, the env's "
+                    f"{rms[k].mean.shape}"
+                )
+            rms[k].mean, rms[k].var, rms[k].count = (
+                self.mean[k].copy(),
+                self.var[k].copy(),
+                self.count[k],
+            )
+        venv.ret_rms.mean, venv.ret_rms.var = self.ret_mean.copy(), self.ret_var.copy()
+        venv.ret_rms.count = self.ret_count
+
+    def normalize_obs(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Normalise an observation as VecNormalize does: clip((x - mean) / sqrt(var + eps))."""
+        out = dict(obs)
+        for k in self.keys:
+            scaled = (np.asarray(obs[k], dtype=np.float64) - self.mean[k]) / np.sqrt(
+                self.var[k] + self.epsilon
+            )
+            out[k] = np.clip(scaled, -self.clip_obs, self.clip_obs).astype(np.float32)
+        return out
+
+
+def save_vecnormalize(stats: NormalizeStats | VecNormalize, path: str | os.PathLike[str]) -> Path:
+    """Write statistics to ``path`` (``.npz`` of plain arrays), atomically."""
+    if isinstance(stats, VecNormalize):
+        stats = NormalizeStats.from_vecnormalize(stats)
+    path = Path(path)
+    arrays: dict[str, np.ndarray] = {
+        "version": np.array(_STATS_VERSION),
+        "keys": np.array(stats.keys, dtype=np.str_),
+        "clip_obs": np.array(stats.clip_obs),
+        "epsilon": np.array(stats.epsilon),
+        "ret_mean": stats.ret_mean,
+        "ret_var": stats.ret_var,
+        "ret_count": np.array(stats.ret_count),
+    }
+    for i, k in enumerate(stats.keys):
+        arrays[f"mean_{i}"] = stats.mean[k]
+        arrays[f"var_{i}"] = stats.var[k]
+        arrays[f"count_{i}"] = np.array(stats.count[k])
+    tmp = path.with_name(path.stem + ".tmp.npz")
+    np.savez(tmp, **arrays)  # type: ignore[arg-type]
+    os.replace(tmp, path)
+    return path
+
+
+def load_vecnormalize(path: str | os.PathLike[str]) -> NormalizeStats:
+    """Load statistics written by :func:`save_vecnormalize` (no pickle is read).
+
+    Raises:
+        FileNotFoundError: if ``path`` does not exist.
+        ValueError: if ``path`` is not such a file (a ``.pkl`` is refused, see
+            :func:`convert_vecnormalize`).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"VecNormalize statistics file {str(path)!r} does not exist")
+    if path.suffix == ".pkl":
+        raise ValueError(
+            f"VecNormalize statistics file {str(path)!r} is a pickle, which is not loaded "
+            f"(unpickling runs code); if you trust it: python -m agents.ppo convert {path}"
+        )
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            keys = tuple(str(k) for k in data["keys"])
+            return NormalizeStats(
+                keys=keys,
+                mean={k: np.array(data[f"mean_{i}"]) for i, k in enumerate(keys)},
+                var={k: np.array(data[f"var_{i}"]) for i, k in enumerate(keys)},
+                count={k: float(data[f"count_{i}"]) for i, k in enumerate(keys)},
+                clip_obs=float(data["clip_obs"]),
+                epsilon=float(data["epsilon"]),
+                ret_mean=np.array(data["ret_mean"]),
+                ret_var=np.array(data["ret_var"]),
+                ret_count=float(data["ret_count"]),
+            )
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+        raise ValueError(
+            f"VecNormalize statistics file {str(path)!r} is not a statistics .npz: {exc}"
+        ) from exc
+
+
+def convert_vecnormalize(
+    pickled: str | os.PathLike[str], out: str | os.PathLike[str] | None = None
+) -> Path:
+    """Convert a pickled VecNormalize (rl-zoo3's ``vecnormalize.pkl``) to a statistics ``.npz``.
+
+    This unpickles ``pickled``, which can run any code: use it only on files you trust.
+
+    Args:
+        pickled: The ``.pkl``.
+        out: The ``.npz`` to write (default: beside it, ``.npz`` for ``.pkl``).
+
+    Raises:
+        ValueError: If the file does not hold a VecNormalize.
+    """
+    pickled = Path(pickled)
+    try:
+        with open(pickled, "rb") as fh:
+            venv = pickle.load(fh)  # noqa: S301 - the caller vouches for the file
+    except (pickle.UnpicklingError, EOFError, AttributeError, ImportError) as exc:
+        raise ValueError(f"{str(pickled)!r} is not a pickled VecNormalize: {exc}") from exc
+    if not isinstance(venv, VecNormalize):
+        raise ValueError(f"{str(pickled)!r} holds a {type(venv).__name__}, not a VecNormalize")
+    target = Path(out) if out is not None else pickled.with_suffix(".npz")
+    return save_vecnormalize(venv, target)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m agents.ppo convert PKL [NPZ]``: convert trusted pickled statistics."""
+    parser = argparse.ArgumentParser(prog="python -m agents.ppo")
+    commands = parser.add_subparsers(dest="command", required=True)
+    convert = commands.add_parser(
+        "convert",
+        help="convert a pickled VecNormalize you trust (unpickling runs code) to .npz",
+    )
+    convert.add_argument("pkl")
+    convert.add_argument("npz", nargs="?")
+    args = parser.parse_args(argv)
+    try:
+        written = convert_vecnormalize(args.pkl, args.npz)
+    except (OSError, ValueError) as exc:
+        print(f"agents.ppo: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {written}")
+    return 0
 
 
 def _zero(_: float) -> float:
@@ -253,33 +428,6 @@ def load_policy(path: str | os.PathLike[str], device: str = "cpu") -> PPO:
         raise ValueError(
             f"PPO model file {str(path)!r} is not a stable-baselines3 PPO .zip: {exc}"
         ) from exc
-
-
-def load_vecnormalize(path: str | os.PathLike[str]) -> VecNormalize:
-    """Load VecNormalize statistics for normalising single observations (no venv attached).
-
-    Raises:
-        FileNotFoundError: if ``path`` does not exist.
-        ValueError: if ``path`` does not hold pickled VecNormalize statistics.
-    """
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"VecNormalize statistics file {str(path)!r} does not exist")
-    try:
-        with open(path, "rb") as fh:
-            stats = pickle.load(fh)
-    except (pickle.UnpicklingError, EOFError, AttributeError, ImportError) as exc:
-        raise ValueError(
-            f"VecNormalize statistics file {str(path)!r} is not a pickled VecNormalize: {exc}"
-        ) from exc
-    if not isinstance(stats, VecNormalize):
-        raise ValueError(
-            f"VecNormalize statistics file {str(path)!r} holds a {type(stats).__name__}, "
-            "not a VecNormalize"
-        )
-    stats.training = False
-    stats.norm_reward = False
-    return stats
 
 
 class PPOExplorer(Explorer):
@@ -365,13 +513,13 @@ class PPOExplorer(Explorer):
         self._recovering = 0
         self.recoveries = 0  # recoveries this episode
 
-        self.vecnormalize: VecNormalize | None = None
+        self.vecnormalize: NormalizeStats | None = None
         if vecnormalize_path is None or vecnormalize_path is True:
             found = vecnormalize_path_for(self.path)
             if found is None:
                 raise FileNotFoundError(
                     f"no VecNormalize statistics beside PPO model {str(self.path)!r} (looked for "
-                    f"{self.path.stem}_vecnormalize.pkl and vecnormalize.pkl); pass "
+                    f"{self.path.stem}{STATS_SUFFIX} and vecnormalize.npz); pass "
                     "vecnormalize_path=PATH, or vecnormalize_path=False for a model trained "
                     "without VecNormalize"
                 )
@@ -448,9 +596,7 @@ class PPOExplorer(Explorer):
         """The observation as the policy saw it in training: its keys only, normalised."""
         obs = {key: np.asarray(observation[key]) for key in self.observation_keys}
         if self.vecnormalize is not None:
-            normalised = self.vecnormalize.normalize_obs(obs)
-            assert isinstance(normalised, dict)
-            obs = normalised
+            obs = self.vecnormalize.normalize_obs(obs)
         return obs
 
     def act(self, observation: dict[str, np.ndarray]) -> np.ndarray:
@@ -472,3 +618,7 @@ class PPOExplorer(Explorer):
             self._held = np.clip(np.asarray(action, dtype=np.float32).reshape(2), -1.0, 1.0)
         self._held_for = 1
         return self._held.copy()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -19,12 +19,12 @@ env_kwargs:
   world: {kind: mixed, size: 1.5, corridor_width: 0.15, clutter: 0.3}
   # Explored cells sum to about 1 per world; a new contact with a wall costs 0.01.
   reward: {explore: 1.0, collision: -0.01, time: 0.0}
-# Reward the true coverage gained (agents.ppo.CoverageReward) plus the env's collision and time
-# terms. Tried first with the env's own explore term (newly explored belief cells): the policy
-# learned to push against walls, where the wheels turn, the estimated pose slides through the
-# wall and the belief grid gains cells never seen (training return 1.0 for 0.42 coverage; 0.47
-# coverage of new 1.5 m worlds in 5 min against the random walk's 0.45).
-explore_reward: coverage
+# The env's reward pays reward.explore times the true coverage gained (explored reachable
+# space, from the true pose) plus its collision and time terms. An earlier env paid newly
+# explored belief cells instead: the policy learned to push against walls, where the wheels
+# turn, the estimated pose slides through the wall and the belief grid gains cells never seen
+# (training return 1.0 for 0.42 coverage); the shipped policy was trained with a wrapper that
+# paid the coverage gained, which the env's own reward now equals (to 1e-17).
 # 600 s episodes, long enough to need more than the first rooms and to learn the end of an
 # exploration, when what is left lies behind doors. Tried first with 300 s episodes and
 # 300k decisions (24.9 min): 0.935 coverage of 5 validation layouts in 10 min against 0.986

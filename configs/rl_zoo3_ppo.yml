@@ -23,7 +23,6 @@ OccGrid-Random-v0:
         filter_keys: [sonar, odometry, local_map, ego_map]
     - gymnasium.wrappers.TimeLimit:
         max_episode_steps: 6000
-    - agents.ppo.CoverageReward
     - agents.ppo.DiscreteWheels:
         actions: [[1.0, 1.0], [0.5, 1.0], [1.0, 0.5], [-0.5, 0.5], [0.5, -0.5]]
     - agents.ppo.ActionRepeat:

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
+import json
 import os
 import subprocess
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import gymnasium as gym
@@ -64,19 +66,20 @@ def test_tiny_run_writes_loadable_model_checkpoints_and_logs(trained: tuple[Path
     assert model.num_timesteps == 2048
     for name in (
         "final_model.zip",
-        "final_model_vecnormalize.pkl",
+        "final_model_vecnormalize.npz",
         "config.yaml",
         "training_curve.png",
     ):
         assert (out / name).is_file(), name
-    assert (out / "best_model.zip").is_file() and (out / "best_model_vecnormalize.pkl").is_file()
+    assert (out / "best_model.zip").is_file() and (out / "best_model_vecnormalize.npz").is_file()
     assert latest_checkpoint(out) == (out / "checkpoints" / "ppo_2048_steps.zip", 2048)
-    assert (out / "checkpoints" / "ppo_1024_steps_vecnormalize.pkl").is_file()
+    assert (out / "checkpoints" / "ppo_1024_steps_vecnormalize.npz").is_file()
+    assert not list(out.rglob("*.pkl"))  # statistics are plain arrays, never a pickle
     loaded = ppo_module.load_policy(out / "final_model.zip")
     assert loaded.num_timesteps == 2048
     # The VecNormalize statistics cover the vector keys only; the map goes raw to the CNN.
-    stats = ppo_module.load_vecnormalize(out / "final_model_vecnormalize.pkl")
-    assert sorted(stats.norm_obs_keys or []) == ["odometry", "sonar"]
+    stats = ppo_module.load_vecnormalize(out / "final_model_vecnormalize.npz")
+    assert sorted(stats.keys) == ["odometry", "sonar"]
     assert type(model.policy.features_extractor).__name__ == "CombinedExtractor"
     assert type(model.policy.features_extractor.extractors["local_map"]).__name__ == "NatureCNN"
     # The env's own figures are logged per episode (and to TensorBoard).
@@ -167,10 +170,12 @@ def test_sigterm_saves_a_checkpoint_and_the_run_resumes(tmp_path: Path) -> None:
     ]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL)
-    # Wait for training to be under way: the first finished episodes are logged per rollout.
-    deadline = 60.0
+    # Wait for training to be under way: the first finished episode is logged as it ends.
+    # (A hang guard only: starting torch takes long on a loaded machine.)
+    deadline = 600.0
     start = time.monotonic()
     while not (out / "episodes.csv").exists() and time.monotonic() - start < deadline:
+        assert proc.poll() is None, "training ended before it could be stopped"
         time.sleep(0.1)
     proc.terminate()
     assert proc.wait(timeout=60) == 143
@@ -342,8 +347,7 @@ def test_rl_zoo3_file_matches_the_train_configs(env_id: str, name: str) -> None:
     wrappers = {
         k: v for w in zoo["env_wrapper"] for k, v in (w if isinstance(w, dict) else {w: {}}).items()
     }
-    explore_reward = "coverage" if "agents.ppo.CoverageReward" in wrappers else "env"
-    assert explore_reward == config.explore_reward
+    assert "agents.ppo.CoverageReward" not in wrappers  # the env's reward is that already
     assert tuple(wrappers["gymnasium.wrappers.FilterObservation"]["filter_keys"]) == (
         config.observation_keys
     )
@@ -374,44 +378,47 @@ def test_rl_zoo3_file_matches_the_train_configs(env_id: str, name: str) -> None:
     assert normalize["norm_reward"] == config.normalize.norm_reward
 
 
+def _readme_commands(after: str) -> list[list[str]]:
+    """The commands of the first ```bash block after ``after`` in the README, as argv lists."""
+    import shlex
+
+    text = (ROOT / "README.md").read_text()
+    block = text[text.index(after) :].split("```bash\n", 1)[1].split("```", 1)[0]
+    return [shlex.split(line) for line in block.replace("\\\n", " ").splitlines() if line]
+
+
 @pytest.mark.skipif(importlib.util.find_spec("rl_zoo3") is None, reason="rl_zoo3 not installed")
-def test_rl_zoo3_trains_with_the_hyperparameter_file(tmp_path: Path) -> None:
-    cmd = [
-        sys.executable,
-        "-m",
-        "rl_zoo3.train",
-        "--algo",
-        "ppo",
-        "--env",
-        "OccGrid-Tiny-v0",
-        "--gym-packages",
-        "occgrid_env",
-        "--conf-file",
-        str(ROOT / "configs/rl_zoo3_ppo.yml"),
-        "-n",
-        "256",
-        "--log-folder",
-        str(tmp_path),
-        "--seed",
-        "0",
-        "--vec-env",
-        "dummy",
-        "--eval-freq",
-        "-1",
-        "--save-freq",
-        "-1",
-        "-params",
-        "n_envs:1",
-        "n_steps:128",
-        "batch_size:64",
-    ]
+def test_readme_rl_zoo3_command_trains_evaluates_and_benchmarks(tmp_path: Path) -> None:
+    """The README's rl-zoo3 command as written (with its evaluation env), then its model in
+    occgrid-bench as the README says; only the budget and the output folder are added."""
+    (cmd,) = _readme_commands("With rl-zoo3")
+    assert cmd[:3] == ["python", "-m", "rl_zoo3.train"] and "--eval-freq" not in cmd
+    cmd = [sys.executable, *cmd[1:]]
+    cmd += ["-n", "256", "--log-folder", str(tmp_path / "logs"), "--seed", "0"]
+    cmd += ["--eval-episodes", "1", "--save-freq", "-1", "-params", "n_envs:1", "n_steps:128"]
+    cmd += ["batch_size:64"]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    subprocess.run(cmd, check=True, cwd=ROOT, env=env, timeout=120)
-    (model,) = tmp_path.rglob("OccGrid-Tiny-v0.zip")
-    assert (model.parent / "OccGrid-Tiny-v0" / "vecnormalize.pkl").is_file()
-    explorer = agents.make_explorer("ppo", tiny_env(), path=model)
-    obs, _ = tiny_env().reset(seed=0)
-    assert explorer.act(obs).shape == (2,)
+    subprocess.run(cmd, check=True, cwd=ROOT, env=env, timeout=600)
+    (model,) = (tmp_path / "logs").rglob("OccGrid-Random-v0.zip")
+    pickled = model.parent / "OccGrid-Random-v0" / "vecnormalize.pkl"
+    assert pickled.is_file()
+    wheels = [[1.0, 1.0], [0.5, 1.0], [1.0, 0.5], [-0.5, 0.5], [0.5, -0.5]]
+    with pytest.raises(ValueError, match="not loaded"):
+        agents.make_explorer("ppo", tiny_env(), path=model, wheel_actions=wheels)
+    convert, bench = _readme_commands("rl-zoo3 saves its statistics as a pickle")
+    logs = "logs/ppo/OccGrid-Random-v0_1/"
+    assert convert[:4] == ["python", "-m", "agents.ppo", "convert"] and logs in convert[4]
+    assert ppo_module.main(["convert", str(pickled)]) == 0
+    assert bench[:2] == ["occgrid-bench", "run"]
+    (spec,) = [a for a in bench if a.startswith("ppo:")]
+    spec = spec.replace(logs, str(model.parent) + "/")
+    from agents.bench.cli import main as bench_main
+
+    out = tmp_path / "bench"
+    argv = ["run", "--explorers", spec, "--worlds", "tiny", "--seeds", "1", "--max-sim-time", "3"]
+    assert bench_main([*argv, "--jobs", "1", "--out", str(out), "--quiet", "--no-plots"]) == 0
+    (record,) = json.loads((out / "results.json").read_text())
+    assert record["explorer"] == spec and record["steps"] == 30
 
 
 # ---------------------------------------------------------------------------- action repeat
@@ -505,8 +512,9 @@ def test_action_repeat_computes_every_observation_behind_an_unknown_wrapper() ->
     assert held._filters is None
 
 
-def test_coverage_reward_pays_the_true_coverage_gained_not_belief_cells() -> None:
-    env = ppo_module.CoverageReward(gym.make("OccGrid-Random-v0", world={"size": 1.5}))
+def test_env_reward_pays_the_true_coverage_gained_not_belief_cells() -> None:
+    # What the removed CoverageReward wrapper paid: training uses the env's reward as it is.
+    env = gym.make("OccGrid-Random-v0", world={"size": 1.5})
     _, info = env.reset(seed=100)
     start = info["coverage"]
     total = 0.0
@@ -610,3 +618,94 @@ def test_stall_recovery_samples_for_a_while_when_the_robot_stays_put(
         assert all(modes[stall - 1 + recover :]) and explorer.recoveries == 1
     else:
         assert all(modes) and explorer.recoveries == 0
+
+
+# ------------------------------------------------------------------ faults a user hits
+
+
+def test_killed_run_keeps_every_finished_episode_row(tmp_path: Path) -> None:
+    """Each finished episode is on disk when the next step starts (SIGKILL runs no handler)."""
+    from agents.training.train import InfoLoggerCallback
+
+    csv_path = tmp_path / "episodes.csv"
+    logger = InfoLoggerCallback(csv_path)
+    logger._new_cells = np.zeros(2)
+    logger._env_steps = np.zeros(2)
+
+    class Sink:
+        def record_mean(self, *args: Any) -> None:
+            pass
+
+    logger.model = SimpleNamespace(logger=Sink())  # type: ignore[assignment]
+    logger.num_timesteps = 10
+    info = {"episode": {"r": 1.0, "l": 5}, "coverage": 0.5, "new_cells": 3, "collisions": 0}
+    logger.locals = {"infos": [info, {}], "dones": np.array([True, False])}
+    logger._on_step()
+    rows = csv_path.read_text().splitlines()
+    assert rows[0].startswith("timesteps,") and rows[1].startswith("10,0,1.0,5,")
+
+
+def test_resume_falls_back_past_a_truncated_checkpoint(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    config = tiny_config(out, total_timesteps=512, eval_freq=0, checkpoint_freq=256)
+    train(config)
+    checkpoints = out / "checkpoints"
+    assert latest_checkpoint(out) == (checkpoints / "ppo_512_steps.zip", 512)
+    latest = checkpoints / "ppo_512_steps.zip"
+    latest.write_bytes(latest.read_bytes()[:200])  # cut short by a kill while saving
+    more = tiny_config(out, total_timesteps=768, eval_freq=0, checkpoint_freq=256)
+    with pytest.warns(RuntimeWarning, match="ppo_512_steps.zip cannot be loaded"):
+        model = train(more)
+    assert model.num_timesteps == 768
+    rows = (out / "episodes.csv").read_text().splitlines()[1:]
+    assert all(int(r.split(",")[0]) <= 768 for r in rows)
+
+
+def test_a_pickled_statistics_file_is_never_unpickled(
+    tmp_path: Path, trained: tuple[Path, Any]
+) -> None:
+    """A crafted ``*_vecnormalize.pkl`` beside a model runs no code: it is refused."""
+    import pickle
+
+    out, _ = trained
+    marker = tmp_path / "pwned"
+
+    class Exploit:
+        def __reduce__(self) -> tuple[Any, ...]:
+            return (Path.touch, (marker,))
+
+    model = tmp_path / "model.zip"
+    model.write_bytes((out / "final_model.zip").read_bytes())
+    (tmp_path / "model_vecnormalize.pkl").write_bytes(pickle.dumps(Exploit()))
+    with pytest.raises(ValueError, match="not loaded"):
+        agents.make_explorer("ppo", tiny_env(), path=model)
+    with pytest.raises(ValueError, match="pickle"):
+        ppo_module.load_vecnormalize(tmp_path / "model_vecnormalize.pkl")
+    assert not marker.exists()
+
+
+def test_statistics_arrays_normalise_as_vecnormalize_did(trained: tuple[Path, Any]) -> None:
+    _, model = trained
+    venv = model.get_vec_normalize_env()
+    stats = ppo_module.NormalizeStats.from_vecnormalize(venv)
+    env = tiny_env()
+    obs, _ = env.reset(seed=5)
+    for _ in range(5):
+        keys = ("sonar", "odometry", "local_map")
+        expected = venv.normalize_obs({k: obs[k] for k in keys})
+        got = stats.normalize_obs({k: obs[k] for k in keys})
+        for k in keys:
+            np.testing.assert_allclose(got[k], expected[k], rtol=1e-6, atol=1e-6)
+        obs, *_ = env.step(env.action_space.sample())
+
+
+def test_shipped_policy_loads_from_plain_arrays() -> None:
+    policies = ROOT / "agents" / "policies"
+    assert (policies / "ppo_random_vecnormalize.npz").is_file()
+    assert not list(policies.glob("*.pkl"))
+    env = gym.make(
+        "OccGrid-Maze-v0", observe_local_map=True, observe_ego_map=True, disable_env_checker=True
+    )
+    explorer = agents.make_explorer("ppo", env)
+    obs, _ = env.reset(seed=0)
+    assert explorer.act(obs).shape == (2,)

@@ -12,7 +12,8 @@ env_kwargs:
     collision: -0.01
     time: 0.0
 max_episode_steps: 6000
-explore_reward: coverage
+# (trained with explore_reward: coverage, a wrapper whose reward the env's own now equals;
+# the option is gone)
 action_repeat: 4
 wheel_actions:
 - - 1.0

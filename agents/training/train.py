@@ -34,6 +34,7 @@ import re
 import signal
 import sys
 import time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -54,11 +55,13 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv,
 
 import occgrid_env  # noqa: F401  (registers the env ids)
 from agents.ppo import (
+    STATS_SUFFIX,
     ActionRepeat,
-    CoverageReward,
     DiscreteWheels,
+    NormalizeStats,
     check_wheel_actions,
     load_vecnormalize,
+    save_vecnormalize,
 )
 from agents.training.vector import OccGridVecEnv
 from occgrid_env.config import ConfigError, load_yaml
@@ -162,9 +165,6 @@ class TrainConfig:
         env_kwargs: Keyword arguments of ``gymnasium.make``: reward weights (``reward``), the
             world generator (``world``), sensors, ``observe_local_map``... (see OccGridEnv).
         max_episode_steps: Episode length in env steps, or None for the registered one.
-        explore_reward: ``"env"`` (the env's reward: newly explored belief cells) or
-            ``"coverage"`` (:class:`agents.ppo.CoverageReward`: the true coverage gained, which
-            odometry drift cannot inflate), each plus the env's collision and time terms.
         action_repeat: Env steps each action is held for (:class:`agents.ppo.ActionRepeat`);
             the step counts below (``n_steps``, ``total_timesteps``, ``eval_freq``,
             ``checkpoint_freq``) are then in decisions, each ``action_repeat`` env steps. Saved
@@ -197,7 +197,6 @@ class TrainConfig:
     env_id: str = "OccGrid-Random-v0"
     env_kwargs: Mapping[str, Any] = field(default_factory=lambda: {"observe_local_map": True})
     max_episode_steps: int | None = None
-    explore_reward: str = "env"
     action_repeat: int = 1
     wheel_actions: tuple[tuple[float, float], ...] | None = None
     observation_keys: tuple[str, ...] = ("sonar", "local_map")
@@ -254,12 +253,6 @@ class TrainConfig:
             except ValueError as exc:
                 raise ConfigError(f"wheel_actions: {exc}") from None
             object.__setattr__(self, "wheel_actions", table)
-        check(
-            self.explore_reward in ("env", "coverage"),
-            "explore_reward",
-            self.explore_reward,
-            "'env' or 'coverage'",
-        )
         check(
             self.vec_env in ("auto", "vector", "subproc", "dummy"),
             "vec_env",
@@ -425,7 +418,6 @@ class EnvFactory:
         observation_keys: Keys kept by FilterObservation.
         max_episode_steps: Episode length, or None for the registered one.
         action_repeat: Env steps per action.
-        explore_reward: ``"env"`` or ``"coverage"`` (wrap in CoverageReward).
         wheel_actions: Discrete wheel commands (wrap in DiscreteWheels), or None.
     """
 
@@ -434,7 +426,6 @@ class EnvFactory:
     observation_keys: tuple[str, ...]
     max_episode_steps: int | None = None
     action_repeat: int = 1
-    explore_reward: str = "env"
     wheel_actions: tuple[tuple[float, float], ...] | None = None
 
     def __call__(self) -> gym.Env[Any, Any]:
@@ -458,8 +449,6 @@ class EnvFactory:
                 f"(keys: {', '.join(space.spaces)}){'; ' + how if how else ''}"
             )
         env = FilterObservation(env, filter_keys=list(self.observation_keys))
-        if self.explore_reward == "coverage":
-            env = CoverageReward(env)
         if self.wheel_actions is not None:
             env = DiscreteWheels(env, self.wheel_actions)
         if self.action_repeat > 1:
@@ -491,7 +480,7 @@ def make_vec_env(
             config.observation_keys,
             config.max_episode_steps,
             config.action_repeat,
-            config.explore_reward,
+            "env",  # the env's own reward: it pays the coverage gained
             config.wheel_actions,
         )
     factory = EnvFactory(
@@ -500,7 +489,6 @@ def make_vec_env(
         config.observation_keys,
         config.max_episode_steps,
         config.action_repeat,
-        config.explore_reward,
         config.wheel_actions,
     )
     fns: list[Callable[[], gym.Env[Any, Any]]] = [factory] * n
@@ -622,13 +610,16 @@ class InfoLoggerCallback(BaseCallback):
             for key in ("coverage", "new_cells", "collisions"):
                 self.logger.record_mean(f"occgrid/{key}", row[key])
             self.logger.record_mean("occgrid/episode_length", row["env_steps"])
+        # Written as each episode ends (episodes are thousands of steps), so a run killed
+        # with SIGKILL, which no handler sees, loses no finished episode.
+        self.flush()
         return True
 
     def _on_rollout_end(self) -> None:
         self.flush()
 
     def flush(self) -> None:
-        """Append the finished episodes to the CSV."""
+        """Append the finished episodes to the CSV (at once: a killed run keeps them)."""
         if not self._rows:
             return
         new = not self.csv_path.exists()
@@ -637,6 +628,8 @@ class InfoLoggerCallback(BaseCallback):
             if new:
                 writer.writeheader()
             writer.writerows(self._rows)
+            fh.flush()
+            os.fsync(fh.fileno())
         self._rows = []
 
 
@@ -644,29 +637,62 @@ CHECKPOINT_RE = re.compile(r"^ppo_(\d+)_steps\.zip$")
 
 
 def save_model(model: PPO, path: Path) -> None:
-    """Save ``path`` (.zip) and ``<stem>_vecnormalize.pkl`` atomically (stats first)."""
+    """Save ``path`` (.zip) and ``<stem>_vecnormalize.npz`` atomically (stats first)."""
     vecnormalize = model.get_vec_normalize_env()
     path.parent.mkdir(parents=True, exist_ok=True)
     if vecnormalize is not None:
-        stats = path.with_name(f"{path.stem}_vecnormalize.pkl")
-        tmp = stats.with_name(stats.name + ".tmp")
-        vecnormalize.save(str(tmp))
-        os.replace(tmp, stats)
+        save_vecnormalize(vecnormalize, path.with_name(f"{path.stem}{STATS_SUFFIX}"))
     tmp_zip = path.with_name(path.stem + ".tmp.zip")
     model.save(tmp_zip)
     os.replace(tmp_zip, path)
 
 
-def latest_checkpoint(out_dir: str | os.PathLike[str]) -> tuple[Path, int] | None:
-    """The checkpoint with the most steps in ``out_dir/checkpoints`` (and its step count)."""
+def checkpoints(out_dir: str | os.PathLike[str]) -> list[tuple[Path, int]]:
+    """The checkpoints in ``out_dir/checkpoints`` with their step counts, newest first."""
     folder = Path(out_dir) / "checkpoints"
     if not folder.is_dir():
-        return None
+        return []
     found = [(int(m.group(1)), p) for p in folder.iterdir() if (m := CHECKPOINT_RE.match(p.name))]
-    if not found:
-        return None
-    steps, path = max(found)
-    return path, steps
+    return [(path, steps) for steps, path in sorted(found, reverse=True)]
+
+
+def latest_checkpoint(out_dir: str | os.PathLike[str]) -> tuple[Path, int] | None:
+    """The checkpoint with the most steps in ``out_dir/checkpoints`` (and its step count)."""
+    found = checkpoints(out_dir)
+    return found[0] if found else None
+
+
+def _load_checkpoint(out_dir: Path, device: str) -> tuple[PPO, NormalizeStats | None, Path] | None:
+    """The newest checkpoint that loads (model and statistics), or None if there are none.
+
+    A checkpoint cut short (a kill or a full disk while saving) is skipped with a warning
+    naming it, and the one before is tried, so a resume loses at most one interval.
+
+    Raises:
+        ConfigError: If there are checkpoints and none of them loads.
+    """
+    found = checkpoints(out_dir)
+    failures: list[str] = []
+    for path, _ in found:
+        stats_path = path.with_name(f"{path.stem}{STATS_SUFFIX}")
+        try:
+            model = PPO.load(path, device=device)
+            stats = load_vecnormalize(stats_path) if stats_path.exists() else None
+        except Exception as exc:  # a damaged file: any of zipfile's, torch's, pickle's errors
+            failures.append(f"{path.name}: {type(exc).__name__}: {exc}")
+            warnings.warn(
+                f"checkpoint {path} cannot be loaded ({type(exc).__name__}: {exc}); "
+                "trying the one before",
+                RuntimeWarning,
+                stacklevel=2,
+            )
+            continue
+        return model, stats, path
+    if failures:
+        raise ConfigError(
+            f"no checkpoint in {out_dir / 'checkpoints'} can be loaded: {'; '.join(failures)}"
+        )
+    return None
 
 
 def save_checkpoint(model: PPO, folder: Path) -> Path:
@@ -735,7 +761,7 @@ class SaveVecNormalizeCallback(BaseCallback):
     def _on_step(self) -> bool:
         vecnormalize = self.model.get_vec_normalize_env()
         if vecnormalize is not None:
-            vecnormalize.save(str(self.path))
+            save_vecnormalize(vecnormalize, self.path)
         return True
 
 
@@ -893,13 +919,10 @@ def train(config: TrainConfig, resume: bool | None = None) -> PPO:
 
     episodes_csv = out / "episodes.csv"
     model: PPO | None = None
-    stats: VecNormalize | None = None
-    if found is not None:
-        path, steps = found
-        stats_path = path.with_name(f"{path.stem}_vecnormalize.pkl")
-        model = PPO.load(path, device=config.device)
-        if stats_path.exists():
-            stats = load_vecnormalize(stats_path)
+    stats: NormalizeStats | None = None
+    loaded = _load_checkpoint(out, config.device) if found is not None else None
+    if loaded is not None:
+        model, stats, path = loaded
         _trim_csv(episodes_csv, model.num_timesteps)
         print(f"resuming {out} from {path.name} at {model.num_timesteps} steps", flush=True)
 
@@ -915,7 +938,7 @@ def train(config: TrainConfig, resume: bool | None = None) -> PPO:
                 print(f"curriculum stage {stage} from {done} steps: {env_kwargs}", flush=True)
             venv = normalize_vec_env(make_vec_env(config, env_kwargs), config)
             if stats is not None:  # carry the running statistics across resumes and stages
-                venv.obs_rms, venv.ret_rms = stats.obs_rms, stats.ret_rms
+                stats.apply_to(venv)
             if model is None:
                 model = build_model(config, venv)
             else:
@@ -939,7 +962,7 @@ def train(config: TrainConfig, resume: bool | None = None) -> PPO:
                     log_path=str(out / "eval"),
                     deterministic=True,
                     callback_on_new_best=SaveVecNormalizeCallback(
-                        out / "best_model_vecnormalize.pkl"
+                        out / f"best_model{STATS_SUFFIX}"
                     ),
                     verbose=config.verbose,
                     eval_seed=config.seed + 1_000_000,
@@ -957,7 +980,8 @@ def train(config: TrainConfig, resume: bool | None = None) -> PPO:
                 )
             finally:
                 callbacks[0].flush()  # type: ignore[attr-defined]
-                stats = model.get_vec_normalize_env()
+                current = model.get_vec_normalize_env()
+                stats = None if current is None else NormalizeStats.from_vecnormalize(current)
                 venv.close()
                 if eval_venv is not None:
                     eval_venv.close()
