@@ -152,7 +152,7 @@ class WallFollowerExplorer(Explorer):
     def wall_distance(self, sonar: np.ndarray) -> float:
         """Perpendicular distance to the wall on the followed side (``max_range`` if none)."""
         angles = self.sonar_angles
-        offsets = (angles - self.sign * math.pi / 2 + math.pi) % (2 * math.pi) - math.pi
+        offsets = wrap_angle(angles - self.sign * math.pi / 2)
         # From 60 degrees behind the side to 45 degrees ahead of it, towards the front.
         ahead = -self.sign * offsets  # positive: towards the front
         near = (ahead >= -math.pi / 6 - 1e-9) & (ahead <= math.pi / 4 + 1e-9)

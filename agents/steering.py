@@ -11,6 +11,8 @@ import math
 
 import numpy as np
 
+from occgrid_env.robot import wrap_angle
+
 __all__ = [
     "angle_difference",
     "avoidance_turn",
@@ -24,18 +26,13 @@ __all__ = [
 ]
 
 
-def wrap_angle(angle: float) -> float:
-    """Wrap an angle to [-pi, pi)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def angle_difference(a: float, b: float) -> float:
     """The signed angle from ``b`` to ``a``, in [-pi, pi)."""
     return wrap_angle(a - b)
 
 
 def _offsets(angles: np.ndarray, center: float) -> np.ndarray:
-    return (np.asarray(angles) - center + math.pi) % (2.0 * math.pi) - math.pi
+    return wrap_angle(np.asarray(angles) - center)
 
 
 def sector_min(
@@ -175,7 +172,7 @@ def free_heading(
     ahead = (x > 0) & (np.abs(y) < half)
     travel_each = np.where(ahead, x - np.sqrt(np.maximum(half**2 - y**2, 0.0)), np.inf)
     travel = np.minimum(np.maximum(np.min(travel_each, axis=1), 0.0), max_range)
-    offset = np.abs((candidates - desired + math.pi) % (2 * math.pi) - math.pi)
+    offset = np.abs(wrap_angle(candidates - desired))
     ok = travel >= min_travel
     if np.any(ok):
         k = int(np.argmin(np.where(ok, offset, np.inf)))

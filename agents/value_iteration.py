@@ -294,7 +294,7 @@ class ValueIterationExplorer(MappingExplorer):
         window = self.values[r0:r1, c0:c1]
         rr, cc = np.mgrid[r0:r1, c0:c1]
         bearing = np.arctan2(rr - row, cc - col)
-        turn = np.abs((bearing - theta + math.pi) % (2 * math.pi) - math.pi)
+        turn = np.abs(wrap_angle(bearing - theta))
         score = window + self.config.heading_weight * turn
         score[(rr == row) & (cc == col)] = np.inf
         if not np.any(np.isfinite(score)):
@@ -325,7 +325,7 @@ class ValueIterationExplorer(MappingExplorer):
                 r, c = row + dr, col + dc
                 if 0 <= r < rows and 0 <= c < cols and values[r, c] < current:
                     angle = _ANGLES[(dr, dc)]
-                    turn = abs((angle - heading + math.pi) % (2 * math.pi) - math.pi)
+                    turn = abs(wrap_angle(angle - heading))
                     through = values[r, c] + cost[r, c] + weight * turn
                     if through < best:
                         best, best_cell, best_angle = through, (r, c), angle

@@ -1,7 +1,8 @@
 """Compiled inner loops of the grid update (numba), one pass over the samples each.
 
 The grid's per-scan work is a few thousand samples through a handful of elementwise steps;
-as numpy calls it is dominated by per-call overhead (REFERENCE.md's floor is one scatter).
+as numpy calls it is dominated by per-call overhead (the floor of an update is one scatter
+of the scan's precomputed cell offsets into the grid).
 Each kernel here does one of those steps in a single loop. They work on flat arrays and
 plain numbers, so they know nothing of the classes that call them. ``cache=True`` keeps the
 compiled code beside this file (or in numba's user cache), so only the first import on a

@@ -19,6 +19,7 @@ import numpy as np
 from scipy import ndimage
 
 from occgrid_env.mapping import OccupancyGrid
+from occgrid_env.robot import wrap_angle
 from occgrid_env.worlds import World
 
 __all__ = [
@@ -315,5 +316,5 @@ def pose_error(
     """Position error (m) and absolute heading error (rad) of an estimate."""
     dx = float(estimate[0]) - float(true_pose[0])
     dy = float(estimate[1]) - float(true_pose[1])
-    dtheta = (float(estimate[2]) - float(true_pose[2]) + math.pi) % (2 * math.pi) - math.pi
+    dtheta = wrap_angle(float(estimate[2]) - float(true_pose[2]))
     return math.hypot(dx, dy), abs(dtheta)

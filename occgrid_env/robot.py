@@ -10,6 +10,7 @@ encoder counts with the nominal geometry lives in :mod:`occgrid_env.odometry`.
 from __future__ import annotations
 
 import math
+from typing import TypeVar
 
 import numpy as np
 
@@ -115,6 +116,12 @@ class DifferentialDrive:
         return 2.0 * self.robot.max_speed / self.robot.axle_length
 
 
-def wrap_angle(angle: float) -> float:
-    """Wrap an angle to [-pi, pi)."""
+AngleT = TypeVar("AngleT", float, np.ndarray)
+
+
+def wrap_angle(angle: AngleT) -> AngleT:
+    """Wrap an angle (rad), or each of an array of angles, to [-pi, pi).
+
+    The project's one angle wrap: the env, the metrics and the explorers all use it.
+    """
     return (angle + math.pi) % (2.0 * math.pi) - math.pi

@@ -10,13 +10,13 @@ Usage: python scripts/odometry_figures.py [--out out/odometry] [--seed 0] [--con
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
 
 import numpy as np
 
 from occgrid_env import OccGridEnv, World
 from occgrid_env.metrics import pose_error
+from occgrid_env.robot import wrap_angle
 
 
 def empty_room(side: float = 4.0, resolution: float = 0.02) -> World:
@@ -94,7 +94,7 @@ def plot(run: dict[str, np.ndarray], out: Path) -> None:
     plt.close(fig)
 
     err = run["est"] - run["true"]
-    heading = (err[:, 2] + math.pi) % (2 * math.pi) - math.pi
+    heading = wrap_angle(err[:, 2])
     fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
     axes[0].plot(run["t"], err[:, 0] * 100)
     axes[0].set_ylabel("x error (cm)")

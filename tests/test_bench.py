@@ -486,3 +486,22 @@ def test_compare_exits_non_zero_on_a_regression(
     assert bench.main([*argv, "--compare", str(better_path), "--tolerance", "0.1"]) == 0
     capsys.readouterr()
     assert bench.main([*argv, "--compare", str(tmp_path / "absent.json")]) == 2
+
+
+@pytest.mark.parametrize("name", ["classic.yaml", "ppo_eval.yaml", "ppo_validation.yaml"])
+def test_shipped_spec_files_parse(name: str) -> None:
+    from agents.bench.cli import load_spec_file
+
+    spec = load_spec_file(Path(__file__).resolve().parents[1] / "configs" / "bench" / name)
+    runs = bench.sweep.plan_sweep(
+        spec["explorers"],
+        spec["worlds"],
+        spec["seeds"],
+        spec.get("max_sim_time_s", 600.0),
+        world_times=spec.get("world_times"),
+        seed_start=spec.get("seed_start", 0),
+        validate=False,
+    )
+    assert len(runs) == len(spec["explorers"]) * len(spec["worlds"]) * spec["seeds"]
+    for world, seconds in spec.get("world_times", {}).items():
+        assert {r.max_sim_time_s for r in runs if r.world.label == world} == {float(seconds)}

@@ -598,3 +598,24 @@ def test_pushing_against_a_wall_earns_no_exploration_reward() -> None:
     assert info["in_contact"]
     assert new_belief > 0  # the drifting estimate does paint new belief cells
     assert total == pytest.approx(0.0, abs=1e-9)
+
+
+def test_env_takes_a_world_object() -> None:
+    """A generated layout goes to the env as it is, through gym.make too (no map files)."""
+    world = occgrid_env.generate_world(np.random.default_rng(4), kind="rooms", size=0.6)
+    env = gym.make("OccGrid-v0", world=world, max_episode_steps=5)
+    assert env.unwrapped.config.world.name == world.name  # type: ignore[attr-defined]
+    _, info = env.reset(seed=0)
+    assert env.unwrapped.world is world  # type: ignore[attr-defined]
+    assert world.start_pose is not None
+    np.testing.assert_allclose(info["true_pose"], world.start_pose, atol=1e-9)
+    # The same world given twice, the same episode.
+    again = gym.make("OccGrid-v0", world=world, max_episode_steps=5)
+    a = [env.step(np.array([0.5, 0.3]))[4]["true_pose"] for _ in range(3)]
+    again.reset(seed=0)
+    b = [again.step(np.array([0.5, 0.3]))[4]["true_pose"] for _ in range(3)]
+    np.testing.assert_array_equal(a, b)
+    # A World whose start pose the robot does not fit in is refused at construction.
+    blocked = World("blocked", np.ones((20, 20), dtype=bool), 0.01, (0.0, 0.0), (0.1, 0.1, 0.0))
+    with pytest.raises(ValueError, match="blocked"):
+        OccGridEnv(world=blocked)

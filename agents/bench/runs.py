@@ -46,6 +46,7 @@ import occgrid_env  # noqa: F401  (registers the env ids)
 from agents.base import explorer_class, make_explorer, split_explorer_name
 from occgrid_env.config import make_config
 from occgrid_env.metrics import MAP_ACCURACY_KEYS, map_iou, pose_error
+from occgrid_env.robot import wrap_angle
 from occgrid_env.worlds import BUILTIN_WORLDS, World, generate_world, load_world
 
 __all__ = [
@@ -477,10 +478,6 @@ def _first_passage(coverage: np.ndarray, times: np.ndarray, level: float) -> flo
     return float(times[hits[0]]) if hits.size else None
 
 
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def run_one(spec: RunSpec) -> RunResult:
     """Run one episode and measure it.
 
@@ -529,7 +526,7 @@ def _episode(spec: RunSpec, env: gym.Env[Any, Any], max_steps: int, dt: float) -
         est_pose = np.asarray(info["estimated_pose"], dtype=np.float64)
         prev = true_poses[-1]
         path_length += math.hypot(true_pose[0] - prev[0], true_pose[1] - prev[1])
-        turned += abs(_wrap(float(true_pose[2] - prev[2])))
+        turned += abs(wrap_angle(float(true_pose[2] - prev[2])))
         pos_err, head_err = pose_error(true_pose, est_pose)
         heading_max = max(heading_max, head_err)
         position_max = max(position_max, pos_err)
