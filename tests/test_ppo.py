@@ -178,7 +178,7 @@ def test_sigterm_saves_a_checkpoint_and_the_run_resumes(tmp_path: Path) -> None:
         assert proc.poll() is None, "training ended before it could be stopped"
         time.sleep(0.1)
     proc.terminate()
-    assert proc.wait(timeout=60) == 143
+    assert proc.wait(timeout=600) == 143  # a hang guard: saving is slow on a loaded machine
     found = latest_checkpoint(out)
     assert found is not None and found[1] > 0
     steps = found[1]

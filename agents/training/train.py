@@ -622,15 +622,24 @@ class InfoLoggerCallback(BaseCallback):
         """Append the finished episodes to the CSV (at once: a killed run keeps them)."""
         if not self._rows:
             return
-        new = not self.csv_path.exists()
-        with open(self.csv_path, "a", newline="", encoding="utf-8") as fh:
-            writer = csv.DictWriter(fh, fieldnames=self.FIELDS)
-            if new:
-                writer.writeheader()
-            writer.writerows(self._rows)
-            fh.flush()
-            os.fsync(fh.fileno())
-        self._rows = []
+        # SIGTERM (which stops training with an exception) waits until the rows are written,
+        # so it never leaves half a row or a file without its header.
+        masked = hasattr(signal, "pthread_sigmask")
+        if masked:
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})
+        try:
+            new = not self.csv_path.exists() or self.csv_path.stat().st_size == 0
+            with open(self.csv_path, "a", newline="", encoding="utf-8") as fh:
+                writer = csv.DictWriter(fh, fieldnames=self.FIELDS)
+                if new:
+                    writer.writeheader()
+                writer.writerows(self._rows)
+                fh.flush()
+                os.fsync(fh.fileno())
+            self._rows = []
+        finally:
+            if masked:
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGTERM})
 
 
 CHECKPOINT_RE = re.compile(r"^ppo_(\d+)_steps\.zip$")
@@ -869,7 +878,12 @@ def _trim_csv(path: Path, max_steps: int) -> None:
         return
     with open(path, newline="", encoding="utf-8") as fh:
         rows = list(csv.DictReader(fh))
-    kept = [r for r in rows if int(r["timesteps"]) <= max_steps]
+    # A row cut short by a kill (or a file without its header yet) is dropped, not an error.
+    kept = [
+        r
+        for r in rows
+        if str(r.get("timesteps", "")).isdigit() and int(r["timesteps"]) <= max_steps
+    ]
     if len(kept) != len(rows):
         with open(path, "w", newline="", encoding="utf-8") as fh:
             writer = csv.DictWriter(fh, fieldnames=InfoLoggerCallback.FIELDS)
