@@ -175,20 +175,30 @@ class OdometryConfig:
         wheel_diameter_ratio: Borenstein's E_d = D_right / D_left (systematic).
         wheelbase_ratio: Borenstein's E_b = actual axle / nominal axle (systematic).
         slip_std: Relative Gaussian slip of each wheel's travel per control step
-            (non-systematic).
+            (non-systematic; its variance per metre shrinks with the step, so it averages
+            out over a route: use ``travel_noise_std`` for drift that differs by seed).
+        travel_noise_std: Standard deviation (m) of a wheel's travel error after it has
+            rolled 1 m (non-systematic: uneven floor, slippage). The error of each step is
+            Gaussian with variance ``travel_noise_std**2 * |ds|`` for a wheel that rolled
+            ``ds`` m, independently per wheel (Sigma = diag(k |ds_r|, k |ds_l|)), so after
+            d metres a wheel's error has std ``travel_noise_std * sqrt(d)``.
     """
 
-    # Calibrated with scripts/odometry_figures.py to the paper's Fig. 9: a 3 m weaving drive
-    # ends with position error near 8 % of the route, along the direction of travel. The
-    # wheelbase error nearly matches the wheel scale error, so the scale error stays in
-    # translation: the heading error alternates with the turns, a degree or two on that
-    # drive and about 10 degrees after a 5-minute maze exploration (with the wheelbase
-    # ratio at 1.0 instead, the wheel scale alone would overstate every turn by 8 %).
+    # Calibrated with scripts/odometry_figures.py to the paper's Fig. 9 ("Error in orientation
+    # alternates frequently and it reaches 3 degrees. Error in position increases faster in
+    # the direction of the movement and it approaches 10% of the route travelled."): over 10
+    # seeds of a 3 m weaving drive the largest heading error is 3.2 deg on average (2.1 to
+    # 4.1) and the final position error 9.2 % of the route, mostly along the direction of
+    # travel (the 8.5 % wheel scale error). The wheelbase error nearly matches the wheel scale
+    # error, so the scale error stays in translation; the heading error comes from the
+    # random travel error of the wheels (travel_noise_std), which differs by seed. (With the
+    # wheelbase ratio at 1.0 the wheel scale alone would overstate every turn by 8 %.)
     encoder_resolution: float = 0.0314
-    wheel_scale: float = 0.92
+    wheel_scale: float = 0.915
     wheel_diameter_ratio: float = 1.0003
-    wheelbase_ratio: float = 0.925
+    wheelbase_ratio: float = 0.92
     slip_std: float = 0.003
+    travel_noise_std: float = 0.001
 
     def __post_init__(self) -> None:
         _finite_nonneg("odometry.encoder_resolution", self.encoder_resolution)
@@ -206,6 +216,12 @@ class OdometryConfig:
             self.slip_std,
             "in [0, 0.5]",
         )
+        _check(
+            math.isfinite(self.travel_noise_std) and 0 <= self.travel_noise_std <= 0.1,
+            "odometry.travel_noise_std",
+            self.travel_noise_std,
+            "in [0, 0.1] m (error std after 1 m rolled)",
+        )
 
     @classmethod
     def ideal(cls) -> OdometryConfig:
@@ -216,6 +232,7 @@ class OdometryConfig:
             wheel_diameter_ratio=1.0,
             wheelbase_ratio=1.0,
             slip_std=0.0,
+            travel_noise_std=0.0,
         )
 
 

@@ -3,8 +3,12 @@
 The commanded wheel speeds turn the motors; the encoders count motor rotation (quantised);
 the ground moves by what the *actual* wheels roll, which differs from the nominal geometry by
 the systematic errors of the paper's Table 2 (unequal wheel diameters, wheelbase error, a
-scale error of both wheels) and by random slip (non-systematic). Dead reckoning from the
-encoder counts with the nominal geometry lives in :mod:`occgrid_env.odometry`.
+scale error of both wheels) and by non-systematic ones (its "uneven floor, slippage of
+wheels"): a random error of each wheel's travel whose variance grows with the distance the
+wheel rolled (Borenstein's and Siegwart's model, Sigma = diag(k |ds_r|, k |ds_l|)), and an
+optional relative slip per step. All randomness comes from the env's RNG, so a seed fixes
+the drift and different seeds drift differently. Dead reckoning from the encoder counts with
+the nominal geometry lives in :mod:`occgrid_env.odometry`.
 """
 
 from __future__ import annotations
@@ -36,6 +40,8 @@ class DifferentialDrive:
         self.actual_left_radius = 2.0 * mean_radius / (1.0 + e_d)
         self.actual_right_radius = e_d * self.actual_left_radius
         self.actual_axle = robot.axle_length * errors.wheelbase_ratio
+        # k of the non-systematic travel error: variance (m^2) per metre a wheel rolls.
+        self._travel_variance = errors.travel_noise_std**2
         # Plain floats, not 2-element arrays: numpy's per-call overhead would cost more than
         # the arithmetic (this runs every control step).
         self._angle = (0.0, 0.0)  # motor angles left, right (rad), exact
@@ -65,7 +71,7 @@ class DifferentialDrive:
 
         Args:
             action: Wheel speeds (left, right) as fractions of the maximum, in [-1, 1].
-            rng: Source of the wheel slip.
+            rng: Source of the non-systematic wheel errors (the env's RNG).
 
         Returns:
             The body's forward speed (m/s), turn rate (rad/s) over the step, and the encoder
@@ -106,6 +112,13 @@ class DifferentialDrive:
             slip_left, slip_right = rng.normal(0.0, errors.slip_std, size=2).tolist()
             travel_left *= 1.0 + slip_left
             travel_right *= 1.0 + slip_right
+        if self._travel_variance > 0:
+            # Each wheel's travel errs with a variance proportional to the distance it rolled
+            # (Sigma = diag(k |ds_r|, k |ds_l|)): independent per step, so the errors of a
+            # route add up like a random walk in the distance driven, not in time or steps.
+            noise_left, noise_right = rng.standard_normal(2).tolist()
+            travel_left += math.sqrt(self._travel_variance * abs(travel_left)) * noise_left
+            travel_right += math.sqrt(self._travel_variance * abs(travel_right)) * noise_right
         forward_speed = 0.5 * (travel_left + travel_right) / dt
         turn_rate = (travel_right - travel_left) / (self.actual_axle * dt)
         return forward_speed, turn_rate, increment

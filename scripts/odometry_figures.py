@@ -1,10 +1,11 @@
 """Reproduce the paper's Fig. 8 (true vs estimated trajectory) and Fig. 9 (error by coordinate).
 
 The robot drives a long scripted route (straight legs and turns of both signs) in an empty
-4 m x 4 m room with the env's default odometry errors; the script prints the heading error
-and the position error as a share of the route, and writes two PNGs.
+4 m x 4 m room with the env's default odometry errors, once per seed; the script prints the
+heading error and the position error as a share of the route per seed, their mean and
+standard deviation over seeds, and writes two PNGs with every seed drawn.
 
-Usage: python scripts/odometry_figures.py [--out out/odometry] [--seed 0] [--config FILE]
+Usage: python scripts/odometry_figures.py [--out out/odometry] [--seeds 10] [--config FILE]
 """
 
 from __future__ import annotations
@@ -73,8 +74,8 @@ def summary(run: dict[str, np.ndarray]) -> dict[str, float]:
     }
 
 
-def plot(run: dict[str, np.ndarray], out: Path) -> None:
-    """Write fig8_trajectories.png and fig9_errors.png."""
+def plot(runs: list[dict[str, np.ndarray]], out: Path) -> None:
+    """Write fig8_trajectories.png (every seed) and fig9_errors.png (per-seed lines, mean)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -82,8 +83,22 @@ def plot(run: dict[str, np.ndarray], out: Path) -> None:
 
     out.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(figsize=(5, 5))
-    ax.plot(run["true"][:, 0], run["true"][:, 1], label="real", color="tab:green")
-    ax.plot(run["est"][:, 0], run["est"][:, 1], label="calculated (odometry)", color="tab:red")
+    for k, run in enumerate(runs):  # the wheels' random error moves both, seed by seed
+        first = k == 0
+        ax.plot(
+            *run["true"][:, :2].T,
+            color="tab:green",
+            lw=0.8,
+            alpha=0.6,
+            label=f"real, {len(runs)} seeds" if first else None,
+        )
+        ax.plot(
+            *run["est"][:, :2].T,
+            color="tab:red",
+            lw=0.8,
+            alpha=0.6,
+            label="calculated (odometry)" if first else None,
+        )
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
@@ -93,17 +108,22 @@ def plot(run: dict[str, np.ndarray], out: Path) -> None:
     fig.savefig(out / "fig8_trajectories.png", dpi=120)
     plt.close(fig)
 
-    err = run["est"] - run["true"]
-    heading = wrap_angle(err[:, 2])
-    fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
-    axes[0].plot(run["t"], err[:, 0] * 100)
-    axes[0].set_ylabel("x error (cm)")
-    axes[1].plot(run["t"], err[:, 1] * 100)
-    axes[1].set_ylabel("y error (cm)")
-    axes[2].plot(run["t"], np.degrees(heading))
-    axes[2].set_ylabel("heading error (deg)")
+    fig, axes = plt.subplots(3, 1, figsize=(7, 6.5), sharex=True)
+    labels = ("x error (cm)", "y error (cm)", "heading error (deg)")
+    curves: list[list[np.ndarray]] = [[], [], []]
+    for run in runs:
+        err = run["est"] - run["true"]
+        heading = wrap_angle(err[:, 2])
+        for k, values in enumerate((err[:, 0] * 100, err[:, 1] * 100, np.degrees(heading))):
+            axes[k].plot(run["t"], values, color="tab:blue", lw=0.6, alpha=0.35)
+            curves[k].append(values)
+    for k, ax in enumerate(axes):
+        ax.plot(runs[0]["t"], np.mean(curves[k], axis=0), color="black", lw=1.2, label="mean")
+        ax.set_ylabel(labels[k])
+        ax.grid(alpha=0.3)
     axes[2].set_xlabel("simulated time (s)")
-    axes[0].set_title("Fig. 9: odometry errors by coordinate")
+    axes[0].legend(loc="upper left", fontsize=8)
+    axes[0].set_title(f"Fig. 9: odometry errors by coordinate, {len(runs)} seeds (thin: each)")
     fig.tight_layout()
     fig.savefig(out / "fig9_errors.png", dpi=120)
     plt.close(fig)
@@ -112,26 +132,24 @@ def plot(run: dict[str, np.ndarray], out: Path) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="out/odometry")
-    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--config", default=None, help="env YAML config (default odometry)")
     args = parser.parse_args()
-    rows = []
-    for seed in range(args.seeds):
-        run = drive(seed, args.config)
-        rows.append(summary(run))
-        if seed == 0:
-            plot(run, Path(args.out))
+    runs = [drive(seed, args.config) for seed in range(args.seeds)]
+    rows = [summary(run) for run in runs]
+    plot(runs, Path(args.out))
     print(f"{'seed':>4} {'route m':>8} {'heading max deg':>16} {'pos err final %':>16}")
     for seed, row in enumerate(rows):
         print(
             f"{seed:>4} {row['route_m']:8.2f} {row['heading_error_max_deg']:16.2f} "
             f"{row['position_error_final_pct']:16.1f}"
         )
-    mean = {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
-    print(
-        f"mean {mean['route_m']:8.2f} {mean['heading_error_max_deg']:16.2f} "
-        f"{mean['position_error_final_pct']:16.1f}"
-    )
+    for name, stat in (("mean", np.mean), ("std", lambda v: np.std(v, ddof=1))):
+        values = {k: float(stat([r[k] for r in rows])) for k in rows[0]}
+        print(
+            f"{name:>4} {values['route_m']:8.2f} {values['heading_error_max_deg']:16.2f} "
+            f"{values['position_error_final_pct']:16.1f}"
+        )
     print(
         "paper (Fig. 9): heading error alternates, reaching about 3 deg; position error "
         "approaches 10 % of the route"

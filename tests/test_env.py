@@ -294,6 +294,7 @@ def test_belief_is_built_from_the_estimated_pose() -> None:
         wheel_diameter_ratio=1.0,
         wheelbase_ratio=1.0,
         slip_std=0.0,
+        travel_noise_std=0.0,
     )
     env = env_in(wall_world(), odometry=drifting, sonar={"noise_std": 0.0})
     env.reset(seed=0)

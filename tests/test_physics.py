@@ -114,6 +114,7 @@ def test_systematic_errors_make_the_estimate_drift() -> None:
         wheel_diameter_ratio=1.0,
         wheelbase_ratio=1.0,
         slip_std=0.0,
+        travel_noise_std=0.0,
     )
     physics = PhysicsWorld([], ROBOT.radius, ROBOT.mass, (0.0, 0.0, 0.0))
     wheels = DifferentialDrive(ROBOT, errors)
@@ -134,6 +135,7 @@ def test_encoder_quantisation_loses_less_than_one_tick() -> None:
         wheel_diameter_ratio=1.0,
         wheelbase_ratio=1.0,
         slip_std=0.0,
+        travel_noise_std=0.0,
     )
     wheels = DifferentialDrive(ROBOT, errors)
     total = np.zeros(2)
@@ -173,3 +175,44 @@ def test_the_public_pymunk_path_gives_the_same_motion_and_rays(
     public = run()
     assert public == private
     assert private[-1][0] >= 1 and any(c[1] for c in private[2::3])  # it did hit the walls
+
+
+def _travel(errors: OdometryConfig, seed: int, steps: int, action: tuple[float, float]) -> tuple:
+    """Ground travel (distance, turn) of the actual wheels over ``steps`` commands."""
+    wheels = DifferentialDrive(ROBOT, errors)
+    rng = np.random.default_rng(seed)
+    distance = turn = 0.0
+    for _ in range(steps):
+        forward, rate, _ = wheels.command(np.array(action), rng)
+        distance += forward * ROBOT.control_dt
+        turn += rate * ROBOT.control_dt
+    return distance, turn
+
+
+def test_non_systematic_errors_differ_by_seed_around_the_same_mean() -> None:
+    """Per-wheel travel noise with variance k |ds|: seeds differ, the mean stays systematic."""
+    errors = OdometryConfig(
+        encoder_resolution=0.0,
+        wheel_scale=0.95,
+        wheel_diameter_ratio=1.0,
+        wheelbase_ratio=1.0,
+        slip_std=0.0,
+        travel_noise_std=0.002,
+    )
+    steps = 125  # 1 m at full speed, nominal
+    nominal = steps * ROBOT.control_dt * ROBOT.max_speed
+    runs = np.array([_travel(errors, seed, steps, (1.0, 1.0)) for seed in range(300)])
+    distance, turn = runs[:, 0], runs[:, 1]
+    # The same seed drives the same; different seeds drive differently.
+    assert _travel(errors, 7, steps, (1.0, 1.0)) == tuple(runs[7])
+    assert len(np.unique(np.round(distance, 9))) == len(distance)
+    # Unbiased around the systematic travel (0.95 m), within 4 standard errors.
+    expected_std = 0.002 * math.sqrt(0.95 * nominal / 2.0)  # mean of two wheels' errors
+    assert abs(distance.mean() - 0.95 * nominal) < 4 * expected_std / math.sqrt(len(distance))
+    # The spread grows with the square root of the distance each wheel rolled.
+    assert distance.std(ddof=1) == pytest.approx(expected_std, rel=0.15)
+    turn_std = 0.002 * math.sqrt(2.0 * 0.95 * nominal) / ROBOT.axle_length
+    assert abs(turn.mean()) < 4 * turn_std / math.sqrt(len(turn))
+    assert turn.std(ddof=1) == pytest.approx(turn_std, rel=0.15)
+    # Standing still rolls nothing and errs by nothing.
+    assert _travel(errors, 0, 50, (0.0, 0.0)) == (0.0, 0.0)

@@ -39,10 +39,11 @@ sonar:
   rays_per_beam: 3
 odometry:                  # calibrated to the paper's Fig. 9 (scripts/odometry_figures.py)
   encoder_resolution: 0.0314   # rad per tick (Webots Khepera); 0 = exact
-  wheel_scale: 0.92            # actual / nominal mean wheel diameter (systematic)
+  wheel_scale: 0.915           # actual / nominal mean wheel diameter (systematic)
   wheel_diameter_ratio: 1.0003 # E_d = D_right / D_left (systematic)
-  wheelbase_ratio: 0.925       # E_b = actual / nominal axle (systematic; ~ wheel_scale)
+  wheelbase_ratio: 0.92        # E_b = actual / nominal axle (systematic; ~ wheel_scale)
   slip_std: 0.003              # relative slip per wheel per step (non-systematic)
+  travel_noise_std: 0.001      # wheel travel error std after 1 m rolled, variance ~ distance (m)
 grid:                      # the paper's occupancy grid
   resolution: 0.01         # cell side (m), >= 0.001; a grid has at most 4096 x 4096 cells
   margin: 0.25             # belief grid beyond the world's bounds, room for drift (m)

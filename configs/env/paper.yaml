@@ -5,10 +5,11 @@ sonar:
   n_beams: 24
   max_range: 0.15
 odometry:
-  wheel_scale: 0.92
+  wheel_scale: 0.915
   wheel_diameter_ratio: 1.0003
-  wheelbase_ratio: 0.925
+  wheelbase_ratio: 0.92
   slip_std: 0.003
+  travel_noise_std: 0.001
 grid:
   gamma: 1.0
 coverage_target: 0.99
