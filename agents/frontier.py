@@ -38,7 +38,7 @@ from agents.planning import (
     obstacle_costs,
     small_patches,
 )
-from agents.steering import drive, free_travel, wrap_angle
+from agents.steering import Wander, drive, wrap_angle
 
 __all__ = ["FrontierConfig", "FrontierExplorer"]
 
@@ -162,7 +162,7 @@ class FrontierExplorer(MappingExplorer):
         self._since_plan = self.config.replan_interval  # plan at the first step
         self._best_distance = math.inf
         self._last_progress = 0
-        self._wander: float | None = None
+        self._wander = Wander(self.config.free_travel_min)
 
     def reset(self, seed: int | None = None) -> None:
         """Start a new episode: forget the map, the goal and the blacklist."""
@@ -180,7 +180,7 @@ class FrontierExplorer(MappingExplorer):
         self._since_plan = self.config.replan_interval
         self._best_distance = math.inf
         self._last_progress = 0
-        self._wander = None
+        self._wander.reset()
 
     # ------------------------------------------------------------ planning
 
@@ -328,20 +328,11 @@ class FrontierExplorer(MappingExplorer):
                 return np.zeros(2, dtype=np.float32)
             # No frontier in reach: wander, a new random direction now and then or when the
             # way is shut, until a frontier turns up again.
-            shut = self._wander is not None and (
-                free_travel(
-                    sonar,
-                    self.sonar_angles - (self._wander - theta),
-                    self.robot_radius,
-                    self.max_range,
-                )
-                < cfg.free_travel_min
+            error = self._wander.heading_error(
+                sonar, self.sonar_angles, self.robot_radius, self.max_range, theta, self.rng
             )
-            if self._wander is None or shut or self.rng.random() < 0.02:
-                self._wander = theta + float(self.rng.uniform(-math.pi, math.pi))
-            error = wrap_angle(self._wander - theta)
         else:
-            self._wander = None
+            self._wander.reset()
             bearing = math.atan2(self.target[1] - pose[1], self.target[0] - pose[0])
             error = wrap_angle(bearing - theta)
         return drive(

@@ -21,6 +21,7 @@ __all__ = [
     "free_travel",
     "heading_to_wheels",
     "sector_min",
+    "Wander",
     "wheels",
     "wrap_angle",
 ]
@@ -186,6 +187,61 @@ def free_heading(
     return float(candidates[k]), float(travel[k])
 
 
+class Wander:
+    """A random walk for an explorer with nowhere to go: a new direction now and then.
+
+    The frontier and value-iteration explorers both wander when their plan names no goal
+    (nothing reachable left unexplored, or a plan that cannot be followed): they keep a
+    world-frame direction, and draw a new one uniformly at random with probability
+    ``change_prob`` per step and whenever the way along it is shut (less than ``min_travel``
+    of free travel, at least :attr:`MIN_TRAVEL`).
+
+    Args:
+        min_travel: Free travel (m) the direction needs to stay.
+        change_prob: Chance per step of a new direction anyway.
+    """
+
+    #: The least free travel that keeps a direction (m): without a floor, an explorer that
+    #: needs no free travel on its path (the paper's way) would push into a wall for good.
+    MIN_TRAVEL = 0.02
+
+    def __init__(self, min_travel: float, change_prob: float = 0.02) -> None:
+        self.min_travel = max(float(min_travel), self.MIN_TRAVEL)
+        self.change_prob = float(change_prob)
+        self.direction: float | None = None
+
+    def reset(self) -> None:
+        """Forget the direction (the explorer has a goal again)."""
+        self.direction = None
+
+    def heading_error(
+        self,
+        ranges: np.ndarray,
+        angles: np.ndarray,
+        body_radius: float,
+        max_range: float,
+        theta: float,
+        rng: np.random.Generator,
+    ) -> float:
+        """The heading error towards the wandering direction, drawn anew when due.
+
+        Args:
+            ranges: One reading per beam (m from the body surface).
+            angles: Beam directions relative to the heading (rad).
+            body_radius: The robot's radius (m).
+            max_range: Readings at or beyond this are no echo.
+            theta: The robot's heading (rad).
+            rng: The explorer's random generator (one draw per step, two on a change).
+        """
+        shut = self.direction is not None and (
+            free_travel(ranges, angles - (self.direction - theta), body_radius, max_range)
+            < self.min_travel
+        )
+        if self.direction is None or shut or rng.random() < self.change_prob:
+            self.direction = theta + float(rng.uniform(-math.pi, math.pi))
+        return wrap_angle(self.direction - theta)
+
+
 def heading_to_wheels(
     heading_error: float,
     speed: float = 1.0,
@@ -260,7 +316,8 @@ def drive(
         turn_gain: Turn command per radian of error.
         free_travel_min: Free distance a direction needs (m); 0 disables the search.
         stop_distance: Free travel ahead below which the robot does not advance (m).
-        slow_distance: Free travel ahead below which it slows down (m).
+        slow_distance: Free travel ahead below which it slows down (m); 0 (with
+            ``stop_distance`` 0) keeps the speed whatever the sonars read.
         avoid_gain: Weight of the avoidance turn (0: none).
         safe_distance: Echoes closer than this count for the avoidance turn (m).
 
@@ -276,8 +333,11 @@ def drive(
     if avoid_gain > 0:
         away = avoidance_turn(ranges, angles, safe_distance, half_width=math.pi / 2)
     travel = free_travel(ranges, angles, body_radius, max_range)
-    span = max(slow_distance - stop_distance, 1e-9)
-    slow = min(1.0, max(0.0, (travel - stop_distance) / span))
+    if slow_distance > 0:
+        span = max(slow_distance - stop_distance, 1e-9)
+        slow = min(1.0, max(0.0, (travel - stop_distance) / span))
+    else:
+        slow = 1.0
     aligned = math.cos(error) if abs(error) < math.pi / 2 else 0.0
     turn = min(1.0, max(-1.0, turn_gain * error + avoid_gain * away))
     return wheels(speed * slow * aligned, turn)
