@@ -3,11 +3,15 @@
 The paper initialises V to 0 on unexplored cells and infinity on explored ones, then updates
 every explored cell until nothing changes::
 
-    V[c] = occupied_value                                   if p(occ)[c] > 1 - delta
+    V[c] = occupied_value      if p(occ)[c + (i, j)] > 1 - delta for some i, j in {-1, 0, 1}
     V[c] = min(cap, min over the 8 neighbours n of (V[n] + p(occ)[n]) + eps)   otherwise
 
-(the paper's formula also lists the cell itself among the "neighbours"; that term is never the
-minimum of a converged V, since it exceeds V[c] by at least eps). The paper takes
+The paper's obstacle test is indexed over the neighbourhood, ``p(occ_{x+i,y+j}) > 1 - delta``:
+a free cell beside an occupied one costs ``occupied_value`` too, an obstacle margin.
+:attr:`CostRule.neighbourhood` sets how far that test reaches (in cells, Euclidean between
+cell centres): ``sqrt(2)`` is the paper's 3 x 3 neighbourhood, 0 the cell alone. (The paper's
+minimum also lists the cell itself among the "neighbours"; that term is never the minimum of
+a converged V, since it exceeds V[c] by at least eps.) The paper takes
 ``occupied_value = cap = 1``. Unexplored cells stay at 0: they are the goals.
 
 The converged V is a shortest-path cost to the nearest goal: entering cell ``n`` costs
@@ -32,6 +36,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import ndimage
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
@@ -41,6 +46,7 @@ __all__ = [
     "dijkstra_values",
     "grid_graph",
     "initial_values",
+    "neighbourhood_occupied",
     "solve",
     "sweep_values",
 ]
@@ -58,12 +64,17 @@ class CostRule:
         eps: Cost added per step, punishing path length.
         cap: Upper bound of V (the paper: 1); ``None`` for no cap.
         occupied_value: V of an occupied cell (the paper: 1); ``inf`` makes it a wall.
+        neighbourhood: Reach of the obstacle test in cells: an explored cell with an
+            occupied cell whose centre is at most this far from its own counts as occupied.
+            ``sqrt(2)`` is the paper's 3 x 3 neighbourhood (i, j in {-1, 0, 1}); 0 tests the
+            cell alone.
     """
 
     delta: float = 0.2
     eps: float = 0.01
     cap: float | None = 1.0
     occupied_value: float = 1.0
+    neighbourhood: float = 0.0
 
     def __post_init__(self) -> None:
         if not 0.0 < self.delta < 1.0:
@@ -74,6 +85,27 @@ class CostRule:
             raise ValueError(f"cap must be > 0 or None, got {self.cap}")
         if not self.occupied_value >= 0.0:
             raise ValueError(f"occupied_value must be >= 0 or inf, got {self.occupied_value}")
+        if not (math.isfinite(self.neighbourhood) and self.neighbourhood >= 0.0):
+            raise ValueError(
+                f"neighbourhood must be a finite number >= 0, got {self.neighbourhood}"
+            )
+
+
+def neighbourhood_occupied(occupied: np.ndarray, radius: float) -> np.ndarray:
+    """Cells with an ``occupied`` cell at most ``radius`` cells away (centre to centre).
+
+    Args:
+        occupied: Mask of occupied cells.
+        radius: Reach in cells; 0 returns ``occupied`` itself, ``sqrt(2)`` the 3 x 3
+            neighbourhood of every occupied cell.
+    """
+    occupied = np.asarray(occupied, dtype=bool)
+    if radius <= 0.0 or not np.any(occupied):
+        return occupied.copy()
+    reach = int(math.floor(radius + 1e-9))
+    rr, cc = np.mgrid[-reach : reach + 1, -reach : reach + 1]
+    disc = rr**2 + cc**2 <= radius**2 + 1e-9
+    return ndimage.binary_dilation(occupied, structure=disc)
 
 
 def _masks(
@@ -84,7 +116,10 @@ def _masks(
     explored = np.asarray(explored, dtype=bool)
     if p.shape != explored.shape or p.ndim != 2:
         raise ValueError(f"p {p.shape} and explored {explored.shape} must be the same 2-D shape")
-    occupied = explored & (p > 1.0 - rule.delta)
+    # The test reads p(occ) of explored cells only: an unexplored cell has the prior.
+    occupied = explored & neighbourhood_occupied(
+        explored & (p > 1.0 - rule.delta), rule.neighbourhood
+    )
     unexplored = ~explored
     free = explored & ~occupied
     if blocked is not None:

@@ -20,6 +20,8 @@ __all__ = [
     "bounding_box",
     "distance_map",
     "extract_path",
+    "in_line_of_sight",
+    "lines_of_sight",
     "nearest_cell",
     "obstacle_costs",
     "small_patches",
@@ -148,3 +150,59 @@ def nearest_cell(mask: np.ndarray, cell: tuple[int, int], max_cells: int) -> tup
     if d[k] > max_cells**2:
         return None
     return int(rr[k] + r0), int(cc[k] + c0)
+
+
+def lines_of_sight(
+    blocking: np.ndarray,
+    start: tuple[int, int],
+    rows: np.ndarray,
+    cols: np.ndarray,
+    margin: np.ndarray | None = None,
+) -> np.ndarray:
+    """Whether the straight line from ``start`` to each cell crosses no ``blocking`` cell.
+
+    The line is sampled once per cell along its longer axis (a digital differential
+    analyser: the cells a Bresenham line visits); the start cell is not tested, the end cell
+    is. With ``margin``, a line may run inside the margin only where it starts: once it has
+    left the margin, a margin cell blocks it too (a line may leave the strip along a wall
+    the robot is in, not cut the corner of another).
+
+    Args:
+        blocking: Mask of cells that block the line.
+        start: ``(row, col)`` the lines start from.
+        rows: Row of each end cell.
+        cols: Column of each end cell (same shape as ``rows``).
+        margin: Optional mask of cells that block a line once it has left them.
+
+    Returns:
+        A bool array of the ends' shape.
+    """
+    rows = np.asarray(rows, dtype=np.int64)
+    cols = np.asarray(cols, dtype=np.int64)
+    shape = rows.shape
+    dr = (rows - start[0]).reshape(-1)
+    dc = (cols - start[1]).reshape(-1)
+    n = np.maximum(np.abs(dr), np.abs(dc))
+    if n.size == 0:
+        return np.ones(shape, dtype=bool)
+    steps = np.arange(1, int(n.max()) + 1)
+    fraction = steps[None, :] / np.maximum(n, 1)[:, None]
+    valid = steps[None, :] <= n[:, None]
+    r = np.rint(start[0] + dr[:, None] * fraction).astype(np.int64)
+    c = np.rint(start[1] + dc[:, None] * fraction).astype(np.int64)
+    inside = valid & (r >= 0) & (r < blocking.shape[0]) & (c >= 0) & (c < blocking.shape[1])
+    hit = np.zeros(r.shape, dtype=bool)
+    hit[inside] = blocking[r[inside], c[inside]]
+    if margin is not None:
+        near = np.zeros(r.shape, dtype=bool)
+        near[inside] = margin[r[inside], c[inside]]
+        outside = valid & ~near
+        # Margin cells after the first cell of the line outside the margin.
+        left = np.cumsum(outside, axis=1) > 0
+        hit |= near & left
+    return ~np.any(hit, axis=1).reshape(shape)
+
+
+def in_line_of_sight(blocking: np.ndarray, start: tuple[int, int], end: tuple[int, int]) -> bool:
+    """Whether the straight line from ``start`` to ``end`` crosses no ``blocking`` cell."""
+    return bool(lines_of_sight(blocking, start, np.array([end[0]]), np.array([end[1]]))[0])
