@@ -157,22 +157,24 @@ def lines_of_sight(
     start: tuple[int, int],
     rows: np.ndarray,
     cols: np.ndarray,
-    margin: np.ndarray | None = None,
+    clearance: np.ndarray | None = None,
+    min_clearance: float = 0.0,
 ) -> np.ndarray:
     """Whether the straight line from ``start`` to each cell crosses no ``blocking`` cell.
 
     The line is sampled once per cell along its longer axis (a digital differential
     analyser: the cells a Bresenham line visits); the start cell is not tested, the end cell
-    is. With ``margin``, a line may run inside the margin only where it starts: once it has
-    left the margin, a margin cell blocks it too (a line may leave the strip along a wall
-    the robot is in, not cut the corner of another).
+    is. With ``clearance`` (each cell's distance to the nearest obstacle), a cell closer to
+    an obstacle than ``min_clearance`` blocks the line too: a line that keeps that far from
+    every obstacle is one a body of that radius can follow.
 
     Args:
         blocking: Mask of cells that block the line.
         start: ``(row, col)`` the lines start from.
         rows: Row of each end cell.
         cols: Column of each end cell (same shape as ``rows``).
-        margin: Optional mask of cells that block a line once it has left them.
+        clearance: Optional distance of each cell to the nearest obstacle.
+        min_clearance: Cells with less ``clearance`` than this block the line.
 
     Returns:
         A bool array of the ends' shape.
@@ -193,13 +195,8 @@ def lines_of_sight(
     inside = valid & (r >= 0) & (r < blocking.shape[0]) & (c >= 0) & (c < blocking.shape[1])
     hit = np.zeros(r.shape, dtype=bool)
     hit[inside] = blocking[r[inside], c[inside]]
-    if margin is not None:
-        near = np.zeros(r.shape, dtype=bool)
-        near[inside] = margin[r[inside], c[inside]]
-        outside = valid & ~near
-        # Margin cells after the first cell of the line outside the margin.
-        left = np.cumsum(outside, axis=1) > 0
-        hit |= near & left
+    if clearance is not None and min_clearance > 0:
+        hit[inside] |= clearance[r[inside], c[inside]] < min_clearance
     return ~np.any(hit, axis=1).reshape(shape)
 
 

@@ -16,9 +16,62 @@ Each step the explorer
 
 Two presets (:data:`PRESETS`):
 
-* ``"paper"``: the rule exactly as published, on the env's belief grid at the raw odometry
-  pose: V capped at 1 (flat far from unexplored cells), occupied cells cost 1, the
-  bounding-box minimum, a turn away from close front echoes.
+* ``"paper"``: section 4.5 as published, on the env's belief grid at the raw odometry pose
+  (the paper corrects no odometry). What the paper states, and how it is implemented:
+
+  - initialisation: V = 0 on unexplored cells ("where occupancy value has not been
+    changed"), infinity on explored ones;
+  - the update of every explored cell: 1 "if p(occ_{x+i,y+j}) > 1 - delta", otherwise
+    ``min(1, min_{i,j} {V_{x+i,y+j} + p(occ_{x+i,y+j})} + eps)``. The obstacle test is
+    indexed over the neighbourhood, so a free cell beside an occupied one costs 1: an
+    obstacle margin. Solved to convergence (the exact Dijkstra solver gives the same V as
+    the sweep, :mod:`agents.cost_map`);
+  - "occasional total updates" (section 7) instead of a total update every step: one every
+    ``update_interval`` = 10 control steps (1 s);
+  - the direction: "a minimum search ... in the interior of a bounding box to avoid the
+    discovery of a cell which has no linear connection with the actual robot position", a
+    5 cm half-side box searched only along straight lines from the robot's cell; the
+    "actual orientation of the robot is also taken into account": ``heading_weight`` per
+    radian of turn added to V;
+  - "front sonar sensors ... close objects force the robot to turn away": echoes within
+    5 cm in the front half turn it away (``avoid_gain``); no stop or slow-down distance.
+
+  What the paper does not state and the method needs, with why:
+
+  - *Cell size of the cost matrix.* The paper gives none. V stays on the occupancy grid's
+    own cells (the paper: "for every occupancy grid cell the cost ... is given"); the
+    neighbourhood of the obstacle test is sized to the robot instead of 3 x 3 cells: an
+    explored cell with an occupied cell within the robot's radius (2.75 cm) costs 1. On our
+    1 cm cells a 3 x 3 test is a 1 cm margin, so the box minimum sits on cells where the
+    body grazes a wall; a coarser cost matrix would blur the 1 cm doorways and wall ends
+    the belief resolves, and would need a rule for mixing cells the paper does not give.
+  - *eps and the log-odds clamp.* eps = 5e-4, and the grid unclamped (the paper's eq. (1)
+    has no clamp; ``configs/env/paper.yaml``, and :meth:`env_kwargs` for the benchmark).
+    V's range: 0 on unexplored cells, 1 on the margin, and on other explored cells
+    ``0.5 + eps`` (the step into an unexplored cell costs its prior p = 0.5) plus the p(occ)
+    and eps of every cell along the way, capped at 1. A well-seen free cell costs about eps,
+    so V reaches the cap only after about 1,000 such steps (10 m on 1 cm cells), beyond any
+    built-in world's longest path; with the default clamp (p >= 0.018) it would be flat
+    after about 27. The heading weight is eps per radian: a half turn weighs as much as
+    three cells of path, so V, not the heading, decides.
+  - *Line of sight* as "no linear connection" made concrete: the straight line from the
+    robot's cell may cross no occupied cell and, once it has left the margin the robot may
+    stand in, no margin cell. Without the second part the box minimum lies past the corner
+    of a wall end's margin; the line to it grazes the wall, the front sonars turn the robot
+    away from it and the minimum pulls it back, and it rocks in place for good (the stall
+    of the maze in our trials, not a flat V).
+  - *Cells that can never be sensed* (obstacle interiors behind the sensor model's 2 cm
+    tail, the space outside the outer wall): they stay unexplored, as the paper defines
+    it, and so stay goals; they pull only where V can reach them, and their margin (which
+    the obstacle test gives every sensed wall) and the line-of-sight condition keep the
+    search from taking them through a wall.
+  - *Recovery when nothing is in the box.* When the box holds no cell of V below 1 in line
+    of sight (the robot stands where V is flat, e.g. on the margin), the search box is
+    doubled until one does, up to the whole grid; with none anywhere (nothing reachable is
+    left unexplored), the robot wanders (:class:`~agents.steering.Wander`).
+  - *Speed and wheels.* 80 % of the maximum speed, slower with the heading error and on the
+    spot beyond 90 degrees (:func:`agents.steering.drive`); the paper gives no speed.
+
 * ``"default"``: what works better. V uncapped, so it stays informative anywhere; occupied
   cells inflated by the robot's radius are walls, with a clearance cost near them; small
   unexplored holes (between beams, inside obstacles) are neither goals nor ways through; the
@@ -38,11 +91,12 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from scipy import ndimage
 
 from agents.cost_map import SOLVERS, CostRule, solve
 from agents.localization import MappingExplorer
-from agents.planning import bounding_box, obstacle_costs, small_patches
-from agents.steering import drive, free_travel, wrap_angle
+from agents.planning import bounding_box, lines_of_sight, obstacle_costs, small_patches
+from agents.steering import Wander, drive, free_travel, wrap_angle
 
 __all__ = ["PRESETS", "ValueIterationConfig", "ValueIterationExplorer"]
 
@@ -66,6 +120,16 @@ class ValueIterationConfig:
         min_goal_area: Unexplored patches smaller than this (m^2, 4-connected) are blocked,
             neither goals nor ways through: the holes a sparse scan leaves inside explored
             space, or the inside of an obstacle, are not worth a detour (0: none).
+        neighbourhood: Reach of the rule's obstacle test (m): an explored cell with an
+            occupied cell this close (centre to centre) costs ``occupied_value``, the paper's
+            ``p(occ_{x+i,y+j}) > 1 - delta`` over a neighbourhood sized in metres rather than
+            cells (0: the cell alone; ``None``: the robot's radius).
+        line_of_sight: The bounding-box search takes only cells the straight line from the
+            robot's cell reaches without crossing an occupied cell (the paper's "linear
+            connection with the actual robot position").
+        grow_box: When the box holds no cell of V below ``cap`` in line of sight (V is flat
+            there), search boxes of twice the size, and so on up to the whole grid, before
+            falling back to wandering.
         solver: ``"dijkstra"`` (exact, fast) or ``"sweep"`` (the faithful value iteration).
         update_interval: Control steps between total updates of V.
         box_size: Half side of the bounding box searched around the robot.
@@ -77,7 +141,8 @@ class ValueIterationConfig:
         turn_gain: Turn command per radian of heading error.
         safe_distance: Front echoes closer than this turn the robot away.
         stop_distance: Free travel ahead (body to echo) below which forward motion stops.
-        slow_distance: Free travel ahead below which forward motion slows down.
+        slow_distance: Free travel ahead below which forward motion slows down (with
+            ``stop_distance``, 0 for neither: the speed then depends on the heading only).
         avoid_gain: Weight of the sonar avoidance turn against the planned turn (0: none).
         free_travel_min: Free distance a direction needs before the robot takes it; the
             nearest free direction to the planned one is taken (0: the paper's avoidance
@@ -101,6 +166,9 @@ class ValueIterationConfig:
     clearance: float = 0.0
     clearance_cost: float = 0.0
     min_goal_area: float = 0.0
+    neighbourhood: float | None = 0.0
+    line_of_sight: bool = False
+    grow_box: bool = False
     solver: str = "dijkstra"
     update_interval: int = 10
     box_size: float = 0.05
@@ -124,13 +192,21 @@ class ValueIterationConfig:
             raise ValueError(f"solver must be one of {SOLVERS}, got {self.solver!r}")
         if self.update_interval < 1:
             raise ValueError(f"update_interval must be >= 1, got {self.update_interval}")
-        non_negative = ("inflation", "clearance", "clearance_cost", "min_goal_area", "box_size")
+        non_negative = (
+            "inflation",
+            "clearance",
+            "clearance_cost",
+            "min_goal_area",
+            "box_size",
+        )
         for name in (*non_negative, "heading_weight", "lookahead", "stop_distance"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if self.neighbourhood is not None and not self.neighbourhood >= 0:
+            raise ValueError(f"neighbourhood must be >= 0 or None, got {self.neighbourhood}")
         if not 0 < self.speed <= 1:
             raise ValueError(f"speed must be in (0, 1], got {self.speed}")
-        if not self.slow_distance > self.stop_distance:
+        if not (self.slow_distance > self.stop_distance or self.slow_distance == 0):
             raise ValueError(
                 f"slow_distance ({self.slow_distance}) must exceed stop_distance "
                 f"({self.stop_distance})"
@@ -138,15 +214,23 @@ class ValueIterationConfig:
         if self.safe_distance <= 0 or self.stuck_steps < 0 or self.no_go_radius <= 0:
             raise ValueError("safe_distance and no_go_radius must be > 0, stuck_steps >= 0")
 
-    @property
-    def rule(self) -> CostRule:
-        """The cost-matrix update rule these settings describe."""
-        return CostRule(self.delta, self.eps, self.cap, self.occupied_value)
+    def rule(self, resolution: float, robot_radius: float) -> CostRule:
+        """The cost-matrix update rule these settings describe, on cells of ``resolution``."""
+        reach = robot_radius if self.neighbourhood is None else self.neighbourhood
+        return CostRule(self.delta, self.eps, self.cap, self.occupied_value, reach / resolution)
 
 
 PRESETS: dict[str, ValueIterationConfig] = {
-    # Section 4.5 as published: V capped at 1, occupied cells 1, bounding-box minimum.
-    "paper": ValueIterationConfig(),
+    # Section 4.5 (see the module docstring for each setting the paper does not give).
+    "paper": ValueIterationConfig(
+        eps=5e-4,
+        neighbourhood=None,
+        line_of_sight=True,
+        grow_box=True,
+        heading_weight=5e-4,
+        stop_distance=0.0,
+        slow_distance=0.0,
+    ),
     # Uncapped V through inflated walls, followed along its descent.
     "default": ValueIterationConfig(
         delta=0.3,
@@ -207,10 +291,28 @@ class ValueIterationExplorer(MappingExplorer):
         self._steps = 0
         self._since_update = 0
         self._cost: np.ndarray | None = None
+        self._occupied: np.ndarray | None = None
+        self._clearance: np.ndarray | None = None
         self._stuck = 0
         self._anchor = (0.0, 0.0, 0)
-        self._wander: float | None = None
+        self._wander = Wander(self.config.free_travel_min)
         self._had_target = False
+
+    @staticmethod
+    def env_kwargs(preset: str = "default", **_: Any) -> dict[str, Any]:
+        """The env options a preset needs: the paper's preset reads an unclamped grid.
+
+        The benchmark builds its envs with these. With the log-odds clamped (the default env
+        clamps at +-4, p(occ) >= 0.018), every step of a path would cost at least 0.018 and
+        V would reach its cap of 1 within about 27 cells; the paper's eq. (1) has no clamp.
+
+        Args:
+            preset: As for the constructor.
+            **_: The constructor's other arguments, which need nothing from the env.
+        """
+        if preset == "paper":
+            return {"grid": {"clamp_min": None, "clamp_max": None}}
+        return {}
 
     def reset(self, seed: int | None = None) -> None:
         """Start a new episode: forget V, the map and the spots marked as blocked."""
@@ -226,7 +328,7 @@ class ValueIterationExplorer(MappingExplorer):
         self._cost = None
         self._stuck = 0
         self._anchor = (0.0, 0.0, 0)
-        self._wander = None
+        self._wander.reset()
         self._had_target = False
 
     # ------------------------------------------------------------------ V
@@ -269,11 +371,24 @@ class ValueIterationExplorer(MappingExplorer):
                 # Small unexplored holes are neither goals nor ways through.
                 holes = small_patches(~explored, cfg.min_goal_area / grid.resolution**2)
                 blocked = holes if blocked is None else blocked | holes
-            values[box] = solve(p, explored, cfg.rule, blocked, cfg.solver, extra)
+            values[box] = solve(
+                p,
+                explored,
+                cfg.rule(grid.resolution, self.robot_radius),
+                blocked,
+                cfg.solver,
+                extra,
+            )
             if blocked is not None:
                 blocked_full[box] = blocked
             if extra is not None:
                 cost[box] += extra
+        self._occupied = grid.explored & (p_full > 1.0 - cfg.delta)
+        self._clearance = (
+            ndimage.distance_transform_edt(~self._occupied) * grid.resolution
+            if cfg.line_of_sight and np.any(self._occupied)
+            else None
+        )
         self.values = values
         self.blocked = blocked_full
         self._cost = cost
@@ -283,24 +398,73 @@ class ValueIterationExplorer(MappingExplorer):
     # ---------------------------------------------------------- direction
 
     def _box_minimum(self, row: int, col: int, theta: float) -> tuple[int, int] | None:
-        """The paper's rule: the cell of least V plus heading cost in the bounding box."""
+        """The paper's rule: the cell of least V plus heading cost in the bounding box.
+
+        With ``line_of_sight`` only cells the straight line from the robot reaches without
+        crossing an occupied cell count; with ``grow_box`` a box with no such cell of V below
+        ``cap`` (V flat around the robot) is doubled until one holds one.
+        """
+        cfg = self.config
         assert self.values is not None
-        half = max(1, int(round(self.config.box_size / self.belief.resolution)))
+        half = max(1, int(round(cfg.box_size / self.belief.resolution)))
         rows, cols = self.values.shape
+        cap = math.inf if cfg.cap is None else cfg.cap
+        while True:
+            cell, value = self._search_box(row, col, theta, half)
+            if not cfg.grow_box or (cell is not None and value < cap):
+                return cell
+            if half >= max(rows, cols):
+                return None
+            half *= 2
+
+    def _search_box(
+        self, row: int, col: int, theta: float, half: int
+    ) -> tuple[tuple[int, int] | None, float]:
+        """The best cell of one box (and its V), or ``(None, inf)`` when none qualifies."""
+        cfg = self.config
+        values = self.values
+        assert values is not None
+        rows, cols = values.shape
         r0, r1 = max(0, row - half), min(rows, row + half + 1)
         c0, c1 = max(0, col - half), min(cols, col + half + 1)
         if r0 >= r1 or c0 >= c1:
-            return None
-        window = self.values[r0:r1, c0:c1]
+            return None, math.inf
+        window = values[r0:r1, c0:c1]
         rr, cc = np.mgrid[r0:r1, c0:c1]
         bearing = np.arctan2(rr - row, cc - col)
         turn = np.abs(wrap_angle(bearing - theta))
-        score = window + self.config.heading_weight * turn
+        score = window + cfg.heading_weight * turn
         score[(rr == row) & (cc == col)] = np.inf
-        if not np.any(np.isfinite(score)):
-            return None
-        k = int(np.argmin(score))
-        return int(rr.flat[k]), int(cc.flat[k])
+        finite = np.flatnonzero(np.isfinite(score))
+        if finite.size == 0:
+            return None, math.inf
+        order = finite[np.argsort(score.flat[finite], kind="stable")]
+        if not cfg.line_of_sight:
+            k = int(order[0])
+            return (int(rr.flat[k]), int(cc.flat[k])), float(window.flat[k])
+        occupied = self._occupied
+        assert occupied is not None
+        # The line may not take the robot closer to an obstacle than the margin, or than it
+        # stands already when it is inside the margin.
+        reach = cfg.rule(self.belief.resolution, self.robot_radius).neighbourhood
+        reach *= self.belief.resolution
+        clearance = self._clearance
+        min_clearance = 0.0
+        if clearance is not None and reach > 0:
+            inside = 0 <= row < rows and 0 <= col < cols
+            own = float(clearance[row, col]) if inside else reach
+            min_clearance = min(own, reach) - 1e-9
+        for chunk in range(0, order.size, 256):  # best first, a vectorised chunk at a time
+            ks = order[chunk : chunk + 256]
+            seen = np.flatnonzero(
+                lines_of_sight(
+                    occupied, (row, col), rr.flat[ks], cc.flat[ks], clearance, min_clearance
+                )
+            )
+            if seen.size:
+                k = int(ks[seen[0]])
+                return (int(rr.flat[k]), int(cc.flat[k])), float(window.flat[k])
+        return None, math.inf
 
     def _descend(self, row: int, col: int, heading: float) -> list[tuple[int, int]]:
         """Cells along the descent of V from a cell, up to ``lookahead``.
@@ -401,20 +565,11 @@ class ValueIterationExplorer(MappingExplorer):
         if self.target is None:
             # No direction from V (nothing reachable is left unexplored): wander, in a
             # random new direction now and then and whenever the way ahead is shut.
-            shut = self._wander is not None and (
-                free_travel(
-                    sonar,
-                    self.sonar_angles - (self._wander - theta),
-                    self.robot_radius,
-                    self.max_range,
-                )
-                < max(cfg.free_travel_min, 0.02)
+            error = self._wander.heading_error(
+                sonar, self.sonar_angles, self.robot_radius, self.max_range, theta, self.rng
             )
-            if self._wander is None or shut or self.rng.random() < 0.02:
-                self._wander = theta + float(self.rng.uniform(-math.pi, math.pi))
-            error = wrap_angle(self._wander - theta)
         else:
-            self._wander = None
+            self._wander.reset()
             bearing = math.atan2(self.target[1] - pose[1], self.target[0] - pose[0])
             error = wrap_angle(bearing - theta)
         self._note_stuck(pose, sonar, error)

@@ -7,13 +7,23 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from scipy import ndimage
 
 import occgrid_env  # noqa: F401
 from agents import make_explorer
-from agents.cost_map import CostRule, dijkstra_values, initial_values, solve, sweep_values
+from agents.cost_map import (
+    CostRule,
+    dijkstra_values,
+    initial_values,
+    neighbourhood_occupied,
+    solve,
+    sweep_values,
+)
 from agents.localization import ScanMatchingMapper, compose, relative
+from agents.planning import lines_of_sight
 from agents.steering import avoidance_turn, free_heading, free_travel, heading_to_wheels, wheels
 from agents.value_iteration import PRESETS
+from occgrid_env.config import make_config
 from occgrid_env.worlds import builtin_world
 
 RULES = {
@@ -231,3 +241,121 @@ def test_scan_matching_keeps_the_heading_that_odometry_loses() -> None:
     assert np.hypot(*(mapper.pose[:2] - info["true_pose"][:2])) < np.hypot(
         *(info["estimated_pose"][:2] - info["true_pose"][:2])
     )
+
+
+# ------------------------------------------------------- the paper's preset
+
+
+def test_the_obstacle_test_reaches_over_the_neighbourhood() -> None:
+    """p(occ_{x+i,y+j}) > 1 - delta: a free cell beside an occupied one costs 1 as well."""
+    p = np.full((5, 7), 0.05)
+    p[2, 3] = 0.95  # one occupied cell in the middle
+    explored = np.ones_like(p, dtype=bool)
+    explored[:, 0] = False  # goals along the left edge
+    paper = CostRule(delta=0.2, eps=0.01, cap=1.0, occupied_value=1.0, neighbourhood=math.sqrt(2))
+    v = dijkstra_values(p, explored, paper)
+    np.testing.assert_array_equal(v[1:4, 2:5], np.ones((3, 3)))  # the cell and its 8 neighbours
+    assert v[2, 1] < 1 and v[0, 3] < 1 and v[2, 5] < 1  # two cells away: a path cost
+    cell_alone = dijkstra_values(p, explored, CostRule(0.2, 0.01, 1.0, 1.0, neighbourhood=0.0))
+    assert cell_alone[2, 3] == 1.0 and cell_alone[2, 2] < 1  # only the cell itself
+    np.testing.assert_allclose(sweep_values(p, explored, paper)[0], v)
+    # Sized to the robot on 1 cm cells: 2.75 cells reach 2 cells straight, not 2 diagonally,
+    # and across this 5-row strip the margin seals the right side off from the goals.
+    wide = dijkstra_values(p, explored, CostRule(0.2, 0.01, 1.0, 1.0, neighbourhood=2.75))
+    assert wide[2, 1] == 1.0 and wide[4, 3] == 1.0 and wide[4, 1] < 1
+    assert np.all(wide[:, 5:] == 1.0)
+
+
+def _world_belief(name: str, free_p: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A built-in world as a belief fully explored at ``free_p`` but for its farthest corner."""
+    world = builtin_world(name)
+    occupied = world.occupied
+    p = np.where(occupied, 0.99, free_p)
+    explored = np.ones_like(occupied)
+    reachable = world.reachable_free(world.start_pose[:2], 0.0275)
+    return p, explored, reachable
+
+
+@pytest.mark.parametrize("name", ["open", "maze", "office"])
+def test_the_papers_v_does_not_saturate_within_a_built_in_world(name: str) -> None:
+    """With the paper env config (no clamp) V stays below its cap of 1 across the world.
+
+    Every reachable cell, seen often (20 free readings) and with a single unexplored cell
+    left at the far end of the world, keeps V < 1, so the bounding-box minimum always has a
+    slope to follow. With the default env's clamp (p(occ) >= 0.018) V would be flat at 1 over
+    most of the same world.
+    """
+    config = make_config("configs/env/paper.yaml")
+    assert config.grid.clamp_min is None and config.grid.clamp_max is None
+    seen = 20 * math.log(config.grid.eps / (1 - config.grid.eps))  # log-odds, prior 0.5
+    p_free = 1.0 / (1.0 + math.exp(-seen))
+    p, explored, reachable = _world_belief(name, p_free)
+    world = builtin_world(name)
+    rule = PRESETS["paper"].rule(world.resolution, 0.0275)
+    margin = neighbourhood_occupied(p > 1 - rule.delta, rule.neighbourhood)
+    # The goal: the cell outside the margin farthest by path from the start.
+    probe = explored.copy()
+    probe[world.world_to_cell(*world.start_pose[:2])] = False
+    steps = dijkstra_values(p, probe, CostRule(0.2, 1.0, None, math.inf))
+    far = np.where(reachable & ~margin & np.isfinite(steps), steps, -1.0)
+    goal = np.unravel_index(int(np.argmax(far)), steps.shape)
+    explored[goal] = False
+    v = dijkstra_values(p, explored, rule)
+    # The cells V can reach: joined to the goal through cells outside the margin (a gap
+    # between a box and a wall narrower than the margin is sealed off, V = 1 there by design).
+    labels, _ = ndimage.label(~margin, structure=np.ones((3, 3), dtype=bool))
+    inside = explored & (labels == labels[goal])
+    assert np.count_nonzero(inside) > 0.5 * np.count_nonzero(reachable)
+    assert v[inside].max() < 1.0
+    clamped = 1.0 / (1.0 + math.exp(4.0))  # the default env's floor
+    v_clamped = dijkstra_values(np.where(p < 0.5, clamped, p), explored, rule)
+    assert np.mean(v_clamped[inside] >= 1.0) > 0.5
+
+
+def test_line_of_sight_rejects_a_cell_behind_a_wall() -> None:
+    blocking = np.zeros((9, 9), dtype=bool)
+    blocking[:, 6] = True  # a wall at column 6
+    rows, cols = np.array([4, 4, 0, 8]), np.array([8, 5, 4, 8])
+    np.testing.assert_array_equal(
+        lines_of_sight(blocking, (4, 2), rows, cols), [False, True, True, False]
+    )
+    # The explorer's box search: the unexplored cell behind the wall (V = 0) is the box
+    # minimum, yet the cell it picks is on the robot's side.
+    env = gym.make("OccGrid-Tiny-v0", config="configs/env/paper.yaml")
+    explorer = make_explorer("value_iteration", env, preset="paper")
+    env.reset(seed=0)
+    explorer.reset(0)
+    grid = env.unwrapped.grid
+    row, col = grid.shape[0] // 2, grid.shape[1] // 2
+    grid.log_odds[:] = -20.0
+    grid.explored[:] = True
+    grid.log_odds[row - 10 : row + 11, col + 3] = 20.0  # a wall 3 cm east of the robot
+    grid.explored[row - 2 : row + 3, col + 4 : col + 6] = False  # unexplored behind it
+    grid.explored[row - 2 : row + 3, col - 30 : col - 27] = False  # and far to the west
+    explorer.update_values()
+    x, y = grid.cell_to_world(row, col)
+    target = explorer.choose_target(np.array([x, y, 0.0]))  # facing the wall
+    assert target is not None
+    tr, tc = grid.world_to_cell(*target)
+    assert tc < col + 3, "the box search picked a cell behind the wall"
+    without = make_explorer("value_iteration", env, preset="paper", line_of_sight=False)
+    without.reset(0)
+    without.update_values()
+    wr, wc = grid.world_to_cell(*without.choose_target(np.array([x, y, 0.0])))  # type: ignore[misc]
+    assert wc > col + 3  # the same search without the condition goes through the wall
+
+
+def test_the_paper_preset_leaves_its_start_on_the_tiny_world() -> None:
+    env = gym.make("OccGrid-Tiny-v0", config="configs/env/paper.yaml")
+    explorer = make_explorer("value_iteration", env, preset="paper")
+    obs, info = env.reset(seed=0)
+    explorer.reset(0)
+    start = np.array(info["true_pose"][:2])
+    farthest = 0.0
+    for _ in range(400):
+        obs, _, terminated, truncated, info = env.step(explorer.act(obs))
+        farthest = max(farthest, float(np.hypot(*(np.array(info["true_pose"][:2]) - start))))
+        if terminated or truncated:
+            break
+    assert farthest > 0.1  # 10 cm: more than the robot's diameter away
+    assert info["coverage"] > 0.9
