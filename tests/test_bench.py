@@ -258,8 +258,9 @@ def test_paper_table(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     table = (tmp_path / "paper_table.md").read_text()
     assert table in capsys.readouterr().out
     assert "| open | 8 |" in table and "| tiny | — |" in table
-    assert "| largest heading error (deg) | about 3 |" in table
-    assert "| final position error (% of route) | about 10 |" in table
+    assert "| largest heading error (deg) | reaches 3 |" in table
+    assert "| final position error (% of route) | approaches 10 |" in table
+    assert "`random` (a different method): 95 % | 99 %" in table and "section 7" in table
 
 
 # ----------------------------------------------------------------- the command line

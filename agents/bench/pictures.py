@@ -14,7 +14,14 @@ import numpy as np
 
 from agents.base import Explorer
 
-__all__ = ["cost_matrix", "planning_grid", "plot_explorer"]
+__all__ = [
+    "PAPER_FIGURES",
+    "cost_matrix",
+    "main",
+    "paper_figures",
+    "planning_grid",
+    "plot_explorer",
+]
 
 
 def cost_matrix(explorer: Explorer) -> np.ndarray | None:
@@ -106,3 +113,90 @@ def plot_explorer(
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return None
+
+
+#: The paper's cost-matrix figures: Fig. 12 (open area) and Fig. 13 (maze), each beside its
+#: occupancy grid (Figs 10 and 11).
+PAPER_FIGURES: dict[str, str] = {"open": "fig12_open", "maze": "fig13_maze"}
+
+
+def paper_figures(
+    out: str | os.PathLike[str],
+    seed: int = 0,
+    max_sim_time_s: float = 1800.0,
+    coverage: float = 0.99,
+) -> dict[str, dict[str, float]]:
+    """Draw Figs 12-13 again: the paper preset's belief grid and cost matrix after exploring.
+
+    Runs ``value_iteration@preset=paper`` on the open world and the maze with the paper's
+    env config (its :meth:`~agents.value_iteration.ValueIterationExplorer.env_kwargs`) until
+    ``coverage`` of the reachable free space is explored or ``max_sim_time_s`` passes, then
+    draws the explorer's state (:func:`plot_explorer`) to ``OUT/fig12_open.png`` and
+    ``OUT/fig13_maze.png``. The pictures show the last total update of V: with the world
+    explored, what is left unexplored is the outside and the obstacle interiors.
+
+    Returns:
+        Per world: the simulated time (s) and coverage reached when drawn.
+    """
+    import gymnasium as gym
+
+    import occgrid_env  # noqa: F401  (registers the env ids)
+    from agents import make_explorer
+    from agents.value_iteration import ValueIterationExplorer
+
+    folder = os.fspath(out)
+    os.makedirs(folder, exist_ok=True)
+    reached: dict[str, dict[str, float]] = {}
+    for world, name in PAPER_FIGURES.items():
+        steps = int(round(max_sim_time_s / 0.1))
+        env = gym.make(
+            "OccGrid-v0",
+            world=world,
+            coverage_target=coverage,
+            max_episode_steps=steps,
+            **ValueIterationExplorer.env_kwargs("paper"),
+        )
+        explorer = make_explorer("value_iteration", env, preset="paper")
+        obs, info = env.reset(seed=seed)
+        explorer.reset(seed)
+        terminated = truncated = False
+        while not (terminated or truncated):
+            obs, _, terminated, truncated, info = env.step(explorer.act(obs))
+        explorer.update_values()  # type: ignore[attr-defined]
+        minutes = info["sim_time"] / 60.0
+        plot_explorer(
+            explorer,
+            os.path.join(folder, f"{name}.png"),
+            pose=obs["odometry"][:3],
+            title=(
+                f"value_iteration@preset=paper, {world}, seed {seed}: "
+                f"{100 * info['coverage']:.0f} % explored after {minutes:.1f} simulated min"
+            ),
+        )
+        env.close()
+        reached[world] = {"sim_time_s": float(info["sim_time"]), "coverage": info["coverage"]}
+    return reached
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m agents.bench.pictures --out assets/paper``: draw Figs 12-13 again."""
+    import argparse
+
+    parser = argparse.ArgumentParser(
+        prog="python -m agents.bench.pictures",
+        description="Redraw the paper's cost-matrix figures (12: open, 13: maze).",
+    )
+    parser.add_argument("--out", default="out/paper")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--max-sim-time", type=float, default=1800.0, metavar="SECONDS")
+    args = parser.parse_args(argv)
+    for world, state in paper_figures(args.out, args.seed, args.max_sim_time).items():
+        print(
+            f"{world}: {100 * state['coverage']:.1f} % after {state['sim_time_s'] / 60:.1f} "
+            f"simulated min -> {args.out}/{PAPER_FIGURES[world]}.png"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
