@@ -55,11 +55,17 @@ Two presets (:data:`PRESETS`):
     after about 27. The heading weight is eps per radian: a half turn weighs as much as
     three cells of path, so V, not the heading, decides.
   - *Line of sight* as "no linear connection" made concrete: the straight line from the
-    robot's cell may cross no occupied cell and, once it has left the margin the robot may
-    stand in, no margin cell. Without the second part the box minimum lies past the corner
-    of a wall end's margin; the line to it grazes the wall, the front sonars turn the robot
-    away from it and the minimum pulls it back, and it rocks in place for good (the stall
-    of the maze in our trials, not a flat V).
+    robot's cell to a candidate may cross no occupied cell, nor pass closer to one than the
+    margin (the robot's radius), or than the robot already is when it stands inside the
+    margin: a line its body can follow. This is our answer to the pocket stall. With lines
+    tested against occupied cells only, the box minimum often lay just past a wall end or a
+    box corner, with the line to it grazing the margin: the robot turned towards it, the
+    front sonars turned it away, the minimum pulled it back, and it rocked in place for
+    good while V around it was not flat at all (maze, seed 1: with a slow-down near walls,
+    41 % after 8 simulated min, the last minute spent within 1.4 cm; without one, 92 % after
+    10 min, pushing against walls having bent the map by 40 cm). With the clearance
+    condition the minimum lies along a line that clears the corner, and the same seed
+    reaches 99 % in 5.4 min.
   - *Cells that can never be sensed* (obstacle interiors behind the sensor model's 2 cm
     tail, the space outside the outer wall): they stay unexplored, as the paper defines
     it, and so stay goals; they pull only where V can reach them, and their margin (which
@@ -125,8 +131,9 @@ class ValueIterationConfig:
             ``p(occ_{x+i,y+j}) > 1 - delta`` over a neighbourhood sized in metres rather than
             cells (0: the cell alone; ``None``: the robot's radius).
         line_of_sight: The bounding-box search takes only cells the straight line from the
-            robot's cell reaches without crossing an occupied cell (the paper's "linear
-            connection with the actual robot position").
+            robot's cell reaches without crossing an occupied cell or passing closer to one
+            than the neighbourhood (or than the robot stands, inside it): the paper's "linear
+            connection with the actual robot position".
         grow_box: When the box holds no cell of V below ``cap`` in line of sight (V is flat
             there), search boxes of twice the size, and so on up to the whole grid, before
             falling back to wandering.

@@ -127,8 +127,9 @@ import numpy as np
 
 import occgrid_env
 from agents.base import make_explorer
-from agents.cost_map import CostRule, solve, sweep_values
 from agents.bench.pictures import plot_explorer
+from agents.cost_map import solve, sweep_values
+from agents.value_iteration import ValueIterationExplorer
 from occgrid_env.config import GridConfig
 from occgrid_env.mapping import BeamModel, OccupancyGrid""",
     ),
@@ -211,13 +212,15 @@ plt.show()""",
         "md",
         """## 3. The cost matrix
 
-Run the paper's explorer (`preset="paper"`) in the maze for 40 simulated seconds, then look
-at its belief grid and its cost matrix V: 0 on unexplored cells, growing with the path cost
-to reach them.""",
+Run the paper's explorer (`preset="paper"`) in the maze for 40 simulated seconds, on the
+paper's unclamped grid (what `ValueIterationExplorer.env_kwargs("paper")` asks for), then look
+at its belief grid and its cost matrix V: 0 on unexplored cells, 1 on and beside occupied
+cells (the rule's obstacle test reaches over the neighbourhood, here the robot's radius), and
+in between growing with the path cost to the nearest unexplored cell.""",
     ),
     (
         "code",
-        """env = gym.make("OccGrid-Maze-v0")
+        """env = gym.make("OccGrid-Maze-v0", **ValueIterationExplorer.env_kwargs("paper"))
 obs, info = env.reset(seed=0)
 explorer = make_explorer("value_iteration", env, preset="paper")
 explorer.reset(seed=0)
@@ -235,7 +238,7 @@ shortest-path cost, so a Dijkstra solve gives the same matrix far faster:""",
     (
         "code",
         """grid = env.unwrapped.grid
-rule = CostRule()
+rule = explorer.config.rule(grid.resolution, explorer.robot_radius)
 swept, sweeps = sweep_values(grid.probabilities, grid.explored, rule)
 exact = solve(grid.probabilities, grid.explored, rule, solver="dijkstra")
 print(f"value iteration converged after {sweeps} sweeps; "
