@@ -75,6 +75,8 @@ Two presets (:data:`PRESETS`):
     of sight (the robot stands where V is flat, e.g. on the margin), the search box is
     doubled until one does, up to the whole grid; with none anywhere (nothing reachable is
     left unexplored), the robot wanders (:class:`~agents.steering.Wander`).
+  - *An extra total update* when the box search finds nothing before the next one is due
+    (what it was heading for got explored in between), rather than waiting for it.
   - *Speed and wheels.* 80 % of the maximum speed, slower with the heading error and on the
     spot beyond 90 degrees (:func:`agents.steering.drive`); the paper gives no speed.
 
