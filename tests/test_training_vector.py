@@ -27,16 +27,15 @@ def both(overrides: dict[str, Any]) -> tuple[Any, Any]:
 @pytest.mark.parametrize(
     "overrides",
     [
-        # The shipped config (action repeat 4, discrete wheels, coverage reward, map images),
+        # The shipped config (action repeat 4, discrete wheels, map images),
         # with episodes short enough to end inside a repeat.
         {"n_envs": 3, "max_episode_steps": 62},
-        # Continuous wheels, the env's own reward, no repeat.
+        # Continuous wheels, no repeat, vector observations only.
         {
             "n_envs": 2,
             "max_episode_steps": 25,
             "action_repeat": 1,
             "wheel_actions": None,
-            "explore_reward": "env",
             "observation_keys": ["sonar", "odometry"],
         },
     ],

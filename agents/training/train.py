@@ -480,7 +480,6 @@ def make_vec_env(
             config.observation_keys,
             config.max_episode_steps,
             config.action_repeat,
-            "env",  # the env's own reward: it pays the coverage gained
             config.wheel_actions,
         )
     factory = EnvFactory(

@@ -1,14 +1,12 @@
 """An SB3 ``VecEnv`` over the occgrid vector env: training rollouts without a process per env.
 
 SB3 collects rollouts from a ``VecEnv``; the usual one, a ``DummyVecEnv`` or ``SubprocVecEnv``
-of single envs each wrapped in ``FilterObservation``, ``CoverageReward``, ``DiscreteWheels``,
+of single envs each wrapped in ``FilterObservation``, ``DiscreteWheels``,
 ``ActionRepeat`` and ``Monitor`` (:class:`agents.training.train.EnvFactory`), steps the robots
 one by one. :class:`OccGridVecEnv` drives one :class:`occgrid_env.OccGridVectorEnv` instead
 (all robots per call, their rays in one kernel) and does what those wrappers do, on arrays:
 
 * observation keys filtered (``FilterObservation``);
-* ``explore_reward="coverage"``: the reward's explore term is ``reward.explore`` times the
-  increase of ``info["coverage"]`` (``CoverageReward``);
 * discrete wheel commands looked up in the table (``DiscreteWheels``);
 * each action held for ``action_repeat`` env steps, rewards summed, ``new_cells`` summed,
   ``env_steps`` counted; a sub-env whose episode ends inside the repeat sits out its remaining
@@ -57,7 +55,6 @@ class OccGridVecEnv(VecEnv):
         observation_keys: The observation keys the policy sees.
         max_episode_steps: Episode length in env steps, or None for the registered one.
         action_repeat: Env steps per action.
-        explore_reward: ``"env"`` or ``"coverage"``.
         wheel_actions: Discrete wheel commands, or None for continuous wheel speeds.
     """
 
@@ -69,13 +66,10 @@ class OccGridVecEnv(VecEnv):
         observation_keys: Sequence[str],
         max_episode_steps: int | None = None,
         action_repeat: int = 1,
-        explore_reward: str = "env",
         wheel_actions: Iterable[tuple[float, float]] | None = None,
     ) -> None:
         if not (isinstance(action_repeat, int) and action_repeat >= 1):
             raise ValueError(f"action repeat must be an integer >= 1, got {action_repeat!r}")
-        if explore_reward not in ("env", "coverage"):
-            raise ValueError(f"explore_reward must be 'env' or 'coverage', got {explore_reward!r}")
         kwargs = dict(env_kwargs)
         if max_episode_steps is not None:
             kwargs["max_episode_steps"] = max_episode_steps
@@ -107,9 +101,6 @@ class OccGridVecEnv(VecEnv):
             action_space = spaces.Discrete(len(self.table))
         super().__init__(n_envs, observation_space, action_space)
         self.action_repeat = action_repeat
-        self.coverage_reward = explore_reward == "coverage"
-        self.explore_weight = float(venv.config.reward.explore)
-        self._coverage = np.zeros(n_envs)
         self._returns = np.zeros(n_envs)
         self._lengths = np.zeros(n_envs, dtype=np.int64)
         self._start = time.time()
@@ -124,7 +115,6 @@ class OccGridVecEnv(VecEnv):
         obs, info = self.venv.reset(
             seed=seeds if any(s is not None for s in seeds) else None, options=options
         )
-        self._coverage[:] = info["coverage"]
         self._returns[:] = 0.0
         self._lengths[:] = 0
         self._start = time.time()
@@ -171,20 +161,13 @@ class OccGridVecEnv(VecEnv):
             ended = (term | trunc) & active
             final = info.get("final_info", {})
             # Robots that ended report their step in final_info (info holds the reset's).
-            src = {k: np.where(ended, final[k], info[k]) if ended.any() else info[k]
-                   for k in ("coverage", "new_cells")}  # fmt: skip
-            if self.coverage_reward:
-                terms = info["rewards"]
-                if ended.any():
-                    terms = {k: np.where(ended, final["rewards"][k], terms[k]) for k in terms}
-                step_rewards = (
-                    self.explore_weight * (src["coverage"] - self._coverage)
-                    + terms["collision"]
-                    + terms["time"]
-                )
-                self._coverage = np.where(active, src["coverage"], self._coverage)
+            step_cells = (
+                np.where(ended, final["new_cells"], info["new_cells"])
+                if ended.any()
+                else info["new_cells"]
+            )
             rewards += np.where(active, step_rewards, 0.0)
-            new_cells += np.where(active, src["new_cells"], 0)
+            new_cells += np.where(active, step_cells, 0)
             env_steps += active
             for k in np.flatnonzero(active).tolist():
                 if ended[k]:
@@ -192,7 +175,6 @@ class OccGridVecEnv(VecEnv):
                     terminal[k] = {key: info["final_obs"][k][key] for key in self.keys}
                     truncated[k] = bool(trunc[k]) and not bool(term[k])
                     dones[k] = True
-                    self._coverage[k] = info["coverage"][k]  # the new episode's start
                 elif j == self.action_repeat - 1:
                     last[k] = _row(info, k)
             active &= ~ended
