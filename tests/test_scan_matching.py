@@ -153,7 +153,14 @@ def _drive(
 def test_matcher_keeps_the_heading_that_a_wheelbase_error_loses() -> None:
     # The scenario of the built-in matcher's test: with the wheelbase 1 % long the
     # odometry overstates every turn by 10 % and loses its heading within 1,000 steps.
-    drifting = {"wheelbase_ratio": 1.01, "wheel_diameter_ratio": 1.001, "slip_std": 0.005}
+    # Systematic drift only (this test predates the travel noise of the default odometry).
+    drifting = {
+        "wheel_scale": 0.92,
+        "wheelbase_ratio": 1.01,
+        "wheel_diameter_ratio": 1.001,
+        "slip_std": 0.005,
+        "travel_noise_std": 0.0,
+    }
     mapper, errors, odometry_errors, heading = _drive("OccGrid-Maze-v0", None, drifting, 1, 1000)
     assert odometry_errors[-1] > 0.10
     assert heading < math.radians(3)
@@ -168,7 +175,12 @@ def test_matcher_bounds_the_drift_of_a_large_wheel_scale_error() -> None:
     The wheels are 12 % smaller than the odometry believes and the wheelbase 2 % longer:
     dead reckoning overstates every distance by 14 % and every turn by 16 %.
     """
-    drifting = {"wheel_scale": 0.88, "wheelbase_ratio": 1.02, "slip_std": 0.005}
+    drifting = {
+        "wheel_scale": 0.88,
+        "wheelbase_ratio": 1.02,
+        "slip_std": 0.005,
+        "travel_noise_std": 0.0,  # systematic drift only, as the docstring says
+    }
     world = {"kind": "rooms", "size": 1.0, "clutter": 0.5}
     mapper, errors, odometry_errors, _ = _drive("OccGrid-Random-v0", world, drifting, 123, 1500)
     assert max(odometry_errors) > 0.5  # dead reckoning is lost by half a metre
