@@ -506,3 +506,14 @@ def test_shipped_spec_files_parse(name: str) -> None:
     assert len(runs) == len(spec["explorers"]) * len(spec["worlds"]) * spec["seeds"]
     for world, seconds in spec.get("world_times", {}).items():
         assert {r.max_sim_time_s for r in runs if r.world.label == world} == {float(seconds)}
+
+
+def test_default_explorers_include_the_shipped_policy() -> None:
+    # The README's default sweep compares the shipped PPO policy with the classic explorers;
+    # the layout move once pointed the lookup at agents/bench/policies and dropped it silently.
+    pytest.importorskip("stable_baselines3")
+    from agents.bench.sweep import default_explorers
+    from agents.ppo import DEFAULT_POLICY
+
+    assert DEFAULT_POLICY.is_file()
+    assert default_explorers()[-1] == "ppo"

@@ -91,7 +91,8 @@ def default_explorers() -> list[str]:
     ``agents/policies/ppo_random.zip``; without either it is left out of the default.
     """
     names = [name for name in _CLASSIC if name in EXPLORERS and _module_available(name)]
-    policy = Path(__file__).resolve().parent / "policies" / "ppo_random.zip"
+    # agents/policies/, beside agents/bench/ (agents.ppo imports torch, so not imported here).
+    policy = Path(__file__).resolve().parents[1] / "policies" / "ppo_random.zip"
     if "ppo" in EXPLORERS and policy.is_file() and _module_available("ppo"):
         names.append("ppo")
     return names
