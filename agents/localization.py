@@ -25,7 +25,7 @@ import numpy as np
 from scipy import ndimage
 
 from agents.base import Explorer
-from agents.scan_matching import CorrelativeMapper
+from agents.scan_matching import CorrelativeMapper, EchoMapper
 from occgrid_env.mapping import BeamModel, OccupancyGrid
 
 __all__ = [
@@ -113,7 +113,7 @@ class MatcherConfig:
             raise ValueError("min_echoes must be >= 1 and min_support >= 0")
 
 
-class ScanMatchingMapper:
+class ScanMatchingMapper(EchoMapper):
     """A belief grid drawn at scan-matched poses.
 
     Args:
@@ -223,25 +223,7 @@ class ScanMatchingMapper:
         low, high = cfg.scale_bounds
         self.scale[1] = float(np.clip(self._turn_sums[0] / self._turn_sums[1], low, high))
 
-    def near_echoes(self, box: tuple[slice, slice] | None = None, reach: int = 1) -> np.ndarray:
-        """Cells within ``reach`` cells of an echo point (in ``box`` if given).
-
-        The sensor model broadens a hit sideways up to the robot's size (the paper's
-        section 4.1), so a doorway seen from an angle is drawn narrower than it is, by up
-        to that much on each side. Echo points lie on the beam's centre line only: an
-        occupied cell far from every echo point is such a spill, not a wall.
-        """
-        hits = self.hits if box is None else self.hits[box]
-        return ndimage.maximum_filter(hits, size=2 * reach + 1) > 0
-
     # ------------------------------------------------------------ matching
-
-    def _echo_points(self, ranges: np.ndarray) -> np.ndarray:
-        """Echo points in the robot frame, ``(n, 2)``."""
-        echo = ranges < self.max_range
-        d = ranges[echo] + self.body_radius
-        a = self.angles[echo]
-        return np.stack([d * np.cos(a), d * np.sin(a)], axis=1)
 
     def _add_hits(self, pose: np.ndarray, ranges: np.ndarray) -> None:
         points = self._echo_points(ranges)

@@ -654,7 +654,38 @@ class CorrelativeConfig:
             raise ValueError("min_echoes must be >= 1 and min_support >= 0")
 
 
-class CorrelativeMapper:
+class EchoMapper:
+    """What both own-map mappers share: their echo points and the cells near them.
+
+    A subclass sets ``hits`` (a per-cell count of echo points), ``angles`` (the beam
+    directions in the robot frame), ``body_radius`` and ``max_range``.
+    """
+
+    hits: np.ndarray
+    angles: np.ndarray
+    body_radius: float
+    max_range: float
+
+    def near_echoes(self, box: tuple[slice, slice] | None = None, reach: int = 1) -> np.ndarray:
+        """Cells within ``reach`` cells of an echo point (in ``box`` if given).
+
+        The sensor model broadens a hit sideways up to the robot's size (the paper's
+        section 4.1), so a doorway seen from an angle is drawn narrower than it is, by up
+        to that much on each side. Echo points lie on the beam's centre line only: an
+        occupied cell far from every echo point is such a spill, not a wall.
+        """
+        hits = self.hits if box is None else self.hits[box]
+        return ndimage.maximum_filter(hits, size=2 * reach + 1) > 0
+
+    def _echo_points(self, ranges: np.ndarray) -> np.ndarray:
+        """Echo points in the robot frame, ``(n, 2)``."""
+        echo = ranges < self.max_range
+        d = ranges[echo] + self.body_radius
+        a = self.angles[echo]
+        return np.stack([d * np.cos(a), d * np.sin(a)], axis=1)
+
+
+class CorrelativeMapper(EchoMapper):
     """A belief grid drawn at poses corrected by scan-to-map matching (experimental).
 
     The same interface as :class:`agents.localization.ScanMatchingMapper` (``update``,
@@ -817,25 +848,7 @@ class CorrelativeMapper:
             at = self.filter.pose
         self.matched = True
 
-    def near_echoes(self, box: tuple[slice, slice] | None = None, reach: int = 1) -> np.ndarray:
-        """Cells within ``reach`` cells of an echo point (in ``box`` if given).
-
-        The sensor model broadens a hit sideways up to the robot's size (the paper's
-        section 4.1), so a doorway seen from an angle is drawn narrower than it is, by up
-        to that much on each side. Echo points lie on the beam's centre line only: an
-        occupied cell far from every echo point is such a spill, not a wall.
-        """
-        hits = self.hits if box is None else self.hits[box]
-        return ndimage.maximum_filter(hits, size=2 * reach + 1) > 0
-
     # ------------------------------------------------------------ matching
-
-    def _echo_points(self, ranges: np.ndarray) -> np.ndarray:
-        """Echo points in the robot frame, ``(n, 2)``."""
-        echo = ranges < self.max_range
-        d = ranges[echo] + self.body_radius
-        a = self.angles[echo]
-        return np.stack([d * np.cos(a), d * np.sin(a)], axis=1)
 
     def _segments(self, ranges: np.ndarray, points: np.ndarray) -> np.ndarray:
         """Pairs of echo points of neighbouring beams close enough to lie on one wall."""
