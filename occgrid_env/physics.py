@@ -1,12 +1,14 @@
 """The Pymunk world: static walls, the robot's dynamic disc, stepping and ray casts.
 
-Two traps are avoided here (see REFERENCE.md): the robot's commanded velocity comes into
-being inside ``space.step``, after positions are integrated and before contacts are solved, so
-the solver still sees the wall in the same step (setting ``body.velocity`` before
-``space.step`` tunnels), and every ray is filtered to the wall category, which is exactly what
-the robot's own shape collides with, so rays never hit the robot and never miss a wall it
-would bump into. The rays are cast by the compiled kernel of :mod:`occgrid_env.raycast` on a
-copy of exactly those shapes (equal to pymunk's own ray query, without a Python call per ray).
+Two traps are avoided here: the robot's commanded velocity comes into being inside
+``space.step``, after positions are integrated and before contacts are solved, so the solver
+still sees the wall in the same step (setting ``body.velocity`` before ``space.step`` lets a
+dynamic disc pass through a wall even at 20 cm/s, measured with pymunk 7.4; a ray cast from
+the robot's centre without a filter hits the robot itself at alpha 0), and every ray is
+filtered to the wall category, which is exactly what the robot's own shape collides with, so
+rays never hit the robot and never miss a wall it would bump into. The rays are cast by the
+compiled kernel of :mod:`occgrid_env.raycast` on a copy of exactly those shapes (equal to
+pymunk's own ray query, without a Python call per ray).
 
 Moving obstacles (:mod:`occgrid_env.movers`) are axis-aligned boxes on kinematic bodies in
 the wall category: the robot collides with them and the rays see them, exactly as walls.
