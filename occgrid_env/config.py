@@ -3,7 +3,9 @@
 Every value is in SI units (m, s, rad). Each dataclass checks its own values in
 ``__post_init__``; :func:`make_config` builds an :class:`EnvConfig` from nested mappings
 (a YAML file, env keyword arguments, or both) and rejects unknown keys by name, so a
-misspelt option never passes silently.
+misspelt option never passes silently. The loader under it, :func:`build_dataclass`, is
+generic (no torch here): the training config (:mod:`agents.training`) is read by it too, so
+both configs report errors in the same words.
 """
 
 from __future__ import annotations
@@ -11,10 +13,11 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import types
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from numbers import Integral, Real
-from typing import Any, TypeVar
+from typing import Any, TypeVar, Union, get_args, get_origin, get_type_hints
 
 import yaml
 
@@ -30,6 +33,10 @@ __all__ = [
     "RobotConfig",
     "SonarConfig",
     "WorldConfig",
+    "build_dataclass",
+    "check_value",
+    "is_integer",
+    "is_real",
     "load_yaml",
     "make_config",
 ]
@@ -39,43 +46,49 @@ class ConfigError(ValueError):
     """A configuration key is unknown or a value is impossible."""
 
 
-def _check(ok: bool, key: str, value: object, valid: str) -> None:
+def check_value(ok: bool, key: str, value: object, valid: str) -> None:
+    """Raise a :class:`ConfigError` saying ``key=value is invalid: must be VALID`` unless ``ok``.
+
+    The one wording of every config check (env and training): the key by its full dotted
+    path, the value, what would be valid and, for a value that is not a plain number, its type.
+    """
     if not ok:
         got = "" if type(value) in (int, float) else f" (got {type(value).__name__})"
         raise ConfigError(f"{key}={value!r} is invalid: must be {valid}{got}")
 
 
-def _is_real(value: object) -> bool:
+def is_real(value: object) -> bool:
     """A real number; bools are not numbers here, though Python counts them as ints."""
     return isinstance(value, Real) and not isinstance(value, bool)
 
 
-def _is_integer(value: object) -> bool:
+def is_integer(value: object) -> bool:
+    """An integer (Python's or numpy's); bools are not integers here."""
     return isinstance(value, Integral) and not isinstance(value, bool)
 
 
 def _finite(value: object) -> bool:
-    return _is_real(value) and math.isfinite(value)  # type: ignore[arg-type]
+    return is_real(value) and math.isfinite(value)  # type: ignore[arg-type]
 
 
 def _finite_positive(key: str, value: float) -> None:
-    _check(_finite(value) and value > 0, key, value, "a finite number > 0")
+    check_value(_finite(value) and value > 0, key, value, "a finite number > 0")
 
 
 def _finite_nonneg(key: str, value: float) -> None:
-    _check(_finite(value) and value >= 0, key, value, "a finite number >= 0")
+    check_value(_finite(value) and value >= 0, key, value, "a finite number >= 0")
 
 
 def _probability(key: str, value: float, lo: float = 0.0, hi: float = 1.0) -> None:
-    _check(_finite(value) and lo <= value <= hi, key, value, f"a number in [{lo}, {hi}]")
+    check_value(_finite(value) and lo <= value <= hi, key, value, f"a number in [{lo}, {hi}]")
 
 
 def _integer(key: str, value: int, lo: int, hi: int) -> None:
-    _check(_is_integer(value) and lo <= value <= hi, key, value, f"an integer in [{lo}, {hi}]")
+    check_value(is_integer(value) and lo <= value <= hi, key, value, f"an integer in [{lo}, {hi}]")
 
 
 def _flag(key: str, value: bool) -> None:
-    _check(isinstance(value, bool), key, value, "true or false")
+    check_value(isinstance(value, bool), key, value, "true or false")
 
 
 @dataclass(frozen=True)
@@ -109,7 +122,7 @@ class RobotConfig:
     def __post_init__(self) -> None:
         for name in ("radius", "wheel_radius", "axle_length", "max_speed", "mass", "control_dt"):
             _finite_positive(f"robot.{name}", getattr(self, name))
-        _check(
+        check_value(
             self.axle_length <= 2 * self.radius,
             "robot.axle_length",
             self.axle_length,
@@ -118,7 +131,7 @@ class RobotConfig:
         _integer("robot.physics_substeps", self.physics_substeps, 1, 100)
         # Keep one physics step's travel well under the body radius so contacts resolve.
         step_travel = self.max_speed * self.control_dt / self.physics_substeps
-        _check(
+        check_value(
             step_travel < 0.5 * self.radius,
             "robot.max_speed",
             self.max_speed,
@@ -153,7 +166,7 @@ class SonarConfig:
         _finite_positive("sonar.max_range", self.max_range)
         _finite_nonneg("sonar.noise_std", self.noise_std)
         _probability("sonar.dropout_prob", self.dropout_prob, 0.0, 1.0)
-        _check(
+        check_value(
             _finite(self.cone_angle) and 0 <= self.cone_angle < math.pi,
             "sonar.cone_angle",
             self.cone_angle,
@@ -204,19 +217,19 @@ class OdometryConfig:
         _finite_nonneg("odometry.encoder_resolution", self.encoder_resolution)
         for name in ("wheel_scale", "wheel_diameter_ratio", "wheelbase_ratio"):
             value = getattr(self, name)
-            _check(
+            check_value(
                 _finite(value) and 0.5 <= value <= 1.5,
                 f"odometry.{name}",
                 value,
                 "in [0.5, 1.5] (1.0 = no error)",
             )
-        _check(
+        check_value(
             _finite(self.slip_std) and 0 <= self.slip_std <= 0.5,
             "odometry.slip_std",
             self.slip_std,
             "in [0, 0.5]",
         )
-        _check(
+        check_value(
             math.isfinite(self.travel_noise_std) and 0 <= self.travel_noise_std <= 0.1,
             "odometry.travel_noise_std",
             self.travel_noise_std,
@@ -267,7 +280,7 @@ class GridConfig:
     gamma: float = 1.0
 
     def __post_init__(self) -> None:
-        _check(
+        check_value(
             _finite(self.resolution) and self.resolution >= MIN_GRID_RESOLUTION,
             "grid.resolution",
             self.resolution,
@@ -275,10 +288,12 @@ class GridConfig:
             f"a sonar with mm noise and cost memory as 1 / resolution^2)",
         )
         _finite_nonneg("grid.margin", self.margin)
-        _check(_finite(self.prior) and 0 < self.prior < 1, "grid.prior", self.prior, "in (0, 1)")
-        _check(_finite(self.eps) and 0 < self.eps < 0.5, "grid.eps", self.eps, "in (0, 0.5)")
+        check_value(
+            _finite(self.prior) and 0 < self.prior < 1, "grid.prior", self.prior, "in (0, 1)"
+        )
+        check_value(_finite(self.eps) and 0 < self.eps < 0.5, "grid.eps", self.eps, "in (0, 0.5)")
         _finite_nonneg("grid.tail_length", self.tail_length)
-        _check(
+        check_value(
             _finite(self.beam_half_angle) and 0 <= self.beam_half_angle < math.pi / 2,
             "grid.beam_half_angle",
             self.beam_half_angle,
@@ -287,14 +302,14 @@ class GridConfig:
         _finite_nonneg("grid.beam_max_half_width", self.beam_max_half_width)
         _probability("grid.gamma", self.gamma, 0.0, 1.0)
         if self.clamp_min is not None:
-            _check(
+            check_value(
                 _finite(self.clamp_min) and self.clamp_min < 0,
                 "grid.clamp_min",
                 self.clamp_min,
                 "a finite log-odds < 0, or null",
             )
         if self.clamp_max is not None:
-            _check(
+            check_value(
                 _finite(self.clamp_max) and self.clamp_max > 0,
                 "grid.clamp_max",
                 self.clamp_max,
@@ -319,7 +334,7 @@ class RewardConfig:
     def __post_init__(self) -> None:
         for name in ("explore", "collision", "time"):
             value = getattr(self, name)
-            _check(_finite(value), f"reward.{name}", value, "a finite number")
+            check_value(_finite(value), f"reward.{name}", value, "a finite number")
 
 
 GENERATOR_KINDS = ("maze", "rooms", "mixed")
@@ -369,13 +384,13 @@ class MoversConfig:
     def __post_init__(self) -> None:
         for name in ("boxes", "doors"):
             value = getattr(self, name)
-            _check(
+            check_value(
                 isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= 100,
                 f"world.movers.{name}",
                 value,
                 "an integer in [0, 100]",
             )
-        _check(
+        check_value(
             isinstance(self.path_legs, int) and 1 <= self.path_legs <= 20,
             "world.movers.path_legs",
             self.path_legs,
@@ -427,15 +442,17 @@ class WorldConfig:
     movers: MoversConfig = field(default_factory=MoversConfig)
 
     def __post_init__(self) -> None:
-        _check(
+        check_value(
             isinstance(self.name, (str, os.PathLike)) and str(self.name) != "",
             "world.name",
             self.name,
             "a built-in world name, 'random' or a path to a ROS map YAML",
         )
+        # A path is kept as its string, so the config stays plain YAML-ready data.
+        object.__setattr__(self, "name", os.fspath(self.name))
         if self.start_pose is not None:
             pose = self.start_pose
-            _check(
+            check_value(
                 isinstance(pose, (tuple, list))
                 and len(pose) == 3
                 and all(_finite(v) for v in pose),
@@ -445,13 +462,13 @@ class WorldConfig:
             )
             object.__setattr__(self, "start_pose", tuple(float(v) for v in pose))
         _flag("world.random_start", self.random_start)
-        _check(
+        check_value(
             isinstance(self.kind, str) and self.kind in GENERATOR_KINDS,
             "world.kind",
             self.kind,
             f"one of {GENERATOR_KINDS}",
         )
-        _check(
+        check_value(
             _finite(self.size) and 0 < self.size <= MAX_GENERATED_SIZE,
             "world.size",
             self.size,
@@ -502,8 +519,8 @@ class EnvConfig:
     def __post_init__(self) -> None:
         for name, section in _SECTIONS.items():
             value = getattr(self, name)
-            _check(isinstance(value, section), name, value, f"a {section.__name__}")
-        _check(
+            check_value(isinstance(value, section), name, value, f"a {section.__name__}")
+        check_value(
             _finite(self.coverage_target) and 0 < self.coverage_target <= 1,
             "coverage_target",
             self.coverage_target,
@@ -513,19 +530,19 @@ class EnvConfig:
             _flag(name, getattr(self, name))
         for name in ("local_map_size", "map_obs_size", "ego_map_size"):
             value = getattr(self, name)
-            _check(
-                _is_integer(value) and 36 <= value <= 512,
+            check_value(
+                is_integer(value) and 36 <= value <= 512,
                 name,
                 value,
                 "an integer in [36, 512] (SB3's CNN needs at least 36 x 36)",
             )
-        _check(
+        check_value(
             _finite(self.ego_map_pitch) and self.ego_map_pitch >= 0.5 * self.grid.resolution,
             "ego_map_pitch",
             self.ego_map_pitch,
             f"a finite pixel side in m >= half the grid resolution ({0.5 * self.grid.resolution})",
         )
-        _check(
+        check_value(
             self.grid.beam_max_half_width <= 2 * self.robot.radius,
             "grid.beam_max_half_width",
             self.grid.beam_max_half_width,
@@ -547,49 +564,211 @@ _SECTIONS: dict[str, type] = {
     "reward": RewardConfig,
 }
 
+_PLURALS = {bool: "booleans", int: "integers", float: "numbers", str: "strings"}
 
-def _coerce(key: str, value: Any, default: Any) -> Any:
+
+def _is_dataclass_type(hint: Any) -> bool:
+    return isinstance(hint, type) and dataclasses.is_dataclass(hint)
+
+
+def _describe(hint: Any) -> str:
+    """What a field annotation accepts, in words (for error messages)."""
+    origin, args = get_origin(hint), get_args(hint)
+    if hint is bool:
+        return "true or false"
+    if hint is int:
+        return "an integer"
+    if hint is float:
+        return "a number"
+    if hint is str:
+        return "a string"
+    if hint is type(None):
+        return "null"
+    if origin in (Union, types.UnionType):
+        return " or ".join(_describe(a) for a in args)
+    if origin is tuple:
+        if len(args) == 2 and args[1] is Ellipsis:
+            if _is_dataclass_type(args[0]):
+                return f"a list of {args[0].__name__} mappings"
+            return f"a list of {_PLURALS.get(args[0]) or 'items: ' + _describe(args[0])}"
+        return f"a list of {len(args)} {_PLURALS.get(args[0], 'items')}"
+    if origin is not None and isinstance(origin, type) and issubclass(origin, Mapping):
+        return "a mapping"
+    if _is_dataclass_type(hint):
+        return f"a mapping of {hint.__name__} keys"
+    return str(hint)
+
+
+def _matches(hint: Any, value: object) -> bool:
+    """Whether ``value`` has the annotated type (a bool is never a number here)."""
+    origin, args = get_origin(hint), get_args(hint)
+    if hint is Any:
+        return True
+    if hint is bool:
+        return isinstance(value, bool)
+    if hint is int:
+        return is_integer(value)
+    if hint is float:
+        return is_real(value)
+    if hint is str:
+        return isinstance(value, str)
+    if hint is type(None):
+        return value is None
+    if origin in (Union, types.UnionType):
+        return any(_matches(a, value) for a in args)
+    if origin is tuple:
+        if not isinstance(value, tuple):
+            return False
+        if len(args) == 2 and args[1] is Ellipsis:
+            return all(_matches(args[0], v) for v in value)
+        return len(value) == len(args) and all(
+            _matches(a, v) for a, v in zip(args, value, strict=True)
+        )
+    if origin is not None and isinstance(origin, type) and issubclass(origin, Mapping):
+        return isinstance(value, Mapping)
+    if isinstance(hint, type):
+        return isinstance(value, hint)
+    return True  # an annotation this loader does not know: the dataclass's checks decide
+
+
+def _strip_none(hint: Any) -> Any:
+    """``X | None`` -> ``X``; anything else unchanged."""
+    if get_origin(hint) in (Union, types.UnionType):
+        rest = [a for a in get_args(hint) if a is not type(None)]
+        if len(rest) == 1:
+            return rest[0]
+    return hint
+
+
+def _coerce(hint: Any, value: Any) -> Any:
     """Convert YAML or numpy scalars to the field's plain type (int to float; list to tuple).
 
     Anything else passes unchanged to the dataclass, whose checks name the key and what is
     valid (a bool is never taken for a number).
     """
-    if isinstance(default, bool):
-        _flag(key, value)
-        return value
-    if isinstance(default, float) and _is_real(value):
+    plain = _strip_none(hint)
+    if plain is float and is_real(value):
         return float(value)
-    if isinstance(default, int) and _is_integer(value):
+    if plain is int and is_integer(value):
         return int(value)
     if isinstance(value, list):
         return tuple(value)
     return value
 
 
-def _build(cls: type[_T], prefix: str, values: Mapping[str, Any], base: _T | None = None) -> _T:
+def _dataclass_item(hint: Any) -> type | None:
+    """The element dataclass of a ``tuple[SomeDataclass, ...]`` field, else None."""
+    plain = _strip_none(hint)
+    args = get_args(plain)
+    if get_origin(plain) is tuple and len(args) == 2 and args[1] is Ellipsis:
+        if _is_dataclass_type(args[0]):
+            return args[0]  # type: ignore[no-any-return]
+    return None
+
+
+def _check_types(
+    hints: Mapping[str, Any], prefix: str, values: Mapping[str, Any], source: object = None
+) -> None:
+    """Raise a ConfigError naming the first field whose value has the wrong type."""
+    for name in values:
+        value = values[name] if source is None else getattr(source, name)
+        key = f"{prefix}.{name}" if prefix else name
+        check_value(_matches(hints[name], value), key, value, _describe(hints[name]))
+
+
+def build_dataclass(
+    cls: type[_T],
+    values: Mapping[str, Any],
+    *,
+    prefix: str = "",
+    base: _T | None = None,
+    label: str = "config",
+) -> _T:
+    """Strictly build a (frozen) config dataclass from a nested mapping such as a YAML file.
+
+    The one loader of the env's and the training's configs, so both report errors alike:
+
+    - an unknown key is named by its full dotted path, with the valid keys of its section
+      (``unknown config key sonar.nosie_std; valid keys in sonar: cone_angle, ...``);
+    - a field that is itself a dataclass (a default dataclass value or a dataclass
+      annotation) is built from a nested mapping, and a ``tuple[SomeDataclass, ...]`` field
+      from a list of them, named ``key[i]``;
+    - ints become floats where the field is a float, lists become tuples; a bool is never
+      taken for a number;
+    - the dataclass's own ``__post_init__`` checks reject impossible values (its message,
+      the most specific, wins), then every given value is checked against the field's
+      annotation, so a wrong type is named with the expected one even where the dataclass
+      checks nothing (``ppo.ent_coef='x' is invalid: must be a number (got str)``).
+
+    Args:
+        cls: The dataclass to build.
+        values: Its keys; missing ones keep their defaults (or ``base``'s values).
+        prefix: The dotted path of ``values`` in the whole config ("" at the top).
+        base: Values to start from instead of the defaults.
+        label: What the config is called in messages (``"training config"``).
+
+    Raises:
+        ConfigError: naming the key of the first unknown key, missing required key, wrong
+            type or impossible value.
+    """
+    where = prefix or label
     if not isinstance(values, Mapping):
-        raise ConfigError(f"{prefix or 'config'} must be a mapping, got {type(values).__name__}")
-    names = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    unknown = sorted(set(values) - set(names))
+        raise ConfigError(f"{where} must be a mapping, got {type(values).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    unknown = sorted(set(values) - set(fields), key=str)
     if unknown:
         key = f"{prefix}.{unknown[0]}" if prefix else str(unknown[0])
         section = f" in {prefix}" if prefix else ""
         raise ConfigError(
-            f"unknown config key {key}; valid keys{section}: {', '.join(sorted(names))}"
+            f"unknown {label} key {key}; valid keys{section}: {', '.join(sorted(fields))}"
         )
-    current = base if base is not None else cls()
+    if base is None:
+        required = [
+            name
+            for name, f in fields.items()
+            if f.default is dataclasses.MISSING
+            and f.default_factory is dataclasses.MISSING
+            and name not in values
+        ]
+        if required:
+            raise ConfigError(f"{where}: missing key {', '.join(required)}")
+    hints = get_type_hints(cls)
     kwargs: dict[str, Any] = {}
     for name, value in values.items():
         key = f"{prefix}.{name}" if prefix else name
-        default = getattr(current, name)
-        if dataclasses.is_dataclass(default) and not isinstance(default, type):
-            kwargs[name] = _build(type(default), key, value, default)
+        hint = hints[name]
+        factory = fields[name].default_factory
+        if base is not None:
+            current = getattr(base, name)
+        elif callable(factory):
+            current = factory()
         else:
-            kwargs[name] = _coerce(key, value, default)
+            current = fields[name].default
+        item = _dataclass_item(hint)
+        nested = type(current) if dataclasses.is_dataclass(current) else _strip_none(hint)
+        if _is_dataclass_type(nested):
+            if isinstance(value, nested):
+                kwargs[name] = value
+            else:
+                start = current if dataclasses.is_dataclass(current) else None
+                kwargs[name] = build_dataclass(nested, value, prefix=key, base=start, label=label)
+        elif item is not None and isinstance(value, (list, tuple)):
+            kwargs[name] = tuple(
+                build_dataclass(item, v, prefix=f"{key}[{i}]", label=label)
+                for i, v in enumerate(value)
+            )
+        else:
+            kwargs[name] = _coerce(hint, value)
     try:
-        return dataclasses.replace(current, **kwargs)  # type: ignore[type-var]
+        if base is not None:
+            built = dataclasses.replace(base, **kwargs)  # type: ignore[type-var]
+        else:
+            built = cls(**kwargs)
     except TypeError as exc:  # a value of the wrong type deep in a check
-        raise ConfigError(f"{prefix or 'config'}: {exc}") from exc
+        _check_types(hints, prefix, kwargs)
+        raise ConfigError(f"{where}: {exc}") from exc
+    _check_types(hints, prefix, kwargs, built)
+    return built
 
 
 def load_yaml(path: str | os.PathLike[str]) -> dict[str, Any]:
@@ -646,7 +825,7 @@ def make_config(
     else:
         base = EnvConfig()
     if defaults and not isinstance(config, EnvConfig):
-        base = _build(EnvConfig, "", defaults, base)
+        base = build_dataclass(EnvConfig, defaults, base=base)
     values: dict[str, Any] = {}
     if isinstance(config, (str, os.PathLike)):
         values = load_yaml(config)
@@ -667,4 +846,4 @@ def make_config(
     if isinstance(values.get("world"), (str, os.PathLike)):
         values["world"] = {"name": os.fspath(values["world"])}
     values = _merge(values, plain)
-    return _build(EnvConfig, "", values, base)
+    return build_dataclass(EnvConfig, values, base=base)

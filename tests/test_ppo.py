@@ -204,9 +204,45 @@ def write_yaml(path: Path, text: str) -> Path:
 )
 def test_unknown_key_fails_naming_it(tmp_path: Path, extra: str, key: str) -> None:
     path = write_yaml(tmp_path / "bad.yaml", extra)
-    pattern = rf"unknown training config key '{key}'".replace("[", r"\[")
+    pattern = rf"unknown training config key {key};".replace("[", r"\[")
     with pytest.raises(ConfigError, match=pattern):
         load_train_config(path)
+
+
+def test_training_config_errors_come_from_the_env_config_loader() -> None:
+    """Unknown keys, wrong types and bools taken for numbers read as the env's errors do."""
+    from occgrid_env.config import make_config
+
+    with pytest.raises(ConfigError) as env_error:
+        make_config(sonar={"nosie_std": 0.1})
+    assert str(env_error.value).startswith(
+        "unknown config key sonar.nosie_std; valid keys in sonar: cone_angle, dropout_prob,"
+    )
+    with pytest.raises(ConfigError) as train_error:
+        load_train_config(overrides={"ppo": {"n_step": 64}})
+    assert str(train_error.value).startswith(
+        "unknown training config key ppo.n_step; valid keys in ppo: batch_size, clip_range,"
+    )
+    # The same sentence for a bool where a number belongs, in both configs.
+    with pytest.raises(ConfigError) as env_error:
+        make_config(reward={"time": True})
+    assert str(env_error.value) == "reward.time=True is invalid: must be a finite number (got bool)"
+    for overrides, message in [
+        ({"ppo": {"learning_rate": True}}, "ppo.learning_rate=True is invalid: must be a number"),
+        ({"seed": True}, "seed=True is invalid: must be an integer"),
+        ({"progress_bar": 1}, "progress_bar=1 is invalid: must be true or false"),
+        # Fields the training config checks nothing of: typed by their annotation.
+        ({"ppo": {"ent_coef": "x"}}, "ppo.ent_coef='x' is invalid: must be a number (got str)"),
+        ({"ppo": {"target_kl": "x"}}, "ppo.target_kl='x' is invalid: must be a number or null"),
+        ({"curriculum": [{"env_kwargs": {}}]}, "curriculum[0]: missing key until_timesteps"),
+        ({"curriculum": 3}, "curriculum=3 is invalid: must be a list of CurriculumStage"),
+    ]:
+        with pytest.raises(ConfigError) as train_error:
+            load_train_config(overrides=overrides)
+        assert str(train_error.value).startswith(message), (overrides, str(train_error.value))
+    # Ints are floats where the field is a float, as in the env config.
+    config = load_train_config(overrides={"ppo": {"learning_rate": 1, "target_kl": 1}})
+    assert type(config.ppo.learning_rate) is float and type(config.ppo.target_kl) is float
 
 
 def test_unknown_ppo_key_fails_before_training_and_keeps_checkpoints(

@@ -64,7 +64,14 @@ from agents.ppo import (
     save_vecnormalize,
 )
 from agents.training.vector import OccGridVecEnv
-from occgrid_env.config import ConfigError, load_yaml
+from occgrid_env.config import (
+    ConfigError,
+    build_dataclass,
+    check_value,
+    is_integer,
+    is_real,
+    load_yaml,
+)
 from occgrid_env.env import MAP_OBSERVATION_FLAGS
 
 __all__ = [
@@ -217,28 +224,21 @@ class TrainConfig:
     verbose: int = 1
 
     def __post_init__(self) -> None:
-        def check(ok: bool, key: str, value: object, valid: str) -> None:
-            if not ok:
-                raise ConfigError(f"{key}={value!r} is invalid: must be {valid}")
-
         def positive_int(key: str, value: object) -> None:
-            check(
-                isinstance(value, int) and not isinstance(value, bool) and value > 0,
-                key,
-                value,
-                "an integer > 0",
-            )
+            check_value(is_integer(value) and value > 0, key, value, "an integer > 0")  # type: ignore[operator]
 
-        check(
+        check_value(
             isinstance(self.env_id, str) and bool(self.env_id),
             "env_id",
             self.env_id,
             "a registered env id",
         )
-        check(isinstance(self.env_kwargs, Mapping), "env_kwargs", self.env_kwargs, "a mapping")
+        check_value(
+            isinstance(self.env_kwargs, Mapping), "env_kwargs", self.env_kwargs, "a mapping"
+        )
         if self.max_episode_steps is not None:
             positive_int("max_episode_steps", self.max_episode_steps)
-        check(
+        check_value(
             len(self.observation_keys) > 0
             and all(isinstance(k, str) for k in self.observation_keys),
             "observation_keys",
@@ -253,23 +253,23 @@ class TrainConfig:
             except ValueError as exc:
                 raise ConfigError(f"wheel_actions: {exc}") from None
             object.__setattr__(self, "wheel_actions", table)
-        check(
+        check_value(
             self.vec_env in ("auto", "vector", "subproc", "dummy"),
             "vec_env",
             self.vec_env,
             "'auto', 'vector', 'subproc' or 'dummy'",
         )
         positive_int("total_timesteps", self.total_timesteps)
-        check(isinstance(self.seed, int), "seed", self.seed, "an integer")
+        check_value(is_integer(self.seed), "seed", self.seed, "an integer")
         for key in ("eval_freq", "checkpoint_freq"):
             value = getattr(self, key)
-            check(isinstance(value, int) and value >= 0, key, value, "an integer >= 0")
+            check_value(is_integer(value) and value >= 0, key, value, "an integer >= 0")
         positive_int("n_eval_episodes", self.n_eval_episodes)
         positive_int("torch_threads", self.torch_threads)
         p = self.ppo
         for key in ("n_steps", "batch_size", "n_epochs", "cnn_output_dim"):
             positive_int(f"ppo.{key}", getattr(p, key))
-        check(
+        check_value(
             p.lr_schedule in ("constant", "linear"),
             "ppo.lr_schedule",
             p.lr_schedule,
@@ -277,29 +277,27 @@ class TrainConfig:
         )
         for key in ("learning_rate", "clip_range", "max_grad_norm"):
             value = getattr(p, key)
-            check(isinstance(value, (int, float)) and value > 0, f"ppo.{key}", value, "> 0")
+            check_value(is_real(value) and value > 0, f"ppo.{key}", value, "a number > 0")
         for key in ("gamma", "gae_lambda"):
             value = getattr(p, key)
-            check(
-                isinstance(value, (int, float)) and 0 < value <= 1, f"ppo.{key}", value, "in (0, 1]"
-            )
+            check_value(is_real(value) and 0 < value <= 1, f"ppo.{key}", value, "in (0, 1]")
         rollout = p.n_steps * self.n_envs
-        check(
+        check_value(
             rollout % p.batch_size == 0 and rollout > 1,
             "ppo.batch_size",
             p.batch_size,
             f"a divisor of n_steps * n_envs = {rollout}",
         )
-        check(
-            all(isinstance(n, int) and n > 0 for n in p.net_arch),
+        check_value(
+            all(is_integer(n) and n > 0 for n in p.net_arch),
             "ppo.net_arch",
             p.net_arch,
             "a list of layer sizes",
         )
         last = 0
         for i, stage in enumerate(self.curriculum):
-            check(
-                stage.until_timesteps > last,
+            check_value(
+                is_integer(stage.until_timesteps) and stage.until_timesteps > last,
                 f"curriculum[{i}].until_timesteps",
                 stage.until_timesteps,
                 f"an integer > {last} (stages in order)",
@@ -338,44 +336,6 @@ def _merge(base: dict[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
     return merged
 
 
-def _build(cls: type, prefix: str, values: Any) -> Any:
-    """A dataclass from a mapping, rejecting unknown keys by their full name."""
-    if not isinstance(values, Mapping):
-        raise ConfigError(f"{prefix or 'config'} must be a mapping, got {type(values).__name__}")
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = sorted(set(values) - set(fields))
-    if unknown:
-        key = f"{prefix}.{unknown[0]}" if prefix else str(unknown[0])
-        raise ConfigError(
-            f"unknown training config key {key!r}; valid keys{' in ' + prefix if prefix else ''}: "
-            f"{', '.join(sorted(fields))}"
-        )
-    kwargs: dict[str, Any] = {}
-    for name, value in values.items():
-        key = f"{prefix}.{name}" if prefix else name
-        if name in ("ppo", "normalize"):
-            kwargs[name] = _build(PPOConfig if name == "ppo" else NormalizeConfig, key, value)
-        elif name == "curriculum":
-            if not isinstance(value, list):
-                raise ConfigError(f"curriculum must be a list of stages, got {value!r}")
-            kwargs[name] = tuple(
-                _build(CurriculumStage, f"curriculum[{i}]", stage) for i, stage in enumerate(value)
-            )
-        elif isinstance(value, list):
-            kwargs[name] = tuple(value)
-        elif isinstance(value, int) and not isinstance(value, bool) and name in _FLOAT_FIELDS:
-            kwargs[name] = float(value)
-        else:
-            kwargs[name] = value
-    try:
-        return cls(**kwargs)
-    except TypeError as exc:
-        raise ConfigError(f"{prefix or 'config'}: {exc}") from exc
-
-
-_FLOAT_FIELDS = {"learning_rate", "gamma", "gae_lambda", "clip_range", "ent_coef", "vf_coef"}
-
-
 def load_train_config(
     path: str | os.PathLike[str] | None = None, overrides: Mapping[str, Any] | None = None
 ) -> TrainConfig:
@@ -386,8 +346,7 @@ def load_train_config(
     """
     values: dict[str, Any] = load_yaml(path) if path is not None else {}
     values = _merge(values, overrides or {})
-    config: TrainConfig = _build(TrainConfig, "", values)
-    return config
+    return build_dataclass(TrainConfig, values, label="training config")
 
 
 def parse_set(items: Sequence[str]) -> dict[str, Any]:
