@@ -25,6 +25,7 @@ from occgrid_env.config import (
     make_config,
 )
 from occgrid_env.env import OccGridEnv
+from occgrid_env.khepera import ROBOT_RADIUS
 from occgrid_env.mapping import BeamModel, OccupancyGrid
 from occgrid_env.vector import OccGridVectorEnv
 from occgrid_env.worlds import (
@@ -49,6 +50,7 @@ __all__ = [
     "OccGridVectorEnv",
     "OccupancyGrid",
     "OdometryConfig",
+    "ROBOT_RADIUS",
     "RewardConfig",
     "RobotConfig",
     "SonarConfig",

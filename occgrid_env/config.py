@@ -21,6 +21,7 @@ from typing import Any, TypeVar, Union, get_args, get_origin, get_type_hints
 
 import yaml
 
+from occgrid_env.khepera import ROBOT_RADIUS
 from occgrid_env.worlds import MAX_WORLD_CELLS
 
 __all__ = [
@@ -108,10 +109,15 @@ class RobotConfig:
 
     @property
     def contact_skin(self) -> float:
-        """Collision margin around the body: the largest travel in one physics substep (m)."""
+        """Collision margin around the body: the largest travel in one physics substep (m).
+
+        Pymunk reports a contact only once the shapes overlap, by up to one substep's travel,
+        so the collision disc is ``radius + contact_skin`` (29.6 mm at the defaults) and the
+        55 mm body itself never enters a wall.
+        """
         return self.max_speed * self.control_dt / self.physics_substeps + 1e-4
 
-    radius: float = 0.0275
+    radius: float = ROBOT_RADIUS
     wheel_radius: float = 0.0075
     axle_length: float = 0.052
     max_speed: float = 0.08
@@ -274,7 +280,7 @@ class GridConfig:
     eps: float = 0.25
     tail_length: float = 0.02
     beam_half_angle: float = math.pi / 24
-    beam_max_half_width: float = 0.0275
+    beam_max_half_width: float = ROBOT_RADIUS
     clamp_min: float | None = -4.0
     clamp_max: float | None = 4.0
     gamma: float = 1.0

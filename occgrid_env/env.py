@@ -268,6 +268,7 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             size=w.size,
             corridor_width=w.corridor_width,
             clutter=w.clutter,
+            robot_radius=self.config.robot.radius,
         )
 
     def _choose_start(self, world: World) -> tuple[float, float, float]:

@@ -39,6 +39,7 @@ import numpy as np
 import pymunk
 
 import occgrid_env  # noqa: F401  (registers the ids)
+from occgrid_env.khepera import ROBOT_RADIUS
 
 
 def floor_runner(env_id: str) -> Callable[[int], None]:
@@ -52,7 +53,7 @@ def floor_runner(env_id: str) -> Callable[[int], None]:
     space, body = env.physics.space, env.physics.body
     ray_filter = pymunk.ShapeFilter(mask=0b10)
     angles = (np.arange(24) * (2 * math.pi / 24)).tolist()
-    r0, r1 = 0.0275, 0.0275 + 0.15
+    r0, r1 = ROBOT_RADIUS, ROBOT_RADIUS + 0.15
     grid = np.zeros(150 * 150, dtype=np.float32)
     rng = np.random.default_rng(0)
     offsets = rng.integers(0, 150 * 150, size=1300)

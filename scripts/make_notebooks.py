@@ -131,6 +131,7 @@ from agents.bench.pictures import plot_explorer
 from agents.cost_map import solve, sweep_values
 from agents.value_iteration import ValueIterationExplorer
 from occgrid_env.config import GridConfig
+from occgrid_env.khepera import ROBOT_RADIUS
 from occgrid_env.mapping import BeamModel, OccupancyGrid""",
     ),
     (
@@ -143,7 +144,7 @@ to 0.5 over `tail_length`; a beam without echo only clears free space.""",
     (
         "code",
         """config = GridConfig()
-model = BeamModel(np.array([0.0]), sensor_radius=0.0275, max_range=0.15, config=config)
+model = BeamModel(np.array([0.0]), sensor_radius=ROBOT_RADIUS, max_range=0.15, config=config)
 fig, axes = plt.subplots(1, 3, figsize=(11, 3.4), sharey=True, layout="constrained")
 for ax, echo in zip(axes, (0.05, 0.10, 0.15)):
     log_odds = model.exact_profile(np.array([echo]))[0]

@@ -18,6 +18,7 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 import occgrid_env
 from occgrid_env import ConfigError, OccGridEnv, World, load_ros_map, save_ros_map
 from occgrid_env.config import OdometryConfig
+from occgrid_env.khepera import ROBOT_RADIUS
 
 IDS = list(occgrid_env.ENV_IDS)
 
@@ -335,7 +336,7 @@ def test_belief_written_as_ros_map_loads_again_with_the_same_classes(tmp_path: P
     assert not world.occupied[world.world_to_cell(x, y)]
     for _ in range(20):
         _, _, _, _, info = again.step(np.array([0.5, 0.5]))
-    assert 0 < info["coverage"] <= 1 and world.is_pose_free(*info["true_pose"][:2], 0.0275)
+    assert 0 < info["coverage"] <= 1 and world.is_pose_free(*info["true_pose"][:2], ROBOT_RADIUS)
 
 
 def test_a_map_with_free_space_at_its_edges_cannot_be_driven_off(tmp_path: Path) -> None:

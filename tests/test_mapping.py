@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from occgrid_env.config import GridConfig
+from occgrid_env.khepera import ROBOT_RADIUS
 from occgrid_env.mapping import BeamModel, OccupancyGrid, logit
 
 
@@ -144,7 +145,7 @@ def test_grid_geometry_round_trip() -> None:
 
 def test_tabulated_profile_matches_the_exact_model() -> None:
     config = GridConfig()
-    model = BeamModel(np.arange(24) * (2 * np.pi / 24), 0.0275, 0.15, config)
+    model = BeamModel(np.arange(24) * (2 * np.pi / 24), ROBOT_RADIUS, 0.15, config)
     rng = np.random.default_rng(0)
     ranges = np.round(rng.uniform(0.0, 0.15, 24) * 800) / 800  # on the table's lattice
     ranges[:3] = [0.15, 0.0, 0.15 - 1 / 800]
@@ -161,7 +162,7 @@ def test_tabulated_profile_matches_the_exact_model() -> None:
 def test_placing_near_and_far_from_the_grid_edge_agree() -> None:
     """Near the grid edge, placing drops exactly the samples that fall outside."""
     config = GridConfig()
-    model = BeamModel(np.arange(24) * (2 * np.pi / 24), 0.0275, 0.15, config)
+    model = BeamModel(np.arange(24) * (2 * np.pi / 24), ROBOT_RADIUS, 0.15, config)
     ranges = np.random.default_rng(1).uniform(0.02, 0.15, 24)
     readings = model.readings(ranges)
     big = OccupancyGrid((200, 200), 0.01, (0.0, 0.0), config)
@@ -179,7 +180,7 @@ def test_placing_near_and_far_from_the_grid_edge_agree() -> None:
 def test_scan_cells_places_the_same_samples_as_readings_then_place_many() -> None:
     """The env's fused path (blocks straight from the pool) equals the two-step API."""
     config = GridConfig()
-    model = BeamModel(np.arange(24) * (2 * np.pi / 24), 0.0275, 0.15, config)
+    model = BeamModel(np.arange(24) * (2 * np.pi / 24), ROBOT_RADIUS, 0.15, config)
     grid = OccupancyGrid((60, 80), 0.01, (0.1, -0.2), config)
     rng = np.random.default_rng(3)
     for _ in range(20):
@@ -217,7 +218,7 @@ def test_incremental_max_pool_equals_pooling_the_whole_grid(gamma: float, k: int
 
     config = GridConfig(gamma=gamma, clamp_min=-4.0, clamp_max=4.0, prior=0.4)
     grid = OccupancyGrid((53, 71), 0.01, (0.0, 0.0), config)
-    model = BeamModel(np.arange(24) * (2 * np.pi / 24), 0.0275, 0.15, config)
+    model = BeamModel(np.arange(24) * (2 * np.pi / 24), ROBOT_RADIUS, 0.15, config)
     view = BlockMaxView(grid, k)
     rng = np.random.default_rng(k)
     recomputed = 0

@@ -10,6 +10,7 @@ import pytest
 
 import occgrid_env  # noqa: F401  (registers the env ids)
 from occgrid_env.config import GridConfig, OdometryConfig
+from occgrid_env.khepera import ROBOT_RADIUS
 from occgrid_env.mapping import OccupancyGrid
 from occgrid_env.metrics import MAP_ACCURACY_KEYS, GroundTruth, map_accuracy
 from occgrid_env.worlds import World
@@ -44,7 +45,7 @@ def paint(grid: OccupancyGrid, occupied: np.ndarray, free: np.ndarray) -> Occupa
 @pytest.fixture
 def truth() -> GroundTruth:
     world = two_rooms()
-    return GroundTruth(world, empty_grid(), 0.0275, world.start_pose[:2])  # type: ignore[index]
+    return GroundTruth(world, empty_grid(), ROBOT_RADIUS, world.start_pose[:2])  # type: ignore[index]
 
 
 def perfect(truth: GroundTruth) -> tuple[np.ndarray, np.ndarray]:
@@ -121,7 +122,7 @@ def test_cells_outside_the_world_are_not_free(truth: GroundTruth) -> None:
     world = two_rooms()
     # A grid larger than the world (a margin, as the env's has): belief-free cells out there.
     grid = OccupancyGrid((ROWS + 10, COLS + 10), RES, (-0.05, -0.05), GridConfig())
-    outside_truth = GroundTruth(world, grid, 0.0275, (0.10, 0.20))
+    outside_truth = GroundTruth(world, grid, ROBOT_RADIUS, (0.10, 0.20))
     free = ~outside_truth.occupied
     free[0, :] = True  # beyond the world's lower edge
     acc = map_accuracy(paint(grid, np.zeros_like(free), free), outside_truth)

@@ -11,6 +11,7 @@ import pytest
 
 from occgrid_env import raycast
 from occgrid_env.env import OccGridEnv
+from occgrid_env.khepera import ROBOT_RADIUS
 from occgrid_env.physics import PhysicsWorld
 from occgrid_env.worlds import builtin_world, generate_world, load_ros_map
 
@@ -68,7 +69,7 @@ def check_space(
 @pytest.mark.parametrize("name", ["maze", "office", "tiny"])
 def test_builtin_worlds_match_pymunk(name: str) -> None:
     world = builtin_world(name)
-    physics = PhysicsWorld(world.rectangles(), 0.0275, 0.08, (0.0, 0.0, 0.0))
+    physics = PhysicsWorld(world.rectangles(), ROBOT_RADIUS, 0.08, (0.0, 0.0, 0.0))
     physics.body.position = (-10.0, -10.0)  # keep the robot's own disc out of the way
     want = check_space(
         physics.space, physics.robot_shape.filter, world.bounds, np.random.default_rng(0)
@@ -78,7 +79,7 @@ def test_builtin_worlds_match_pymunk(name: str) -> None:
 
 def test_ros_map_world_matches_pymunk() -> None:
     world = load_ros_map(MAPS / "example.yaml")
-    physics = PhysicsWorld(world.rectangles(), 0.0275, 0.08, (0.0, 0.0, 0.0))
+    physics = PhysicsWorld(world.rectangles(), ROBOT_RADIUS, 0.08, (0.0, 0.0, 0.0))
     physics.body.position = (-100.0, -100.0)
     want = check_space(
         physics.space, physics.robot_shape.filter, world.bounds, np.random.default_rng(1)
@@ -90,7 +91,7 @@ def test_generated_worlds_match_pymunk() -> None:
     rng = np.random.default_rng(2)
     for _ in range(3):
         world = generate_world(rng, kind="mixed", size=1.5, corridor_width=0.15, clutter=0.3)
-        physics = PhysicsWorld(world.rectangles(), 0.0275, 0.08, (0.0, 0.0, 0.0))
+        physics = PhysicsWorld(world.rectangles(), ROBOT_RADIUS, 0.08, (0.0, 0.0, 0.0))
         physics.body.position = (-10.0, -10.0)
         check_space(physics.space, physics.robot_shape.filter, world.bounds, rng, n=1500)
 
@@ -176,21 +177,21 @@ def test_one_call_for_robots_in_different_worlds() -> None:
     physics = []
     poses = []
     for world in worlds:
-        pose = world.sample_free_pose(rng, 0.0275)
-        physics.append(PhysicsWorld(world.rectangles(), 0.0275, 0.08, pose))
+        pose = world.sample_free_pose(rng, ROBOT_RADIUS)
+        physics.append(PhysicsWorld(world.rectangles(), ROBOT_RADIUS, 0.08, pose))
         poses.append(pose)
     pack = raycast.GeometryPack([p.ray_geometry for p in physics] + [physics[0].ray_geometry])
     poses.append(poses[0])
     angles = np.arange(24) * (2 * math.pi / 24)
     directions = np.stack([np.cos(angles), np.sin(angles)], axis=1)
-    got = raycast.cast_ring(pack, np.array(poses), directions, 0.0275, 0.1775)
+    got = raycast.cast_ring(pack, np.array(poses), directions, ROBOT_RADIUS, ROBOT_RADIUS + 0.15)
     for n, pose in enumerate(poses):
         p = physics[n % len(physics)]
         x, y, theta = pose
         c = np.cos(theta + angles)
         s = np.sin(theta + angles)
-        starts = np.stack([x + 0.0275 * c, y + 0.0275 * s], axis=1)
-        ends = np.stack([x + 0.1775 * c, y + 0.1775 * s], axis=1)
+        starts = np.stack([x + ROBOT_RADIUS * c, y + ROBOT_RADIUS * s], axis=1)
+        ends = np.stack([x + (ROBOT_RADIUS + 0.15) * c, y + (ROBOT_RADIUS + 0.15) * s], axis=1)
         want = pymunk_alphas(p.space, starts, ends, p.ray_filter)
         np.testing.assert_allclose(got[n], want, rtol=0, atol=1e-9)
 

@@ -24,6 +24,7 @@ from agents.planning import lines_of_sight
 from agents.steering import avoidance_turn, free_heading, free_travel, heading_to_wheels, wheels
 from agents.value_iteration import PRESETS
 from occgrid_env.config import make_config
+from occgrid_env.khepera import ROBOT_RADIUS
 from occgrid_env.worlds import builtin_world
 
 RULES = {
@@ -172,17 +173,17 @@ def test_free_travel_closed_form() -> None:
     angles = np.arange(24) * (2 * math.pi / 24)
     ranges = np.full(24, 0.15)
     ranges[0] = 0.05  # dead ahead: met after 5 cm of travel
-    assert free_travel(ranges, angles, 0.0275, 0.15, margin=0.0) == pytest.approx(0.05)
+    assert free_travel(ranges, angles, ROBOT_RADIUS, 0.15, margin=0.0) == pytest.approx(0.05)
     ranges[:] = 0.15
     ranges[6] = 0.01  # beside the robot: not in the way
-    assert free_travel(ranges, angles, 0.0275, 0.15) == 0.15
+    assert free_travel(ranges, angles, ROBOT_RADIUS, 0.15) == 0.15
     ranges[:] = 0.15
     ranges[1] = 0.02  # 15 degrees left at 4.75 cm from the centre: y = 1.23 cm, in the way
-    d = 0.02 + 0.0275
+    d = 0.02 + ROBOT_RADIUS
     expected = d * math.cos(math.radians(15)) - math.sqrt(
         0.0325**2 - (d * math.sin(math.radians(15))) ** 2
     )
-    assert free_travel(ranges, angles, 0.0275, 0.15) == pytest.approx(expected)
+    assert free_travel(ranges, angles, ROBOT_RADIUS, 0.15) == pytest.approx(expected)
 
 
 def test_avoidance_turns_away_and_free_heading_goes_round() -> None:
@@ -195,7 +196,7 @@ def test_avoidance_turns_away_and_free_heading_goes_round() -> None:
     assert avoidance_turn(ranges, angles, 0.05) > 0  # turn left
     ranges = np.full(24, 0.15)
     ranges[[23, 0, 1]] = 0.02  # a wall ahead: the nearest free direction is off to the side
-    heading, travel = free_heading(ranges, angles, 0.0275, 0.15, desired=0.0, min_travel=0.03)
+    heading, travel = free_heading(ranges, angles, ROBOT_RADIUS, 0.15, desired=0.0, min_travel=0.03)
     assert abs(heading) > math.radians(40) and travel >= 0.03
 
 
@@ -272,7 +273,7 @@ def _world_belief(name: str, free_p: float) -> tuple[np.ndarray, np.ndarray, np.
     occupied = world.occupied
     p = np.where(occupied, 0.99, free_p)
     explored = np.ones_like(occupied)
-    reachable = world.reachable_free(world.start_pose[:2], 0.0275)
+    reachable = world.reachable_free(world.start_pose[:2], ROBOT_RADIUS)
     return p, explored, reachable
 
 
@@ -291,7 +292,7 @@ def test_the_papers_v_does_not_saturate_within_a_built_in_world(name: str) -> No
     p_free = 1.0 / (1.0 + math.exp(-seen))
     p, explored, reachable = _world_belief(name, p_free)
     world = builtin_world(name)
-    rule = PRESETS["paper"].rule(world.resolution, 0.0275)
+    rule = PRESETS["paper"].rule(world.resolution, ROBOT_RADIUS)
     margin = neighbourhood_occupied(p > 1 - rule.delta, rule.neighbourhood)
     # The goal: the cell outside the margin farthest by path from the start.
     probe = explored.copy()

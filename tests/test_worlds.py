@@ -13,8 +13,11 @@ from PIL import Image
 from scipy import ndimage
 
 import occgrid_env
+from occgrid_env.khepera import ROBOT_RADIUS
 from occgrid_env.worlds import (
     BUILTIN_WORLDS,
+    GENERATOR_MARGIN,
+    START_CLEARANCE,
     World,
     builtin_world,
     generate_world,
@@ -26,7 +29,7 @@ from occgrid_env.worlds import (
 from occgrid_env.worlds import builtin as builtin_module
 from occgrid_env.worlds import ros as ros_module
 
-RADIUS = 0.0285  # Khepera bounding disc
+RADIUS = ROBOT_RADIUS + GENERATOR_MARGIN  # the disc of the generator's guarantees (28.5 mm)
 EIGHT = np.ones((3, 3), dtype=bool)
 
 EXPECTED_SHAPES = {"open": (100, 100), "maze": (150, 150), "office": (150, 150), "tiny": (50, 50)}
@@ -343,7 +346,7 @@ def test_sample_free_pose_does_not_fit() -> None:
         match=r"robot of radius 0\.0275 m does not fit anywhere in world 'narrow' "
         r"\(largest free clearance 0\.015 m\)",
     ):
-        world.sample_free_pose(np.random.default_rng(0), 0.0275)
+        world.sample_free_pose(np.random.default_rng(0), ROBOT_RADIUS)
     with pytest.raises(ValueError, match="clearance must be >= 0"):
         world.sample_free_pose(np.random.default_rng(0), 0.01, clearance=-0.1)
 
@@ -792,3 +795,30 @@ def test_the_generator_refuses_worlds_over_the_cap_at_once() -> None:
         generate_world(
             np.random.default_rng(1), kind="maze", size=50.0, resolution=0.02, corridor_width=0.15
         )
+
+
+def test_generator_guarantees_room_for_the_configured_robot_radius() -> None:
+    """The generator checks for the env's robot.radius (plus its margin), not a fixed disc."""
+    from occgrid_env import OccGridEnv
+
+    big = 0.034
+    for seed in range(4):
+        world = generate_world(
+            np.random.default_rng(seed), kind="maze", corridor_width=0.09, robot_radius=big
+        )
+        x, y, _ = world.start_pose  # type: ignore[misc]
+        assert world.is_pose_free(x, y, big + GENERATOR_MARGIN + START_CLEARANCE)
+        reach = world.reachable_free((x, y), big + GENERATOR_MARGIN)
+        assert reach.sum() >= 0.9 * coverable(world, big + GENERATOR_MARGIN).sum()
+    # The default is the body radius of the config: the same layouts as before, seed for seed.
+    for seed in range(3):
+        a = generate_world(np.random.default_rng(seed))
+        b = generate_world(np.random.default_rng(seed), robot_radius=ROBOT_RADIUS)
+        assert np.array_equal(a.occupied, b.occupied) and a.start_pose == b.start_pose
+    # A robot too wide for the corridors is refused by name, by the env as by the generator.
+    with pytest.raises(ValueError, match=r"robot_radius must be > 0 .*\(0, 0\.034\) m; got 0\.04"):
+        generate_world(np.random.default_rng(0), corridor_width=0.07, robot_radius=0.04)
+    env = OccGridEnv(default_world="random", robot={"radius": 0.04}, world={"corridor_width": 0.07})
+    with pytest.raises(ValueError, match="robot_radius"):
+        env.reset(seed=0)
+    env.close()

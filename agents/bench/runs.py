@@ -45,6 +45,7 @@ import yaml
 import occgrid_env  # noqa: F401  (registers the env ids)
 from agents.base import explorer_class, make_explorer, split_explorer_name
 from occgrid_env.config import make_config
+from occgrid_env.khepera import ROBOT_RADIUS
 from occgrid_env.metrics import MAP_ACCURACY_KEYS, map_iou, pose_error
 from occgrid_env.robot import wrap_angle
 from occgrid_env.worlds import BUILTIN_WORLDS, World, generate_world, load_world
@@ -305,8 +306,13 @@ class WorldSpec:
     params: dict[str, float] = field(default_factory=dict)
     world: World | None = field(default=None, compare=False, repr=False)
 
-    def resolve(self, run_seed: int) -> World | None:
-        """The world of a run, handed to the env as it is (None for a built-in: by name)."""
+    def resolve(self, run_seed: int, robot_radius: float = ROBOT_RADIUS) -> World | None:
+        """The world of a run, handed to the env as it is (None for a built-in: by name).
+
+        Args:
+            run_seed: The run's seed (the layout's, unless ``layout_seed`` is set).
+            robot_radius: The body radius a generated layout guarantees room for (m).
+        """
         if self.kind == "builtin":
             return None
         if self.kind == "yaml":
@@ -319,6 +325,7 @@ class WorldSpec:
             size=self.params["size"],
             corridor_width=self.params["corridor"],
             clutter=self.params["clutter"],
+            robot_radius=robot_radius,
         )
 
 
@@ -412,7 +419,7 @@ def _make_env(
     max_steps: int,
     env_kwargs: dict[str, Any],
 ) -> gym.Env[Any, Any]:
-    world = spec.resolve(seed)
+    world = spec.resolve(seed, make_config(**env_kwargs).robot.radius)
     return gym.make(
         "OccGrid-v0",
         world=spec.name if world is None else world,

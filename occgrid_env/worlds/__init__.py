@@ -23,8 +23,8 @@ from pathlib import Path
 
 from occgrid_env.worlds.builtin import _BUILDERS, BUILTIN_WORLDS, builtin_world
 from occgrid_env.worlds.generator import (
+    GENERATOR_MARGIN,
     MIN_CORRIDOR_WIDTH,
-    ROBOT_RADIUS,
     START_CLEARANCE,
     generate_world,
 )
@@ -34,8 +34,8 @@ from occgrid_env.worlds.world import MAX_WORLD_CELLS, World
 __all__ = [
     "BUILTIN_WORLDS",
     "MAX_WORLD_CELLS",
+    "GENERATOR_MARGIN",
     "MIN_CORRIDOR_WIDTH",
-    "ROBOT_RADIUS",
     "START_CLEARANCE",
     "World",
     "builtin_world",

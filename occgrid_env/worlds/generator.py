@@ -8,6 +8,7 @@ import math
 import numpy as np
 from scipy import ndimage
 
+from occgrid_env.khepera import ROBOT_RADIUS
 from occgrid_env.worlds.world import (
     MAX_WORLD_CELLS,
     BoolArray,
@@ -16,8 +17,14 @@ from occgrid_env.worlds.world import (
     _lattice_clearance,
 )
 
-#: Radius of the simulated robot's bounding disc (Webots Khepera1), used for generator guarantees.
-ROBOT_RADIUS = 0.0285
+#: Margin (m) added to the robot's body radius in the generator's guarantees: the start pose's
+#: clearance and the connectivity of the free space are checked for a disc of
+#: ``robot_radius + GENERATOR_MARGIN`` (28.5 mm for the default 27.5 mm body), so a generated
+#: world keeps 1 mm to spare beyond what the cell-based checks (distances on the world's grid)
+#: promise. It is not the physics' contact skin (``RobotConfig.contact_skin``, 2.1 mm at the
+#: defaults), which the :data:`MIN_CORRIDOR_WIDTH` of 70 mm leaves room for anyway. The value
+#: is the one the generator has always used (as a 28.5 mm radius), so its layouts are unchanged.
+GENERATOR_MARGIN = 0.001
 #: Extra clearance around the start pose of generated worlds.
 START_CLEARANCE = 0.005
 #: Narrowest corridor the generator accepts (the robot is a 55 mm disc).
@@ -38,6 +45,7 @@ def generate_world(
     clutter: float = 0.3,
     resolution: float = 0.01,
     wall_thickness: float = 0.02,
+    robot_radius: float = ROBOT_RADIUS,
 ) -> World:
     """Generates a random square world, deterministic given the generator's state.
 
@@ -52,8 +60,8 @@ def generate_world(
     * ``"mixed"``: one of the two, drawn from ``rng``.
 
     Every world has a closed outer wall of ``wall_thickness``, a start pose with at least
-    :data:`START_CLEARANCE` extra clearance for a robot of radius :data:`ROBOT_RADIUS`, and all
-    its free space connected for that robot.
+    :data:`START_CLEARANCE` extra clearance for a disc of radius ``robot_radius +``
+    :data:`GENERATOR_MARGIN`, and all its free space connected for that disc.
 
     Args:
         rng: Random generator, the only source of randomness.
@@ -65,6 +73,9 @@ def generate_world(
         resolution: Cell size in metres, in (0, corridor_width / 4].
         wall_thickness: Wall thickness in metres, in [resolution, corridor_width] (rounded to
             whole cells, at least one).
+        robot_radius: Body radius of the robot the world is for (m), > 0 and such that the
+            disc of the guarantees fits the corridors: ``2 * (robot_radius +
+            GENERATOR_MARGIN) < corridor_width``. The env passes its ``robot.radius``.
 
     Returns:
         A world named ``f"{kind}-{size}m"`` with the resolved kind.
@@ -86,6 +97,14 @@ def generate_world(
         raise ValueError(
             f"corridor_width must be in [{MIN_CORRIDOR_WIDTH}, size/2 = {size / 2:g}] m (the "
             f"robot is a 55 mm disc), got {corridor_width!r}"
+        )
+    robot_radius = _finite_float(robot_radius, "robot_radius")
+    disc = robot_radius + GENERATOR_MARGIN
+    if not (0.0 < robot_radius and 2.0 * disc < corridor_width):
+        raise ValueError(
+            f"robot_radius must be > 0 and leave 2 * (robot_radius + GENERATOR_MARGIN) < "
+            f"corridor_width = {corridor_width:g} m, i.e. be in (0, "
+            f"{corridor_width / 2 - GENERATOR_MARGIN:g}) m; got {robot_radius!r}"
         )
     clutter = _finite_float(clutter, "clutter")
     if not 0.0 <= clutter <= 1.0:
@@ -125,7 +144,7 @@ def generate_world(
     else:
         occ = _generate_rooms(rng, n, corridor, wall, clutter, resolution)
 
-    need = ROBOT_RADIUS + START_CLEARANCE
+    need = disc + START_CLEARANCE
     lattice = _lattice_clearance(occ, resolution)
     centres = lattice[1::2, 1::2]
     candidates = np.flatnonzero(centres > need)
@@ -139,28 +158,30 @@ def generate_world(
             raise ValueError(
                 f"corridor_width {corridor_width:g} m at resolution {resolution:g} m leaves no "
                 f"start pose with {START_CLEARANCE} m clearance for a robot of radius "
-                f"{ROBOT_RADIUS} m; use a wider corridor or a finer resolution"
+                f"{robot_radius} m (+ {GENERATOR_MARGIN} m); use a wider corridor or a finer "
+                "resolution"
             )
         index = int(points[int(rng.integers(points.size))])
         prow, pcol = divmod(index, lattice.shape[1])
         x, y = 0.5 * pcol * resolution, 0.5 * prow * resolution
     theta = float(rng.uniform(-math.pi, math.pi))
     world = World(f"{kind}-{size}m", occ, resolution, (0.0, 0.0), (x, y, theta))
-    _check_generated(world)
+    _check_generated(world, disc)
     return world
 
 
-def _check_generated(world: World) -> None:
-    """Verifies the generator's guarantees; a failure here is a bug in the generator."""
+def _check_generated(world: World, disc: float) -> None:
+    """Verifies the generator's guarantees for a disc of radius ``disc``; a failure here is a
+    bug in the generator."""
     occ = world.occupied
     assert world.start_pose is not None
     x, y, _ = world.start_pose
     closed = bool(occ[0].all() and occ[-1].all() and occ[:, 0].all() and occ[:, -1].all())
-    fits = world.is_pose_free(x, y, ROBOT_RADIUS + START_CLEARANCE)
-    reach = world.reachable_free((x, y), ROBOT_RADIUS)
-    cfree = world._config_free(ROBOT_RADIUS)
+    fits = world.is_pose_free(x, y, disc + START_CLEARANCE)
+    reach = world.reachable_free((x, y), disc)
+    cfree = world._config_free(disc)
     dist = ndimage.distance_transform_edt(~cfree) * world.resolution
-    coverable = (dist <= ROBOT_RADIUS + world.resolution * (1.0 + 1e-9)) & ~occ
+    coverable = (dist <= disc + world.resolution * (1.0 + 1e-9)) & ~occ
     ratio = reach.sum() / max(int(coverable.sum()), 1)
     if not (closed and fits and ratio >= 0.9):
         raise RuntimeError(
