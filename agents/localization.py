@@ -25,8 +25,9 @@ import numpy as np
 from scipy import ndimage
 
 from agents.base import Explorer
-from agents.scan_matching import CorrelativeMapper, EchoMapper
+from agents.scan_matching import CorrelativeMapper, EchoMapper, compose, relative
 from occgrid_env.mapping import BeamModel, OccupancyGrid
+from occgrid_env.robot import wrap_angle
 
 __all__ = [
     "MAPPER_KINDS",
@@ -37,21 +38,6 @@ __all__ = [
     "compose",
     "relative",
 ]
-
-
-def relative(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Pose ``b`` in the frame of pose ``a`` (both ``(x, y, theta)``)."""
-    c, s = math.cos(a[2]), math.sin(a[2])
-    dx, dy = b[0] - a[0], b[1] - a[1]
-    dtheta = (b[2] - a[2] + math.pi) % (2 * math.pi) - math.pi
-    return np.array([c * dx + s * dy, -s * dx + c * dy, dtheta])
-
-
-def compose(a: np.ndarray, delta: np.ndarray) -> np.ndarray:
-    """Pose ``a`` moved by ``delta`` given in its own frame."""
-    c, s = math.cos(a[2]), math.sin(a[2])
-    theta = (a[2] + delta[2] + math.pi) % (2 * math.pi) - math.pi
-    return np.array([a[0] + c * delta[0] - s * delta[1], a[1] + s * delta[0] + c * delta[1], theta])
 
 
 @dataclass(frozen=True)
@@ -199,7 +185,7 @@ class ScanMatchingMapper(EchoMapper):
         self._odometry = odometry_pose
         self.pose = pose
         self.correction = pose - odometry_pose
-        self.correction[2] = (self.correction[2] + math.pi) % (2 * math.pi) - math.pi
+        self.correction[2] = wrap_angle(float(self.correction[2]))
         self.beams.update(self.grid, pose, ranges)
         self._add_hits(pose, ranges)
         return pose
@@ -322,7 +308,7 @@ class ScanMatchingMapper(EchoMapper):
         if best_total < base_score + cfg.min_gain * n:
             return predicted
         best = best.copy()
-        best[2] = (best[2] + math.pi) % (2 * math.pi) - math.pi
+        best[2] = wrap_angle(float(best[2]))
         return best
 
     @staticmethod

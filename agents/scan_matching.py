@@ -43,6 +43,7 @@ from numba import njit
 from scipy import ndimage
 
 from occgrid_env.mapping import BeamModel, OccupancyGrid
+from occgrid_env.robot import wrap_angle
 
 __all__ = [
     "CalibratingFilter",
@@ -52,13 +53,9 @@ __all__ = [
     "LikelihoodField",
     "correlative_search",
     "cost_terms",
-    "wrap_angle",
+    "compose",
+    "relative",
 ]
-
-
-def wrap_angle(angle: float) -> float:
-    """An angle in ``[-pi, pi)``."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
 # ------------------------------------------------------------------------ kernels
@@ -584,11 +581,18 @@ class CalibratingFilter:
 # ------------------------------------------------------------------------ mapper
 
 
-def _relative(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Pose ``b`` in the frame of pose ``a``."""
+def relative(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Pose ``b`` in the frame of pose ``a`` (both ``(x, y, theta)``)."""
     c, s = math.cos(a[2]), math.sin(a[2])
     dx, dy = b[0] - a[0], b[1] - a[1]
     return np.array([c * dx + s * dy, -s * dx + c * dy, wrap_angle(float(b[2] - a[2]))])
+
+
+def compose(a: np.ndarray, delta: np.ndarray) -> np.ndarray:
+    """Pose ``a`` moved by ``delta`` given in its own frame."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    theta = wrap_angle(float(a[2] + delta[2]))
+    return np.array([a[0] + c * delta[0] - s * delta[1], a[1] + s * delta[0] + c * delta[1], theta])
 
 
 @dataclass(frozen=True)
@@ -798,7 +802,7 @@ class CorrelativeMapper(EchoMapper):
         if self.filter is None or self._odometry is None:
             self.filter = CalibratingFilter(odometry_pose, self.config.filter)  # a known start
         else:
-            raw = _relative(self._odometry, odometry_pose)
+            raw = relative(self._odometry, odometry_pose)
             # Dead reckoning moves along the chord of the arc: its length is the distance.
             distance = math.copysign(math.hypot(raw[0], raw[1]), raw[0])
             self.filter.predict(distance, float(raw[2]))

@@ -14,7 +14,6 @@ import numpy as np
 from occgrid_env.robot import wrap_angle
 
 __all__ = [
-    "angle_difference",
     "avoidance_turn",
     "drive",
     "free_heading",
@@ -25,11 +24,6 @@ __all__ = [
     "wheels",
     "wrap_angle",
 ]
-
-
-def angle_difference(a: float, b: float) -> float:
-    """The signed angle from ``b`` to ``a``, in [-pi, pi)."""
-    return wrap_angle(a - b)
 
 
 def _offsets(angles: np.ndarray, center: float) -> np.ndarray:

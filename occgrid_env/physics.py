@@ -33,6 +33,7 @@ import pymunk
 
 from occgrid_env.raycast import GeometryPack, RayGeometry
 from occgrid_env.raycast import cast_ring as _cast_ring
+from occgrid_env.robot import wrap_angle
 
 try:  # pymunk's cffi layer: cpSpaceStep without the public step's per-call bookkeeping
     from pymunk._chipmunk import ffi as _ffi
@@ -241,7 +242,7 @@ class PhysicsWorld:
         """The true ``(x, y, theta)`` of the robot, theta wrapped to [-pi, pi)."""
         if self._pose is None:
             x, y = self.body.position
-            theta = (self.body.angle + math.pi) % (2 * math.pi) - math.pi
+            theta = wrap_angle(float(self.body.angle))
             self._pose = (float(x), float(y), theta)
         return self._pose
 

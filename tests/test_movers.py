@@ -12,6 +12,7 @@ import pytest
 import occgrid_env
 from occgrid_env import ConfigError, OccGridEnv, World, builtin_world
 from occgrid_env.movers import door_candidates
+from occgrid_env.robot import wrap_angle
 
 MAPS = Path(occgrid_env.__file__).parent / "maps"
 MANY = {"movers": {"boxes": 6, "doors": 4}}
@@ -78,7 +79,7 @@ def drive_and_check(env: gym.Env, seed: int, steps: int) -> tuple[int, int]:
                 bearing = math.atan2(
                     0.5 * (target[1] + target[3]) - y, 0.5 * (target[0] + target[2]) - x
                 )
-                turn = (bearing - theta + math.pi) % (2 * math.pi) - math.pi
+                turn = wrap_angle(bearing - theta)
                 action = np.clip([1.0 - turn, 1.0 + turn], -1.0, 1.0)
             else:
                 action = rng.uniform(-1.0, 1.0, 2)

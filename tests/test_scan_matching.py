@@ -19,6 +19,7 @@ from agents.scan_matching import (
     correlative_search,
     cost_terms,
 )
+from occgrid_env.robot import wrap_angle
 
 
 def _corner_field() -> LikelihoodField:
@@ -146,7 +147,7 @@ def _drive(
         odometry_errors.append(
             float(np.hypot(*(info["estimated_pose"][:2] - info["true_pose"][:2])))
         )
-    heading = abs((pose[2] - info["true_pose"][2] + math.pi) % (2 * math.pi) - math.pi)
+    heading = abs(wrap_angle(pose[2] - info["true_pose"][2]))
     return mapper, errors, odometry_errors, heading
 
 

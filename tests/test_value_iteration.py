@@ -25,6 +25,7 @@ from agents.steering import avoidance_turn, free_heading, free_travel, heading_t
 from agents.value_iteration import PRESETS
 from occgrid_env.config import make_config
 from occgrid_env.khepera import ROBOT_RADIUS
+from occgrid_env.robot import wrap_angle
 from occgrid_env.worlds import builtin_world
 
 RULES = {
@@ -234,7 +235,7 @@ def test_scan_matching_keeps_the_heading_that_odometry_loses() -> None:
         mapper.update(obs["odometry"][:3], obs["sonar"])
 
     def heading_error(pose: np.ndarray) -> float:
-        return abs((pose[2] - info["true_pose"][2] + math.pi) % (2 * math.pi) - math.pi)
+        return abs(wrap_angle(pose[2] - info["true_pose"][2]))
 
     assert mapper.pose is not None
     assert heading_error(info["estimated_pose"]) > math.radians(10)  # odometry has drifted
