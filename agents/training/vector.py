@@ -2,7 +2,7 @@
 
 SB3 collects rollouts from a ``VecEnv``; the usual one, a ``DummyVecEnv`` or ``SubprocVecEnv``
 of single envs each wrapped in ``FilterObservation``, ``DiscreteWheels``,
-``ActionRepeat`` and ``Monitor`` (:class:`agents.training.train.EnvFactory`), steps the robots
+``ActionRepeat`` and ``Monitor`` (:class:`agents.training.envs.EnvFactory`), steps the robots
 one by one. :class:`OccGridVecEnv` drives one :class:`occgrid_env.OccGridVectorEnv` instead
 (all robots per call, their rays in one kernel) and does what those wrappers do, on arrays:
 

@@ -1,0 +1,175 @@
+"""Checkpoints: save, find and resume from ``OUT/checkpoints/ppo_<steps>_steps.zip``.
+
+Each model ``.zip`` is saved with its VecNormalize statistics beside it as plain arrays
+(``*_vecnormalize.npz``, :func:`agents.ppo.save_vecnormalize`, never a pickle), atomically.
+:func:`load_checkpoint` takes the newest checkpoint that loads, skipping (with a warning) one
+cut short by a kill; :func:`check_resume_config` refuses a resume whose options changed
+anything but the schedule.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import warnings
+from pathlib import Path
+
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback
+
+from agents.ppo import STATS_SUFFIX, NormalizeStats, load_vecnormalize, save_vecnormalize
+from agents.training.config import TrainConfig
+from occgrid_env.config import ConfigError, load_yaml
+
+__all__ = [
+    "CHECKPOINT_RE",
+    "CheckpointCallback",
+    "SaveVecNormalizeCallback",
+    "check_resume_config",
+    "checkpoints",
+    "latest_checkpoint",
+    "load_checkpoint",
+    "save_checkpoint",
+    "save_model",
+]
+
+
+CHECKPOINT_RE = re.compile(r"^ppo_(\d+)_steps\.zip$")
+
+
+def save_model(model: PPO, path: Path) -> None:
+    """Save ``path`` (.zip) and ``<stem>_vecnormalize.npz`` atomically (stats first)."""
+    vecnormalize = model.get_vec_normalize_env()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if vecnormalize is not None:
+        save_vecnormalize(vecnormalize, path.with_name(f"{path.stem}{STATS_SUFFIX}"))
+    tmp_zip = path.with_name(path.stem + ".tmp.zip")
+    model.save(tmp_zip)
+    os.replace(tmp_zip, path)
+
+
+def checkpoints(out_dir: str | os.PathLike[str]) -> list[tuple[Path, int]]:
+    """The checkpoints in ``out_dir/checkpoints`` with their step counts, newest first."""
+    folder = Path(out_dir) / "checkpoints"
+    if not folder.is_dir():
+        return []
+    found = [(int(m.group(1)), p) for p in folder.iterdir() if (m := CHECKPOINT_RE.match(p.name))]
+    return [(path, steps) for steps, path in sorted(found, reverse=True)]
+
+
+def latest_checkpoint(out_dir: str | os.PathLike[str]) -> tuple[Path, int] | None:
+    """The checkpoint with the most steps in ``out_dir/checkpoints`` (and its step count)."""
+    found = checkpoints(out_dir)
+    return found[0] if found else None
+
+
+def load_checkpoint(out_dir: Path, device: str) -> tuple[PPO, NormalizeStats | None, Path] | None:
+    """The newest checkpoint that loads (model and statistics), or None if there are none.
+
+    A checkpoint cut short (a kill or a full disk while saving) is skipped with a warning
+    naming it, and the one before is tried, so a resume loses at most one interval.
+
+    Raises:
+        ConfigError: If there are checkpoints and none of them loads.
+    """
+    found = checkpoints(out_dir)
+    failures: list[str] = []
+    for path, _ in found:
+        stats_path = path.with_name(f"{path.stem}{STATS_SUFFIX}")
+        try:
+            model = PPO.load(path, device=device)
+            stats = load_vecnormalize(stats_path) if stats_path.exists() else None
+        except Exception as exc:  # a damaged file: any of zipfile's, torch's, pickle's errors
+            failures.append(f"{path.name}: {type(exc).__name__}: {exc}")
+            warnings.warn(
+                f"checkpoint {path} cannot be loaded ({type(exc).__name__}: {exc}); "
+                "trying the one before",
+                RuntimeWarning,
+                stacklevel=2,
+            )
+            continue
+        return model, stats, path
+    if failures:
+        raise ConfigError(
+            f"no checkpoint in {out_dir / 'checkpoints'} can be loaded: {'; '.join(failures)}"
+        )
+    return None
+
+
+def save_checkpoint(model: PPO, folder: Path) -> Path:
+    """Save ``folder/ppo_<steps>_steps.zip`` and its VecNormalize statistics."""
+    path = folder / f"ppo_{model.num_timesteps}_steps.zip"
+    save_model(model, path)
+    return path
+
+
+class CheckpointCallback(BaseCallback):
+    """Saves ``checkpoints/ppo_<steps>_steps.zip`` (+ VecNormalize) every ``save_freq`` steps.
+
+    Unlike SB3's CheckpointCallback the schedule is in ``num_timesteps``, so it carries on
+    across a resume.
+
+    Args:
+        save_freq: Env steps between checkpoints (0: never on schedule).
+        folder: Where checkpoints go.
+    """
+
+    def __init__(self, save_freq: int, folder: Path, verbose: int = 0) -> None:
+        super().__init__(verbose)
+        self.save_freq = save_freq
+        self.folder = folder
+        self._next = 0
+
+    def _on_training_start(self) -> None:
+        if self.save_freq:
+            self._next = (self.num_timesteps // self.save_freq + 1) * self.save_freq
+
+    def _on_step(self) -> bool:
+        if self.save_freq and self.num_timesteps >= self._next:
+            assert isinstance(self.model, PPO)
+            path = save_checkpoint(self.model, self.folder)
+            self._next = (self.num_timesteps // self.save_freq + 1) * self.save_freq
+            if self.verbose:
+                print(f"checkpoint {path}")
+        return True
+
+
+class SaveVecNormalizeCallback(BaseCallback):
+    """Saves the training VecNormalize stats beside EvalCallback's ``best_model.zip``."""
+
+    def __init__(self, path: Path) -> None:
+        super().__init__()
+        self.path = path
+
+    def _on_step(self) -> bool:
+        vecnormalize = self.model.get_vec_normalize_env()
+        if vecnormalize is not None:
+            save_vecnormalize(vecnormalize, self.path)
+        return True
+
+
+_RESUMABLE = {
+    "total_timesteps",
+    "eval_freq",
+    "n_eval_episodes",
+    "checkpoint_freq",
+    "progress_bar",
+    "verbose",
+    "out_dir",
+    "device",
+    "torch_threads",
+}
+
+
+def check_resume_config(config: TrainConfig, saved_path: Path) -> None:
+    if not saved_path.exists():
+        return
+    saved = load_yaml(saved_path)
+    current = config.to_dict()
+    changed = sorted(k for k in current if k not in _RESUMABLE and saved.get(k) != current[k])
+    if changed:
+        raise ConfigError(
+            f"cannot resume {saved_path.parent}: {', '.join(changed)} differ from the run's "
+            f"{saved_path.name} (only {', '.join(sorted(_RESUMABLE))} may change on resume); "
+            "use another out_dir for a new run"
+        )

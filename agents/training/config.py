@@ -1,0 +1,306 @@
+"""The training options: :class:`TrainConfig` and its sections, read from a YAML in ``configs/``.
+
+:func:`load_train_config` reads the file through the env config's strict loader
+(:func:`occgrid_env.config.build_dataclass`), so an unknown key, a value of the wrong type or
+an impossible value is named, in the env's words, before anything is built or written.
+:func:`parse_set` turns ``--set KEY=VALUE`` arguments into nested overrides.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import yaml
+
+from agents.ppo import check_wheel_actions
+from occgrid_env.config import (
+    ConfigError,
+    build_dataclass,
+    check_value,
+    is_integer,
+    is_real,
+    load_yaml,
+)
+
+__all__ = [
+    "CurriculumStage",
+    "NormalizeConfig",
+    "PPOConfig",
+    "TrainConfig",
+    "load_train_config",
+    "parse_set",
+]
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """PPO hyperparameters (see stable_baselines3.PPO) and the policy network's size.
+
+    Attributes:
+        learning_rate: Adam step size.
+        lr_schedule: ``"constant"`` or ``"linear"`` (decays to 0 at ``total_timesteps``).
+        n_steps: Steps per env per rollout (the rollout has ``n_steps * n_envs`` steps).
+        batch_size: Minibatch size; must divide ``n_steps * n_envs``.
+        n_epochs: Passes over each rollout.
+        gamma: Discount factor.
+        gae_lambda: GAE lambda.
+        clip_range: PPO clip range.
+        ent_coef: Entropy bonus weight.
+        vf_coef: Value loss weight.
+        max_grad_norm: Gradient clipping norm.
+        target_kl: Stop an update's epochs early above this KL, or None.
+        log_std_init: Initial log standard deviation of the Gaussian wheel-speed policy.
+        cnn_output_dim: Features from the NatureCNN on each map key.
+        net_arch: Hidden layers of the policy and value heads (separate, same sizes).
+    """
+
+    learning_rate: float = 3e-4
+    lr_schedule: str = "constant"
+    n_steps: int = 512
+    batch_size: int = 256
+    n_epochs: int = 4
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    ent_coef: float = 0.0
+    vf_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    target_kl: float | None = None
+    log_std_init: float = 0.0
+    cnn_output_dim: int = 128
+    net_arch: tuple[int, ...] = (64, 64)
+
+
+@dataclass(frozen=True)
+class NormalizeConfig:
+    """VecNormalize options; observations are normalised on the vector keys only.
+
+    Attributes:
+        norm_obs: Normalise the vector observation keys (sonar, odometry).
+        norm_reward: Scale rewards by the running std of the discounted return.
+        clip_obs: Clip normalised observations to +- this.
+        clip_reward: Clip scaled rewards to +- this.
+    """
+
+    norm_obs: bool = True
+    norm_reward: bool = True
+    clip_obs: float = 10.0
+    clip_reward: float = 10.0
+
+
+@dataclass(frozen=True)
+class CurriculumStage:
+    """One curriculum stage: env keyword arguments used until a step count.
+
+    Attributes:
+        until_timesteps: The stage lasts while ``num_timesteps`` is below this.
+        env_kwargs: Merged (nested) over the config's ``env_kwargs`` for this stage.
+    """
+
+    until_timesteps: int
+    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything that defines a training run (the YAML's top-level keys).
+
+    Attributes:
+        env_id: A registered env id (``OccGrid-Random-v0``, ...).
+        env_kwargs: Keyword arguments of ``gymnasium.make``: reward weights (``reward``), the
+            world generator (``world``), sensors, ``observe_local_map``... (see OccGridEnv).
+        max_episode_steps: Episode length in env steps, or None for the registered one.
+        action_repeat: Env steps each action is held for (:class:`agents.ppo.ActionRepeat`);
+            the step counts below (``n_steps``, ``total_timesteps``, ``eval_freq``,
+            ``checkpoint_freq``) are then in decisions, each ``action_repeat`` env steps. Saved
+            in the model, so :class:`~agents.ppo.PPOExplorer` repeats the same way.
+        wheel_actions: ``[[left, right], ...]``: the policy chooses among these wheel
+            commands (:class:`agents.ppo.DiscreteWheels`, saved in the model) instead of
+            setting both wheel speeds; None (the default) for continuous wheel speeds.
+        observation_keys: The observation keys the policy sees; at least one map key
+            (``local_map`` or ``map``), which goes to the CNN.
+        n_envs: Parallel envs.
+        vec_env: ``"vector"`` (all envs in one :class:`occgrid_env.OccGridVectorEnv`, their
+            rays cast by one kernel, through :class:`agents.training.vector.OccGridVecEnv`),
+            ``"subproc"`` or ``"dummy"`` (one single env per robot in SB3's VecEnvs), or
+            ``"auto"`` (``"vector"``).
+        ppo: PPO hyperparameters.
+        normalize: VecNormalize options.
+        curriculum: Stages applied in order (the last stage lasts to the end); empty for none.
+        total_timesteps: Env steps to train in all (counting steps before a resume).
+        seed: Seed of the policy and the envs (env ``i`` gets ``seed + i``).
+        eval_freq: Evaluate every this many env steps (0: never; no best model then).
+        n_eval_episodes: Episodes per evaluation.
+        checkpoint_freq: Save model + VecNormalize every this many env steps (0: only at the end).
+        out_dir: Where checkpoints, best and final models, TensorBoard logs and the config go.
+        progress_bar: Show a tqdm/rich progress bar during ``learn``.
+        device: Torch device.
+        torch_threads: Torch threads in each process (1 is fastest with several envs).
+        verbose: stable-baselines3 verbosity (0, 1, 2).
+    """
+
+    env_id: str = "OccGrid-Random-v0"
+    env_kwargs: Mapping[str, Any] = field(default_factory=lambda: {"observe_local_map": True})
+    max_episode_steps: int | None = None
+    action_repeat: int = 1
+    wheel_actions: tuple[tuple[float, float], ...] | None = None
+    observation_keys: tuple[str, ...] = ("sonar", "local_map")
+    n_envs: int = 2
+    vec_env: str = "auto"
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    normalize: NormalizeConfig = field(default_factory=NormalizeConfig)
+    curriculum: tuple[CurriculumStage, ...] = ()
+    total_timesteps: int = 1_000_000
+    seed: int = 0
+    eval_freq: int = 50_000
+    n_eval_episodes: int = 5
+    checkpoint_freq: int = 50_000
+    out_dir: str = "runs/ppo"
+    progress_bar: bool = True
+    device: str = "cpu"
+    torch_threads: int = 1
+    verbose: int = 1
+
+    def __post_init__(self) -> None:
+        def positive_int(key: str, value: object) -> None:
+            check_value(is_integer(value) and value > 0, key, value, "an integer > 0")  # type: ignore[operator]
+
+        check_value(
+            isinstance(self.env_id, str) and bool(self.env_id),
+            "env_id",
+            self.env_id,
+            "a registered env id",
+        )
+        check_value(
+            isinstance(self.env_kwargs, Mapping), "env_kwargs", self.env_kwargs, "a mapping"
+        )
+        if self.max_episode_steps is not None:
+            positive_int("max_episode_steps", self.max_episode_steps)
+        check_value(
+            len(self.observation_keys) > 0
+            and all(isinstance(k, str) for k in self.observation_keys),
+            "observation_keys",
+            self.observation_keys,
+            "a non-empty list of observation keys",
+        )
+        positive_int("n_envs", self.n_envs)
+        positive_int("action_repeat", self.action_repeat)
+        if self.wheel_actions is not None:
+            try:
+                table = check_wheel_actions(self.wheel_actions)
+            except ValueError as exc:
+                raise ConfigError(f"wheel_actions: {exc}") from None
+            object.__setattr__(self, "wheel_actions", table)
+        check_value(
+            self.vec_env in ("auto", "vector", "subproc", "dummy"),
+            "vec_env",
+            self.vec_env,
+            "'auto', 'vector', 'subproc' or 'dummy'",
+        )
+        positive_int("total_timesteps", self.total_timesteps)
+        check_value(is_integer(self.seed), "seed", self.seed, "an integer")
+        for key in ("eval_freq", "checkpoint_freq"):
+            value = getattr(self, key)
+            check_value(is_integer(value) and value >= 0, key, value, "an integer >= 0")
+        positive_int("n_eval_episodes", self.n_eval_episodes)
+        positive_int("torch_threads", self.torch_threads)
+        p = self.ppo
+        for key in ("n_steps", "batch_size", "n_epochs", "cnn_output_dim"):
+            positive_int(f"ppo.{key}", getattr(p, key))
+        check_value(
+            p.lr_schedule in ("constant", "linear"),
+            "ppo.lr_schedule",
+            p.lr_schedule,
+            "'constant' or 'linear'",
+        )
+        for key in ("learning_rate", "clip_range", "max_grad_norm"):
+            value = getattr(p, key)
+            check_value(is_real(value) and value > 0, f"ppo.{key}", value, "a number > 0")
+        for key in ("gamma", "gae_lambda"):
+            value = getattr(p, key)
+            check_value(is_real(value) and 0 < value <= 1, f"ppo.{key}", value, "in (0, 1]")
+        rollout = p.n_steps * self.n_envs
+        check_value(
+            rollout % p.batch_size == 0 and rollout > 1,
+            "ppo.batch_size",
+            p.batch_size,
+            f"a divisor of n_steps * n_envs = {rollout}",
+        )
+        check_value(
+            all(is_integer(n) and n > 0 for n in p.net_arch),
+            "ppo.net_arch",
+            p.net_arch,
+            "a list of layer sizes",
+        )
+        last = 0
+        for i, stage in enumerate(self.curriculum):
+            check_value(
+                is_integer(stage.until_timesteps) and stage.until_timesteps > last,
+                f"curriculum[{i}].until_timesteps",
+                stage.until_timesteps,
+                f"an integer > {last} (stages in order)",
+            )
+            last = stage.until_timesteps
+
+    def to_dict(self) -> dict[str, Any]:
+        """The options as plain YAML-ready data."""
+        return _plain(dataclasses.asdict(self))
+
+    def stage_env_kwargs(self, num_timesteps: int) -> tuple[int, dict[str, Any], int | None]:
+        """(stage index, env kwargs, step at which the stage ends) at ``num_timesteps``."""
+        for i, stage in enumerate(self.curriculum):
+            if num_timesteps < stage.until_timesteps or i == len(self.curriculum) - 1:
+                end = stage.until_timesteps if i < len(self.curriculum) - 1 else None
+                return i, _merge(dict(self.env_kwargs), stage.env_kwargs), end
+        return 0, _plain(dict(self.env_kwargs)), None
+
+
+def _plain(value: Any) -> Any:
+    """Tuples to lists and mappings to dicts, recursively (for YAML and comparisons)."""
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _merge(base: dict[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
+    merged = _plain(base)
+    for key, value in override.items():
+        if isinstance(value, Mapping) and isinstance(merged.get(key), Mapping):
+            merged[key] = _merge(merged[key], value)
+        else:
+            merged[key] = _plain(value)
+    return merged
+
+
+def load_train_config(
+    path: str | os.PathLike[str] | None = None, overrides: Mapping[str, Any] | None = None
+) -> TrainConfig:
+    """Read a training YAML, apply nested ``overrides``, and check every key and value.
+
+    Raises:
+        ConfigError: naming the first unknown key or impossible value.
+    """
+    values: dict[str, Any] = load_yaml(path) if path is not None else {}
+    values = _merge(values, overrides or {})
+    return build_dataclass(TrainConfig, values, label="training config")
+
+
+def parse_set(items: Sequence[str]) -> dict[str, Any]:
+    """``["ppo.n_steps=256", "seed=3"]`` -> nested overrides (values parsed as YAML)."""
+    overrides: dict[str, Any] = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        if not sep or not key:
+            raise ConfigError(f"--set {item!r} must look like KEY=VALUE (e.g. ppo.n_steps=256)")
+        node = overrides
+        *parents, leaf = key.split(".")
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = yaml.safe_load(raw)
+    return overrides

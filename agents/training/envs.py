@@ -1,0 +1,169 @@
+"""The training envs: one env per robot (:class:`EnvFactory`), their vector env, VecNormalize.
+
+:func:`make_vec_env` builds ``n_envs`` copies of the env, each filtered to the observation
+keys and wrapped in a Monitor, in one :class:`~agents.training.vector.OccGridVecEnv`, a
+SubprocVecEnv or a DummyVecEnv; :func:`normalize_vec_env` puts VecNormalize over the vector
+keys only (the map images go raw to the CNN); :func:`validate` builds one env per curriculum
+stage so bad env kwargs fail before training starts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import torch as th
+from gymnasium import spaces
+from gymnasium.wrappers import FilterObservation
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.preprocessing import is_image_space
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
+
+import occgrid_env  # noqa: F401  (registers the env ids)
+from agents.ppo import ActionRepeat, DiscreteWheels
+from agents.training.config import TrainConfig
+from agents.training.vector import OccGridVecEnv
+from occgrid_env.config import ConfigError
+from occgrid_env.env import MAP_OBSERVATION_FLAGS
+
+__all__ = ["EnvFactory", "image_keys", "make_vec_env", "normalize_vec_env", "validate"]
+
+
+@dataclass(frozen=True)
+class EnvFactory:
+    """A picklable factory of one training env (what SubprocVecEnv children call).
+
+    Attributes:
+        env_id: Registered env id.
+        env_kwargs: Keyword arguments of ``gymnasium.make``.
+        observation_keys: Keys kept by FilterObservation.
+        max_episode_steps: Episode length, or None for the registered one.
+        action_repeat: Env steps per action.
+        wheel_actions: Discrete wheel commands (wrap in DiscreteWheels), or None.
+    """
+
+    env_id: str
+    env_kwargs: Mapping[str, Any]
+    observation_keys: tuple[str, ...]
+    max_episode_steps: int | None = None
+    action_repeat: int = 1
+    wheel_actions: tuple[tuple[float, float], ...] | None = None
+
+    def __call__(self) -> gym.Env[Any, Any]:
+        """Build the env: make, keep the keys, reward source, action repeat, Monitor."""
+        th.set_num_threads(1)  # every process: parallel torch threads fight over the cores
+        kwargs = dict(self.env_kwargs)
+        if self.max_episode_steps is not None:
+            kwargs["max_episode_steps"] = self.max_episode_steps
+        env: gym.Env[Any, Any] = gym.make(self.env_id, **kwargs)
+        space = env.observation_space
+        assert isinstance(space, spaces.Dict)
+        missing = [k for k in self.observation_keys if k not in space.spaces]
+        if missing:
+            how = "; ".join(
+                f"set env_kwargs {MAP_OBSERVATION_FLAGS[k]}: true for {k}"
+                for k in missing
+                if k in MAP_OBSERVATION_FLAGS
+            )
+            raise ConfigError(
+                f"observation_keys {list(missing)} are not in {self.env_id}'s observation "
+                f"(keys: {', '.join(space.spaces)}){'; ' + how if how else ''}"
+            )
+        env = FilterObservation(env, filter_keys=list(self.observation_keys))
+        if self.wheel_actions is not None:
+            env = DiscreteWheels(env, self.wheel_actions)
+        if self.action_repeat > 1:
+            env = ActionRepeat(env, self.action_repeat)
+        return Monitor(env)
+
+
+def image_keys(space: spaces.Dict) -> list[str]:
+    """The keys SB3's CombinedExtractor sends to a CNN (3-D uint8 0..255 images)."""
+    return [k for k, s in space.spaces.items() if is_image_space(s)]
+
+
+def make_vec_env(
+    config: TrainConfig,
+    env_kwargs: Mapping[str, Any],
+    n_envs: int | None = None,
+    vec_env: str | None = None,
+) -> VecEnv:
+    """``n_envs`` envs in one vector env, a SubprocVecEnv or a DummyVecEnv (no VecNormalize)."""
+    n = config.n_envs if n_envs is None else n_envs
+    kind = config.vec_env if vec_env is None else vec_env
+    if kind == "auto":
+        kind = "vector"
+    if kind == "vector":
+        return OccGridVecEnv(
+            config.env_id,
+            n,
+            env_kwargs,
+            config.observation_keys,
+            config.max_episode_steps,
+            config.action_repeat,
+            config.wheel_actions,
+        )
+    factory = EnvFactory(
+        config.env_id,
+        env_kwargs,
+        config.observation_keys,
+        config.max_episode_steps,
+        config.action_repeat,
+        config.wheel_actions,
+    )
+    fns: list[Callable[[], gym.Env[Any, Any]]] = [factory] * n
+    return SubprocVecEnv(fns) if kind == "subproc" else DummyVecEnv(fns)
+
+
+def normalize_vec_env(venv: VecEnv, config: TrainConfig, training: bool = True) -> VecNormalize:
+    """VecNormalize over ``venv`` on its vector keys only; the map images stay raw uint8.
+
+    Args:
+        venv: The vec env.
+        config: The run (normalisation options and gamma).
+        training: Update the statistics and scale rewards (False for evaluation envs).
+    """
+    space = venv.observation_space
+    assert isinstance(space, spaces.Dict)
+    images = set(image_keys(space))
+    n = config.normalize
+    return VecNormalize(
+        venv,
+        training=training,
+        norm_obs=n.norm_obs,
+        norm_reward=n.norm_reward and training,
+        clip_obs=n.clip_obs,
+        clip_reward=n.clip_reward,
+        gamma=config.ppo.gamma,
+        norm_obs_keys=[k for k in space.spaces if k not in images],
+    )
+
+
+def validate(config: TrainConfig) -> None:
+    """Build one env per curriculum stage: bad env kwargs or keys fail here, before training.
+
+    Raises:
+        ConfigError: for an unknown env id, bad env kwargs or observation keys, or no map key.
+    """
+    if config.env_id.split(":")[-1] not in gym.registry:
+        raise ConfigError(f"env_id={config.env_id!r} is not a registered env id")
+    stages = [config.stage_env_kwargs(0)[1]] + [
+        config.stage_env_kwargs(s.until_timesteps)[1] for s in config.curriculum
+    ]
+    for kwargs in stages:
+        try:
+            env = EnvFactory(config.env_id, kwargs, config.observation_keys, None)()
+        except ConfigError:
+            raise
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"env_kwargs {kwargs!r} rejected by {config.env_id}: {exc}") from exc
+        space = env.observation_space
+        env.close()
+        assert isinstance(space, spaces.Dict)
+        if not image_keys(space):
+            raise ConfigError(
+                f"observation_keys {list(config.observation_keys)} hold no map image for the "
+                "CNN: add 'local_map' (env_kwargs observe_local_map: true), 'ego_map' or 'map'"
+            )
