@@ -24,9 +24,8 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv,
 import occgrid_env  # noqa: F401  (registers the env ids)
 from agents.ppo import ActionRepeat, DiscreteWheels
 from agents.training.config import TrainConfig
-from agents.training.vector import OccGridVecEnv
+from agents.training.vector import OccGridVecEnv, check_observation_keys
 from occgrid_env.config import ConfigError
-from occgrid_env.env import MAP_OBSERVATION_FLAGS
 
 __all__ = ["EnvFactory", "image_keys", "make_vec_env", "normalize_vec_env", "validate"]
 
@@ -60,17 +59,11 @@ class EnvFactory:
         env: gym.Env[Any, Any] = gym.make(self.env_id, **kwargs)
         space = env.observation_space
         assert isinstance(space, spaces.Dict)
-        missing = [k for k in self.observation_keys if k not in space.spaces]
-        if missing:
-            how = "; ".join(
-                f"set env_kwargs {MAP_OBSERVATION_FLAGS[k]}: true for {k}"
-                for k in missing
-                if k in MAP_OBSERVATION_FLAGS
-            )
-            raise ConfigError(
-                f"observation_keys {list(missing)} are not in {self.env_id}'s observation "
-                f"(keys: {', '.join(space.spaces)}){'; ' + how if how else ''}"
-            )
+        try:
+            check_observation_keys(self.env_id, space, self.observation_keys)
+        except ConfigError:
+            env.close()
+            raise
         env = FilterObservation(env, filter_keys=list(self.observation_keys))
         if self.wheel_actions is not None:
             env = DiscreteWheels(env, self.wheel_actions)

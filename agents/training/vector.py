@@ -39,7 +39,29 @@ from stable_baselines3.common.vec_env.base_vec_env import (
 from occgrid_env import ConfigError, OccGridVectorEnv
 from occgrid_env.env import MAP_OBSERVATION_FLAGS
 
-__all__ = ["OccGridVecEnv"]
+__all__ = ["OccGridVecEnv", "check_observation_keys"]
+
+
+def check_observation_keys(env_id: str, space: spaces.Dict, keys: Sequence[str]) -> None:
+    """Raise a ConfigError naming the ``keys`` missing from ``space`` and the flag for each.
+
+    Args:
+        env_id: The env the space is of (named in the message).
+        space: Its observation space.
+        keys: The observation keys the policy is to see.
+    """
+    missing = [k for k in keys if k not in space.spaces]
+    if missing:
+        how = "; ".join(
+            f"set env_kwargs {MAP_OBSERVATION_FLAGS[k]}: true for {k}"
+            for k in missing
+            if k in MAP_OBSERVATION_FLAGS
+        )
+        raise ConfigError(
+            f"observation_keys {missing} are not in {env_id}'s observation "
+            f"(keys: {', '.join(space.spaces)}){'; ' + how if how else ''}"
+        )
+
 
 #: Info keys copied into each sub-env's SB3 info dict.
 _INFO_KEYS = ("coverage", "coverage_belief", "collisions", "in_contact", "sim_time")
@@ -81,17 +103,7 @@ class OccGridVecEnv(VecEnv):
         self.venv = venv
         single = venv.single_observation_space
         assert isinstance(single, spaces.Dict)
-        missing = [k for k in observation_keys if k not in single.spaces]
-        if missing:
-            how = "; ".join(
-                f"set env_kwargs {MAP_OBSERVATION_FLAGS[k]}: true for {k}"
-                for k in missing
-                if k in MAP_OBSERVATION_FLAGS
-            )
-            raise ConfigError(
-                f"observation_keys {missing} are not in {env_id}'s observation "
-                f"(keys: {', '.join(single.spaces)}){'; ' + how if how else ''}"
-            )
+        check_observation_keys(env_id, single, observation_keys)
         self.keys = tuple(observation_keys)
         observation_space = spaces.Dict({k: single.spaces[k] for k in self.keys})
         self.table: np.ndarray | None = None
