@@ -14,7 +14,7 @@ import dataclasses
 import math
 import os
 import types
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from numbers import Integral, Real
 from typing import Any, TypeVar, Union, get_args, get_origin, get_type_hints
@@ -40,6 +40,8 @@ __all__ = [
     "is_real",
     "load_yaml",
     "make_config",
+    "merge_mappings",
+    "parse_assignments",
 ]
 
 
@@ -793,14 +795,55 @@ def load_yaml(path: str | os.PathLike[str]) -> dict[str, Any]:
     return data
 
 
-def _merge(base: dict[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
+def merge_mappings(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
+    """``base`` with ``override`` merged in, section by section (neither is changed).
+
+    A mapping in ``override`` is merged into the same key's mapping in ``base``; any other
+    value replaces the key's.
+    """
     merged = dict(base)
     for key, value in override.items():
         if isinstance(value, Mapping) and isinstance(merged.get(key), Mapping):
-            merged[key] = _merge(dict(merged[key]), value)
+            merged[key] = merge_mappings(merged[key], value)
         else:
             merged[key] = value
     return merged
+
+
+def parse_assignments(
+    items: Sequence[str], option: str = "--set", example: str = "sonar.noise_std=0"
+) -> dict[str, Any]:
+    """``["sonar.noise_std=0", "grid.eps=0.3"]`` -> nested overrides, values parsed as YAML.
+
+    The ``KEY=VALUE`` arguments of ``occgrid-train --set`` and ``occgrid-bench --env``; the
+    keys are checked where the overrides are used (by :func:`build_dataclass`).
+
+    Args:
+        items: ``DOTTED.KEY=VALUE`` strings.
+        option: The command-line option they came from (named in errors).
+        example: An example assignment for the error message.
+
+    Raises:
+        ConfigError: For an item that is not ``KEY=VALUE`` or whose value is not YAML.
+    """
+    overrides: dict[str, Any] = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        parts = key.split(".")
+        if not sep or not all(parts):
+            raise ConfigError(f"{option} {item!r} must look like KEY=VALUE (e.g. {example})")
+        try:
+            value = yaml.safe_load(raw)
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"{option} {item!r}: the value is not valid YAML: {exc}") from exc
+        node = overrides
+        for part in parts[:-1]:
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise ConfigError(f"{option} {item!r}: {part} was set to a value before")
+            node = child
+        node[parts[-1]] = value
+    return overrides
 
 
 def make_config(
@@ -851,5 +894,5 @@ def make_config(
         plain[key] = value
     if isinstance(values.get("world"), (str, os.PathLike)):
         values["world"] = {"name": os.fspath(values["world"])}
-    values = _merge(values, plain)
+    values = merge_mappings(values, plain)
     return build_dataclass(EnvConfig, values, base=base)

@@ -199,6 +199,44 @@ def test_cli_reports_errors_and_runs(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert len(json.loads((out / "results.json").read_text())) == 1
 
 
+def test_env_overrides_reach_every_run_and_bad_keys_fail_by_name(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "env"
+    argv = ["run", "--explorers", "wall_follower", "--worlds", "tiny", "--seeds", "1"]
+    argv += ["--max-sim-time", "20", "--out", str(out), "--quiet", "--no-plots"]
+    # An unknown key, a bool for an integer, a key the sweep owns: exit 2, nothing written.
+    for bad, message in [
+        ("sonar.nosie_std=0", "unknown config key sonar.nosie_std; valid keys in sonar: "),
+        ("robot.physics_substeps=yes", "robot.physics_substeps=True is invalid"),
+        ("world.name=maze", "--env world: set by the sweep itself"),
+        ("sonar", "--env 'sonar' must look like KEY=VALUE"),
+    ]:
+        assert bench.main([*argv, "--env", bad]) == 2
+        assert message in capsys.readouterr().err
+    assert not out.exists()
+    assert bench.main(argv) == 0
+    noisy = json.loads((out / "results.json").read_text())[0]
+    # Ideal odometry through --env: the run is not the stored one, and its dead reckoning
+    # follows the true pose far better than the default odometry's.
+    ideal = ["encoder_resolution=0", "wheel_scale=1", "wheel_diameter_ratio=1"]
+    ideal += ["wheelbase_ratio=1", "slip_std=0", "travel_noise_std=0"]
+    overrides = [arg for item in ideal for arg in ("--env", f"odometry.{item}")]
+    assert bench.main([*argv, *overrides]) == 0
+    exact = json.loads((out / "results.json").read_text())[0]
+    assert "env" not in noisy and exact["env"]["odometry"]["wheel_scale"] == 1
+    assert exact["pose_error_m"] < 0.1 * noisy["pose_error_m"]
+    sweep = json.loads((out / "sweep.json").read_text())
+    assert sweep["env"] == exact["env"] and "--env odometry.slip_std=0" in " ".join(
+        sweep["provenance"]["command"].split()
+    )
+    # The same overrides again, from Python: the stored run counts.
+    odometry = {key: yaml_number for key, _, yaml_number in (i.partition("=") for i in ideal)}
+    env = {"odometry": {key: int(value) for key, value in odometry.items()}}
+    result = bench.run_sweep(["wall_follower"], ["tiny"], 1, 20.0, out, progress=False, env=env)
+    assert result.skipped == ["wall_follower__tiny__0"] and not result.ran
+
+
 def test_world_specs() -> None:
     assert parse_world("random:3").label == "gen:mixed:3"
     assert parse_world("gen:maze:seed=2:size=1.2").label == "gen:maze:2:size=1.2"

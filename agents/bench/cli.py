@@ -45,6 +45,7 @@ from agents.bench.sweep import (
     run_sweep,
     split_specs,
 )
+from occgrid_env.config import ConfigError, merge_mappings, parse_assignments
 
 __all__ = ["SPEC_KEYS", "build_parser", "load_spec_file", "main"]
 
@@ -59,6 +60,7 @@ SPEC_KEYS = (
     "seed_start",
     "max_sim_time_s",
     "coverage_target",
+    "env",
 )
 
 
@@ -77,6 +79,7 @@ def load_spec_file(path: str | Path) -> dict[str, Any]:
         world_times: {maze: 1320, office: 1200}  # simulated seconds per world
         seeds: 3
         max_sim_time_s: 600
+        env: {sonar: {noise_std: 0.0}}            # env config overrides for every run
 
     Returns:
         The values, with ``explorers`` parsed into explorer specs.
@@ -114,6 +117,8 @@ def load_spec_file(path: str | Path) -> dict[str, Any]:
         ]
     if "worlds" in values and not all(isinstance(w, str) for w in values["worlds"]):
         raise BenchSpecError(f"{where}: 'worlds' must list world spec strings")
+    if "env" in values and not isinstance(values["env"], dict):
+        raise BenchSpecError(f"{where}: 'env' must map env config sections to their keys")
     times = values.get("world_times", {})
     if not isinstance(times, dict):
         raise BenchSpecError(f"{where}: 'world_times' must map world specs to seconds")
@@ -182,6 +187,14 @@ def _options(parser: argparse.ArgumentParser, defaults: dict[str, Any]) -> None:
         "--coverage-target",
         type=float,
         help=f"a run ends at this coverage (default {DEFAULT_COVERAGE_TARGET})",
+    )
+    parser.add_argument(
+        "--env",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="override an env config key for every run, repeatable (e.g. --env "
+        "sonar.noise_std=0 --env robot.radius=0.03); checked like a config file",
     )
     parser.add_argument(
         "--out", default=defaults["out"], help=f"output folder (default {defaults['out']})"
@@ -300,6 +313,12 @@ def _sweep(args: argparse.Namespace, command: str) -> SweepResult:
         worlds = spec.get("worlds", list(paper.PAPER_WORLDS) if is_paper else None)
     times = {str(k): v for k, v in spec.get("world_times", {}).items()}
     times.update(_world_times(args.world_time))
+    try:
+        env = merge_mappings(
+            spec.get("env", {}), parse_assignments(args.env, "--env", "sonar.noise_std=0")
+        )
+    except ConfigError as exc:
+        raise BenchSpecError(str(exc)) from exc
 
     def pick(name: str, key: str, default: Any) -> Any:
         value = getattr(args, name)
@@ -326,6 +345,7 @@ def _sweep(args: argparse.Namespace, command: str) -> SweepResult:
         world_times=times,
         seed_start=pick("seed_start", "seed_start", 0),
         command=command,
+        env=env,
     )
 
 

@@ -34,6 +34,7 @@ import json
 import math
 import re
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -44,7 +45,7 @@ import yaml
 
 import occgrid_env  # noqa: F401  (registers the env ids)
 from agents.base import explorer_class, make_explorer, split_explorer_name
-from occgrid_env.config import make_config
+from occgrid_env.config import ConfigError, make_config, merge_mappings
 from occgrid_env.khepera import ROBOT_RADIUS
 from occgrid_env.metrics import MAP_ACCURACY_KEYS, map_iou, pose_error
 from occgrid_env.robot import wrap_angle
@@ -58,6 +59,7 @@ __all__ = [
     "RunResult",
     "RunSpec",
     "WorldSpec",
+    "check_env_overrides",
     "explorer_from_mapping",
     "parse_explorer",
     "parse_world",
@@ -396,8 +398,13 @@ def parse_world(text: str) -> WorldSpec:
     return WorldSpec(label, "yaml", label, world=world)
 
 
-def validate_world(spec: WorldSpec, seeds: range) -> None:
+def validate_world(spec: WorldSpec, seeds: range, env: Mapping[str, Any] | None = None) -> None:
     """Build the env for the world and reset it once per distinct layout, so bad maps fail early.
+
+    Args:
+        spec: The world.
+        seeds: The sweep's seeds (each one's layout is checked where layouts differ by seed).
+        env: The sweep's env config overrides (a wider robot may not fit a map).
 
     Raises:
         BenchSpecError: Naming the world, e.g. a map with no room for the robot.
@@ -405,11 +412,45 @@ def validate_world(spec: WorldSpec, seeds: range) -> None:
     check_seeds = list(seeds) if spec.kind == "gen" and spec.layout_seed is None else [seeds[0]]
     for seed in check_seeds:
         try:
-            env = _make_env(spec, seed, 0.99, 10, {})
-            env.reset(seed=seed)
-            env.close()
+            made = _make_env(spec, seed, 0.99, 10, dict(env or {}))
+            made.reset(seed=seed)
+            made.close()
         except Exception as exc:  # reported by world name before any run starts
             raise BenchSpecError(f"world {spec.label!r}: {type(exc).__name__}: {exc}") from exc
+
+
+#: Env config keys a sweep sets itself, so ``--env`` may not: what to use instead.
+_SWEEP_OWNED = {
+    "world": "the worlds come from --worlds",
+    "coverage_target": "use --coverage-target",
+}
+
+
+def check_env_overrides(env: Mapping[str, Any]) -> dict[str, Any]:
+    """Check env config overrides (``--env``, a spec file's ``env:``) with the env's loader.
+
+    Args:
+        env: Nested env config keys and values (``{"sonar": {"noise_std": 0.0}}``).
+
+    Returns:
+        A plain copy of ``env``.
+
+    Raises:
+        BenchSpecError: For a key the sweep owns (``world``, ``coverage_target``), or the
+            env config's own error: an unknown key (named by its dotted path, with the valid
+            keys) or a value of the wrong type or impossible.
+    """
+    if not isinstance(env, Mapping):
+        raise BenchSpecError(f"--env must be a mapping of env config keys, got {env!r}")
+    for key, instead in _SWEEP_OWNED.items():
+        if key in env:
+            raise BenchSpecError(f"--env {key}: set by the sweep itself ({instead})")
+    try:
+        make_config(**env)
+    except ConfigError as exc:
+        raise BenchSpecError(f"--env: {exc}") from exc
+    plain: dict[str, Any] = json.loads(json.dumps(dict(env)))
+    return plain
 
 
 def _make_env(
@@ -417,7 +458,7 @@ def _make_env(
     seed: int,
     coverage_target: float,
     max_steps: int,
-    env_kwargs: dict[str, Any],
+    env_kwargs: Mapping[str, Any],
 ) -> gym.Env[Any, Any]:
     world = spec.resolve(seed, make_config(**env_kwargs).robot.radius)
     return gym.make(
@@ -443,6 +484,8 @@ class RunSpec:
         seed: Seeds the env (noise, random starts, per-seed layouts) and the explorer.
         max_sim_time_s: Simulated time limit (s).
         coverage_target: The episode ends when the coverage reaches this.
+        env: Env config overrides (nested, as :func:`check_env_overrides` returns them),
+            merged over what the explorer asks for; empty for the defaults.
     """
 
     explorer: ExplorerSpec
@@ -450,6 +493,7 @@ class RunSpec:
     seed: int
     max_sim_time_s: float
     coverage_target: float
+    env: Mapping[str, Any] = field(default_factory=dict, hash=False)
 
     @property
     def key(self) -> str:
@@ -457,14 +501,21 @@ class RunSpec:
         return f"{slug(self.explorer.label)}__{slug(self.world.label)}__{self.seed}"
 
     def identity(self) -> dict[str, Any]:
-        """The fields a stored result must match to count as this run."""
-        return {
+        """The fields a stored result must match to count as this run.
+
+        ``env`` is one of them only when set, so results stored before it existed (or
+        without overrides) still count for a sweep without overrides.
+        """
+        identity: dict[str, Any] = {
             "explorer": self.explorer.label,
             "world": self.world.label,
             "seed": self.seed,
             "max_sim_time_s": self.max_sim_time_s,
             "coverage_target": self.coverage_target,
         }
+        if self.env:
+            identity["env"] = dict(self.env)
+        return identity
 
 
 @dataclass
@@ -495,7 +546,7 @@ def run_one(spec: RunSpec) -> RunResult:
         The record and the arrays of the run. Everything but ``decision_ms_mean`` is a
         deterministic function of ``spec``.
     """
-    env_kwargs = explorer_env_kwargs(spec.explorer)
+    env_kwargs = merge_mappings(explorer_env_kwargs(spec.explorer), spec.env)
     dt = make_config(**env_kwargs).robot.control_dt
     max_steps = max(1, int(round(spec.max_sim_time_s / dt)))
     env = _make_env(spec.world, spec.seed, spec.coverage_target, max_steps, env_kwargs)

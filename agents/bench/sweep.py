@@ -45,6 +45,7 @@ from agents.bench.runs import (
     RunResult,
     RunSpec,
     WorldSpec,
+    check_env_overrides,
     parse_explorer,
     parse_world,
     run_one,
@@ -148,6 +149,7 @@ def plan_sweep(
     world_times: Mapping[str, float] | None = None,
     seed_start: int = 0,
     validate: bool = True,
+    env: Mapping[str, Any] | None = None,
 ) -> list[RunSpec]:
     """Parse and check every input, and list the runs (explorer-major, then world, then seed).
 
@@ -161,6 +163,8 @@ def plan_sweep(
             world spec as given or its canonical label.
         seed_start: The first seed (a held-out range, e.g. for validation layouts).
         validate: Build each explorer and world once to check it.
+        env: Env config overrides for every run (``{"sonar": {"noise_std": 0.0}}``),
+            checked by the env config's loader.
 
     Raises:
         BenchSpecError: For any bad input, before anything runs.
@@ -191,12 +195,13 @@ def plan_sweep(
             )
         for label in matches:
             times[label] = _check_seconds(value, f"--world-time {key}=")
+    env_overrides = check_env_overrides(env or {})
     seed_range = range(seed_start, seed_start + seeds)
     if validate:
         for explorer in explorer_specs:
             validate_explorer(explorer)
         for world in world_specs:
-            validate_world(world, seed_range)
+            validate_world(world, seed_range, env_overrides)
     return [
         RunSpec(
             explorer,
@@ -204,6 +209,7 @@ def plan_sweep(
             seed,
             times.get(world.label, max_sim_time_s),
             float(coverage_target),
+            env_overrides,
         )
         for explorer in explorer_specs
         for world in world_specs
@@ -431,6 +437,7 @@ def run_sweep(
     world_times: Mapping[str, float] | None = None,
     seed_start: int = 0,
     command: str | None = None,
+    env: Mapping[str, Any] | None = None,
 ) -> SweepResult:
     """Run (or resume) a sweep and write its outputs into ``out``.
 
@@ -453,6 +460,8 @@ def run_sweep(
         seed_start: The first seed.
         command: The command line recorded in the provenance (default: the equivalent
             ``occgrid-bench run`` command).
+        env: Env config overrides for every run (``--env``), e.g. ``{"sonar": {"noise_std":
+            0.0}}``; an unknown key or a bad value fails before anything runs.
 
     Raises:
         BenchSpecError: For any bad input, before anything runs.
@@ -477,7 +486,9 @@ def run_sweep(
         coverage_target,
         world_times=world_times,
         seed_start=seed_start,
+        env=env,
     )
+    env_overrides = check_env_overrides(env or {})
     out_dir = Path(out)
     (out_dir / "runs").mkdir(parents=True, exist_ok=True)
     explorer_labels = list(dict.fromkeys(s.explorer.label for s in specs))
@@ -492,6 +503,7 @@ def run_sweep(
             max_sim_time_s,
             times,
             coverage_target,
+            env_overrides,
         )
     origin = provenance(command)
     sweep = {
@@ -502,6 +514,7 @@ def run_sweep(
         "max_sim_time_s": float(max_sim_time_s),
         "max_sim_time_s_per_world": times,
         "coverage_target": float(coverage_target),
+        "env": dict(env_overrides),
         "provenance": origin,
     }
     (out_dir / "sweep.json").write_text(json.dumps(sweep, indent=1) + "\n", encoding="utf-8")
@@ -552,6 +565,7 @@ def _equivalent_command(
     max_sim_time_s: float,
     times: Mapping[str, float],
     coverage_target: float,
+    env: Mapping[str, Any] | None = None,
 ) -> str:
     """The ``occgrid-bench run`` command of a sweep started from Python."""
     import shlex
@@ -572,7 +586,19 @@ def _equivalent_command(
     ]
     if coverage_target != DEFAULT_COVERAGE_TARGET:
         parts.append(f"--coverage-target {coverage_target:g}")
+    parts += ["--env " + shlex.quote(item) for item in _assignments(env or {})]
     return " ".join(parts)
+
+
+def _assignments(env: Mapping[str, Any], prefix: str = "") -> list[str]:
+    """Nested overrides back to ``KEY=VALUE`` arguments (values as JSON, which YAML reads)."""
+    items: list[str] = []
+    for key, value in env.items():
+        if isinstance(value, Mapping) and value:
+            items += _assignments(value, f"{prefix}{key}.")
+        else:
+            items.append(f"{prefix}{key}={json.dumps(value)}")
+    return items
 
 
 class _NoBar:

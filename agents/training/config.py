@@ -14,8 +14,6 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-import yaml
-
 from agents.ppo import check_wheel_actions
 from occgrid_env.config import (
     ConfigError,
@@ -24,6 +22,8 @@ from occgrid_env.config import (
     is_integer,
     is_real,
     load_yaml,
+    merge_mappings,
+    parse_assignments,
 )
 
 __all__ = [
@@ -268,13 +268,8 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def _merge(base: dict[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
-    merged = _plain(base)
-    for key, value in override.items():
-        if isinstance(value, Mapping) and isinstance(merged.get(key), Mapping):
-            merged[key] = _merge(merged[key], value)
-        else:
-            merged[key] = _plain(value)
+def _merge(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
+    merged: dict[str, Any] = _plain(merge_mappings(base, override))
     return merged
 
 
@@ -293,14 +288,4 @@ def load_train_config(
 
 def parse_set(items: Sequence[str]) -> dict[str, Any]:
     """``["ppo.n_steps=256", "seed=3"]`` -> nested overrides (values parsed as YAML)."""
-    overrides: dict[str, Any] = {}
-    for item in items:
-        key, sep, raw = item.partition("=")
-        if not sep or not key:
-            raise ConfigError(f"--set {item!r} must look like KEY=VALUE (e.g. ppo.n_steps=256)")
-        node = overrides
-        *parents, leaf = key.split(".")
-        for part in parents:
-            node = node.setdefault(part, {})
-        node[leaf] = yaml.safe_load(raw)
-    return overrides
+    return parse_assignments(items, "--set", "ppo.n_steps=256")
