@@ -88,24 +88,15 @@ def make_vec_env(
     kind = config.vec_env if vec_env is None else vec_env
     if kind == "auto":
         kind = "vector"
-    if kind == "vector":
-        return OccGridVecEnv(
-            config.env_id,
-            n,
-            env_kwargs,
-            config.observation_keys,
-            config.max_episode_steps,
-            config.action_repeat,
-            config.wheel_actions,
-        )
-    factory = EnvFactory(
-        config.env_id,
-        env_kwargs,
+    wrappers = (
         config.observation_keys,
         config.max_episode_steps,
         config.action_repeat,
         config.wheel_actions,
     )
+    if kind == "vector":
+        return OccGridVecEnv(config.env_id, n, env_kwargs, *wrappers)
+    factory = EnvFactory(config.env_id, env_kwargs, *wrappers)
     fns: list[Callable[[], gym.Env[Any, Any]]] = [factory] * n
     return SubprocVecEnv(fns) if kind == "subproc" else DummyVecEnv(fns)
 
