@@ -240,6 +240,8 @@ def test_training_config_errors_come_from_the_env_config_loader() -> None:
         with pytest.raises(ConfigError) as train_error:
             load_train_config(overrides=overrides)
         assert str(train_error.value).startswith(message), (overrides, str(train_error.value))
+    # A Path is kept as its string, as the env config's world.name is.
+    assert load_train_config(overrides={"out_dir": Path("runs/x")}).out_dir == "runs/x"
     # Ints are floats where the field is a float, as in the env config.
     config = load_train_config(overrides={"ppo": {"learning_rate": 1, "target_kl": 1}})
     assert type(config.ppo.learning_rate) is float and type(config.ppo.target_kl) is float

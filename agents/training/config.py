@@ -169,6 +169,8 @@ class TrainConfig:
         def positive_int(key: str, value: object) -> None:
             check_value(is_integer(value) and value > 0, key, value, "an integer > 0")  # type: ignore[operator]
 
+        if isinstance(self.out_dir, os.PathLike):  # a Path from Python: kept as its string
+            object.__setattr__(self, "out_dir", os.fspath(self.out_dir))
         check_value(
             isinstance(self.env_id, str) and bool(self.env_id),
             "env_id",
