@@ -20,8 +20,9 @@ is capped. So it can be solved in two ways that agree cell by cell:
 
 * :func:`sweep_values`: the paper's synchronous value iteration, vectorised with numpy,
   sweeping the whole grid until no value changes (hundreds of sweeps in a maze);
-* :func:`dijkstra_values`: one multi-source Dijkstra solve with
-  ``scipy.sparse.csgraph.dijkstra(..., min_only=True)`` on the same graph (a few ms).
+* :func:`dijkstra_values`: one multi-source Dijkstra search on the same graph, compiled
+  (:func:`agents.kernels.multi_source_dijkstra`, about a millisecond; it gives the array
+  ``scipy.sparse.csgraph.dijkstra(..., min_only=True)`` gives, bit for bit).
 
 Both accept a ``blocked`` mask of cells that can neither be entered nor be goals (V = inf);
 the paper has none, our default explorer blocks obstacles inflated by the robot's radius.
@@ -37,8 +38,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
+
+from agents.kernels import multi_source_dijkstra
 
 __all__ = [
     "SOLVERS",
@@ -252,32 +253,14 @@ def dijkstra_values(
     """
     unexplored, occupied, free = _masks(p, explored, rule, blocked)
     rows, cols = free.shape
-    n_cells = rows * cols
     cost = _step_cost(p, rule, extra_cost).reshape(-1)
-    usable = (unexplored | occupied | free).reshape(-1)
-    free_flat = free.reshape(-1)
-    # Dijkstra runs from the goals outwards, so an edge goes from the neighbour n (tail) into
-    # the updated cell c (head); only free cells are updated, only usable ones relay.
-    tails, heads, _ = grid_graph(rows, cols)
-    keep = usable[tails] & free_flat[heads]
-    src, dst = tails[keep], heads[keep]
-    counts = np.bincount(src, minlength=n_cells + 1)
-    weight = cost[src]
-    sources = np.flatnonzero(unexplored.reshape(-1))
-    occupied_flat = np.flatnonzero(occupied.reshape(-1))
-    # The virtual node (index n_cells, the last row) reaches every occupied cell.
-    dst = np.concatenate([dst, occupied_flat])
-    weight = np.concatenate([weight, np.full(occupied_flat.size, rule.occupied_value)])
-    counts[n_cells] = occupied_flat.size
-    if occupied_flat.size:
-        sources = np.append(sources, n_cells)
-    if sources.size == 0:
-        values = np.full((rows, cols), np.inf)
-    else:
-        indptr = np.concatenate([[0], np.cumsum(counts)])
-        graph = csr_matrix((weight, dst, indptr), shape=(n_cells + 1, n_cells + 1))
-        dist = dijkstra(graph, directed=True, indices=sources, min_only=True)
-        values = np.asarray(dist[:n_cells], dtype=np.float64).reshape(rows, cols)
+    # Goals start at 0, occupied cells at occupied_value (the virtual node's edge); the
+    # search enters only free cells, stepping out of a cell costs that cell's step cost.
+    values = np.full(rows * cols, np.inf)
+    values[unexplored.reshape(-1)] = 0.0
+    values[occupied.reshape(-1)] = rule.occupied_value
+    multi_source_dijkstra(values, cost, free.reshape(-1), rows, cols)
+    values = values.reshape(rows, cols)
     values[unexplored] = 0.0
     values[occupied] = rule.occupied_value
     if rule.cap is not None:

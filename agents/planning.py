@@ -7,14 +7,12 @@ the robot's own belief: cells it has not sensed as free are never planned throug
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from agents.cost_map import grid_graph
+from agents.kernels import lattice_csr
 
 __all__ = [
     "bounding_box",
@@ -103,16 +101,14 @@ def distance_map(
     r, c = start
     if not (0 <= r < rows and 0 <= c < cols and traversable[r, c]):
         return dist.reshape(rows, cols), pred.reshape(rows, cols)
-    tails, heads, _ = grid_graph(rows, cols)
-    flat = traversable.reshape(-1)
-    keep = flat[tails] & flat[heads]
-    src, dst = tails[keep], heads[keep]
-    diagonal = (src // cols != dst // cols) & (src % cols != dst % cols)
-    weight = np.where(diagonal, math.sqrt(2.0) * resolution, resolution)
-    if extra_cost is not None:
-        weight = weight * (1.0 + extra_cost.reshape(-1)[dst])
-    counts = np.bincount(src, minlength=n)
-    indptr = np.concatenate([[0], np.cumsum(counts)])
+    extra = np.zeros(0) if extra_cost is None else np.asarray(extra_cost, dtype=np.float64)
+    indptr, dst, weight = lattice_csr(
+        np.ascontiguousarray(traversable, dtype=bool).reshape(-1),
+        np.ascontiguousarray(extra).reshape(-1),
+        rows,
+        cols,
+        float(resolution),
+    )
     graph = csr_matrix((weight, dst, indptr), shape=(n, n))
     d, p = dijkstra(graph, directed=True, indices=r * cols + c, return_predecessors=True)
     return np.asarray(d).reshape(rows, cols), np.asarray(p, dtype=np.int64).reshape(rows, cols)

@@ -204,13 +204,14 @@ def main() -> None:
             sums[2] += float(b_act) * int(b_steps) / 1e3
             sums[3] += int(b_steps)
         print(line)
-    for name, (act_s, steps, base_s, base_steps) in totals.items():
-        line = f"{name}: {1e3 * act_s / steps:.3f} ms per act over {int(steps)} steps"
+    for explorer, (act_s, steps, base_s, base_steps) in totals.items():
+        mean = 1e3 * act_s / steps
+        summary = f"{explorer}: {mean:.3f} ms per act over {int(steps)} steps"
         if child is not None:
             base = 1e3 * base_s / base_steps
-            line += f"; baseline {base:.3f} ms over {int(base_steps)} steps"
-            line += f" ({base / (1e3 * act_s / steps):.2f}x)"
-        print(line)
+            summary += f"; baseline {base:.3f} ms over {int(base_steps)} steps"
+            summary += f" ({base / mean:.2f}x)"
+        print(summary)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,167 @@
+"""The compiled planning kernels give the arrays of the numpy/scipy code they replaced.
+
+The reference functions below are that code as it was (graph built with numpy, searched with
+``scipy.sparse.csgraph.dijkstra``). The maps are drawn with few distinct costs, so that
+equal path costs (ties) are common: a kernel that settled ties differently from scipy, or
+summed a path in another order, would give other predecessors or other last bits.
+"""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+import occgrid_env  # noqa: F401
+from agents import make_explorer
+from agents.cost_map import CostRule, _masks, _step_cost, dijkstra_values, grid_graph
+from agents.planning import distance_map, obstacle_costs
+
+RULES = {
+    "paper": CostRule(delta=0.2, eps=5e-4, cap=1.0, occupied_value=1.0, neighbourhood=2.75),
+    "default": CostRule(delta=0.3, eps=0.05, cap=None, occupied_value=math.inf),
+    "cap 3": CostRule(delta=0.4, eps=0.2, cap=3.0, occupied_value=1.0),
+}
+
+
+def reference_dijkstra_values(
+    p: np.ndarray,
+    explored: np.ndarray,
+    rule: CostRule,
+    blocked: np.ndarray | None = None,
+    extra_cost: np.ndarray | None = None,
+) -> np.ndarray:
+    """``dijkstra_values`` before the kernel: a CSR graph and scipy's multi-source search."""
+    unexplored, occupied, free = _masks(p, explored, rule, blocked)
+    rows, cols = free.shape
+    n_cells = rows * cols
+    cost = _step_cost(p, rule, extra_cost).reshape(-1)
+    usable = (unexplored | occupied | free).reshape(-1)
+    free_flat = free.reshape(-1)
+    tails, heads, _ = grid_graph(rows, cols)
+    keep = usable[tails] & free_flat[heads]
+    src, dst = tails[keep], heads[keep]
+    counts = np.bincount(src, minlength=n_cells + 1)
+    weight = cost[src]
+    sources = np.flatnonzero(unexplored.reshape(-1))
+    occupied_flat = np.flatnonzero(occupied.reshape(-1))
+    dst = np.concatenate([dst, occupied_flat])
+    weight = np.concatenate([weight, np.full(occupied_flat.size, rule.occupied_value)])
+    counts[n_cells] = occupied_flat.size
+    if occupied_flat.size:
+        sources = np.append(sources, n_cells)
+    if sources.size == 0:
+        values = np.full((rows, cols), np.inf)
+    else:
+        indptr = np.concatenate([[0], np.cumsum(counts)])
+        graph = csr_matrix((weight, dst, indptr), shape=(n_cells + 1, n_cells + 1))
+        dist = dijkstra(graph, directed=True, indices=sources, min_only=True)
+        values = np.asarray(dist[:n_cells], dtype=np.float64).reshape(rows, cols)
+    values[unexplored] = 0.0
+    values[occupied] = rule.occupied_value
+    if rule.cap is not None:
+        values[free] = np.minimum(values[free], rule.cap)
+    return values
+
+
+def reference_distance_map(
+    traversable: np.ndarray,
+    start: tuple[int, int],
+    resolution: float,
+    extra_cost: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``distance_map`` before the kernel: edge lists built with numpy."""
+    rows, cols = traversable.shape
+    n = rows * cols
+    r, c = start
+    tails, heads, _ = grid_graph(rows, cols)
+    flat = traversable.reshape(-1)
+    keep = flat[tails] & flat[heads]
+    src, dst = tails[keep], heads[keep]
+    diagonal = (src // cols != dst // cols) & (src % cols != dst % cols)
+    weight = np.where(diagonal, math.sqrt(2.0) * resolution, resolution)
+    if extra_cost is not None:
+        weight = weight * (1.0 + extra_cost.reshape(-1)[dst])
+    counts = np.bincount(src, minlength=n)
+    indptr = np.concatenate([[0], np.cumsum(counts)])
+    graph = csr_matrix((weight, dst, indptr), shape=(n, n))
+    d, pred = dijkstra(graph, directed=True, indices=r * cols + c, return_predecessors=True)
+    return np.asarray(d).reshape(rows, cols), np.asarray(pred, dtype=np.int64).reshape(rows, cols)
+
+
+def quantised_map(seed: int, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """p(occ) from a few levels, walls as blobs, 90 % explored."""
+    rng = np.random.default_rng(seed)
+    p = rng.choice([0.05, 0.05, 0.05, 0.2, 0.5, 0.9], size=shape)
+    explored = rng.random(shape) < 0.9
+    return p, explored
+
+
+@pytest.mark.parametrize("rule_name", sorted(RULES))
+@pytest.mark.parametrize("seed", range(4))
+def test_dijkstra_values_equal_the_scipy_search_bit_for_bit(rule_name: str, seed: int) -> None:
+    rule = RULES[rule_name]
+    p, explored = quantised_map(seed, (37 + seed, 53))
+    occupied = explored & (p > 0.7)
+    blocked, extra = obstacle_costs(occupied, 0.01, 0.02, 0.04, 0.5)
+    for args in ((None, None), (blocked, None), (blocked, extra)):
+        new = dijkstra_values(p, explored, rule, *args)
+        old = reference_dijkstra_values(p, explored, rule, *args)
+        assert new.tobytes() == old.tobytes()
+    # Nothing to reach from: every explored free cell is inf, as before.
+    all_free = np.full((5, 6), 0.05)
+    assert np.array_equal(
+        dijkstra_values(all_free, np.ones((5, 6), bool), RULES["default"]),
+        reference_dijkstra_values(all_free, np.ones((5, 6), bool), RULES["default"]),
+    )
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_distance_map_equals_the_scipy_graph_with_its_predecessors(seed: int) -> None:
+    rng = np.random.default_rng(100 + seed)
+    shape = (41, 29 + 3 * seed)
+    traversable = rng.random(shape) < 0.85
+    start = (20, 14)
+    traversable[start] = True
+    # Ties everywhere without extra cost; few distinct extra costs otherwise.
+    extra = rng.choice([0.0, 0.0, 0.0, 0.5, 3.0], size=shape)
+    for resolution, cost in ((0.01, None), (0.01, extra), (0.05, extra)):
+        d_new, p_new = distance_map(traversable, start, resolution, cost)
+        d_old, p_old = reference_distance_map(traversable, start, resolution, cost)
+        assert d_new.tobytes() == d_old.tobytes()
+        assert np.array_equal(p_new, p_old)
+
+
+@pytest.mark.parametrize("name", ["value_iteration", "frontier"])
+def test_planning_on_a_real_belief_map_is_unchanged(name: str) -> None:
+    """The explorer's own maps after a drive in the office: V and the frontier's search."""
+    env = gym.make("OccGrid-Office-v0")
+    explorer = make_explorer(name, env)
+    obs, _ = env.reset(seed=1)
+    explorer.reset(seed=1)
+    checked = 0
+    for step in range(600):
+        obs, *_ = env.step(explorer.act(obs))
+        if step % 150 != 149:
+            continue
+        grid = explorer.belief  # type: ignore[attr-defined]
+        p = grid.probabilities.astype(np.float64)
+        explored = grid.explored
+        occupied = explored & (p > 0.7)
+        blocked, extra = obstacle_costs(occupied, grid.resolution, 0.025, 0.055, 2.0)
+        for rule in RULES.values():
+            new = dijkstra_values(p, explored, rule, blocked, extra)
+            old = reference_dijkstra_values(p, explored, rule, blocked, extra)
+            assert new.tobytes() == old.tobytes()
+        traversable = explored & ~occupied & ~blocked
+        cells = np.argwhere(traversable)
+        start = (int(cells[len(cells) // 2][0]), int(cells[len(cells) // 2][1]))
+        d_new, p_new = distance_map(traversable, start, grid.resolution, extra)
+        d_old, p_old = reference_distance_map(traversable, start, grid.resolution, extra)
+        assert d_new.tobytes() == d_old.tobytes() and np.array_equal(p_new, p_old)
+        checked += 1
+    assert checked == 4
