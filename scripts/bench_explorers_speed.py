@@ -204,9 +204,9 @@ def main() -> None:
             sums[2] += float(b_act) * int(b_steps) / 1e3
             sums[3] += int(b_steps)
         print(line)
-    for explorer, (act_s, steps, base_s, base_steps) in totals.items():
-        mean = 1e3 * act_s / steps
-        summary = f"{explorer}: {mean:.3f} ms per act over {int(steps)} steps"
+    for explorer, (act_s, n_steps, base_s, base_steps) in totals.items():
+        mean = 1e3 * act_s / n_steps
+        summary = f"{explorer}: {mean:.3f} ms per act over {int(n_steps)} steps"
         if child is not None:
             base = 1e3 * base_s / base_steps
             summary += f"; baseline {base:.3f} ms over {int(base_steps)} steps"
