@@ -18,8 +18,11 @@ import numpy as np
 from numba import njit
 
 __all__ = [
+    "MAX_SUMMED",
+    "add_echo_counts",
     "lattice_csr",
     "multi_source_dijkstra",
+    "scan_scores",
 ]
 
 # The 8 neighbour offsets (drow, dcol), in the order of ``agents.cost_map._NEIGHBOURS``.
@@ -175,3 +178,160 @@ def multi_source_dijkstra(
                         else:
                             break
                     keys[i], items[i] = through, v
+
+
+#: The most points :func:`scan_scores` sums: numpy adds up to 128 values of a row in eight
+#: interleaved partial sums and splits longer rows in halves (a recursion that numba's
+#: cache does not load back safely), so longer scans are left to numpy.
+MAX_SUMMED = 128
+
+
+@njit(cache=True, nogil=True)
+def _pairwise_sum(a: np.ndarray, n: int) -> float:
+    """``np.sum`` of ``a[:n]`` (``n <= MAX_SUMMED``) as numpy adds a contiguous row."""
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3 = a[0], a[1], a[2], a[3]
+    r4, r5, r6, r7 = a[4], a[5], a[6], a[7]
+    i = 8
+    while i < n - (n % 8):
+        r0 += a[i]
+        r1 += a[i + 1]
+        r2 += a[i + 2]
+        r3 += a[i + 3]
+        r4 += a[i + 4]
+        r5 += a[i + 5]
+        r6 += a[i + 6]
+        r7 += a[i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[i]
+        i += 1
+    return res
+
+
+@njit(cache=True, nogil=True)
+def _linear_at(field: np.ndarray, v: float, u: float) -> float:
+    """``scipy.ndimage.map_coordinates(field, [[v], [u]], order=1, cval=0.0)[0]``.
+
+    The same arithmetic: outside ``[0, len - 1]`` on either axis (or NaN) the value is 0;
+    weights ``1 - f`` and ``1 - (1 - f)`` of the fraction ``f``; the four corner terms
+    ``(value * row weight) * column weight`` added to 0 in C order. At the last row or
+    column the second corner (weight 0) is the mirrored one, as scipy takes it.
+    """
+    rows, cols = field.shape
+    if not (v >= 0.0 and v <= rows - 1 and u >= 0.0 and u <= cols - 1):
+        return 0.0
+    fv = math.floor(v)
+    fu = math.floor(u)
+    r0, c0 = int(fv), int(fu)
+    wr0 = 1.0 - (v - fv)
+    wr1 = 1.0 - wr0
+    wc0 = 1.0 - (u - fu)
+    wc1 = 1.0 - wc0
+    r1 = r0 + 1 if r0 + 1 < rows else max(0, rows - 2)
+    c1 = c0 + 1 if c0 + 1 < cols else max(0, cols - 2)
+    t = 0.0
+    t += field[r0, c0] * wr0 * wc0
+    t += field[r0, c1] * wr0 * wc1
+    t += field[r1, c0] * wr1 * wc0
+    t += field[r1, c1] * wr1 * wc1
+    return t
+
+
+@njit(cache=True, nogil=True)
+def scan_scores(
+    field: np.ndarray,
+    x0: float,
+    y0: float,
+    resolution: float,
+    points: np.ndarray,
+    poses: np.ndarray,
+    cos_theta: np.ndarray,
+    sin_theta: np.ndarray,
+) -> np.ndarray:
+    """Summed field (bilinear, 0 outside) at robot-frame points seen from each pose.
+
+    The loop form of ``agents.localization.ScanMatchingMapper._scores`` as it was written
+    with numpy and ``map_coordinates``, the same numbers bit for bit: the heading's cosine
+    and sine come in computed by numpy (``np.cos`` need not round like a compiled
+    ``cos``), each point is placed with the same operations in the same order, looked up
+    as :func:`_linear_at` and the points summed pairwise like ``np.sum`` along a row.
+
+    Args:
+        field: The field (float64, rows x cols).
+        x0: Grid origin x (m).
+        y0: Grid origin y (m).
+        resolution: Cell side (m).
+        points: Robot-frame points, ``(n, 2)``, at most :data:`MAX_SUMMED`.
+        poses: Candidate poses, ``(k, 3)``.
+        cos_theta: ``np.cos(poses[:, 2])``.
+        sin_theta: ``np.sin(poses[:, 2])``.
+
+    Returns:
+        ``(k,)`` scores.
+    """
+    k_poses = poses.shape[0]
+    n = points.shape[0]
+    out = np.empty(k_poses)
+    values = np.empty(n)
+    for k in range(k_poses):
+        c, s = cos_theta[k], sin_theta[k]
+        px, py = poses[k, 0], poses[k, 1]
+        for i in range(n):
+            x = (px + c * points[i, 0]) - s * points[i, 1]
+            y = (py + s * points[i, 0]) + c * points[i, 1]
+            v = (y - y0) / resolution - 0.5
+            u = (x - x0) / resolution - 0.5
+            values[i] = _linear_at(field, v, u)
+        out[k] = _pairwise_sum(values, n)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def add_echo_counts(
+    flat: np.ndarray,
+    hits: np.ndarray,
+    field: np.ndarray,
+    dr: np.ndarray,
+    dc: np.ndarray,
+    weight: np.ndarray,
+    hit_cap: float,
+) -> None:
+    """Count echo points per cell and add a blurred unit per point below the cap, in place.
+
+    ``hits`` (flat float32) gains 1 per point of ``flat``; each distinct cell, in ascending
+    order, stamps ``min(points there, cap - hits before)`` times the stamp ``weight`` at
+    ``(dr, dc)`` around it into ``field`` (clipped to the grid), adding in the order
+    ``np.add.at`` would: the numbers of ``agents.localization.ScanMatchingMapper`` as it
+    was written with ``np.unique`` and ``np.add.at``.
+    """
+    rows, cols = field.shape
+    cells = np.sort(flat)
+    cap = np.float32(hit_cap)
+    n = cells.size
+    units = np.zeros(n, dtype=np.float64)
+    i = 0
+    while i < n:
+        j = i
+        while j < n and cells[j] == cells[i]:
+            j += 1
+        room = cap - hits[cells[i]]
+        if room < 0:
+            room = np.float32(0.0)
+        units[i] = min(float(j - i), float(room))
+        i = j
+    for k in range(flat.size):
+        hits[flat[k]] += np.float32(1.0)
+    for i in range(n):
+        if units[i] <= 0.0:
+            continue
+        r, c = cells[i] // cols, cells[i] % cols
+        for m in range(dr.size):
+            rr, cc = r + dr[m], c + dc[m]
+            if 0 <= rr < rows and 0 <= cc < cols:
+                field[rr, cc] += units[i] * weight[m]

@@ -25,6 +25,7 @@ import numpy as np
 from scipy import ndimage
 
 from agents.base import Explorer
+from agents.kernels import MAX_SUMMED, add_echo_counts, scan_scores
 from agents.scan_matching import CorrelativeMapper, EchoMapper, compose, relative
 from occgrid_env.mapping import BeamModel, OccupancyGrid
 from occgrid_env.robot import wrap_angle
@@ -227,21 +228,17 @@ class ScanMatchingMapper(EchoMapper):
             return
         flat = self._pending.popleft()
         self.n_hits += int(flat.size)
-        rows, cols = self.hits.shape
-        hits = self.hits.reshape(-1)
         # Below the cap each echo adds one blurred unit to the field.
-        cells, counts = np.unique(flat, return_counts=True)
-        room = np.clip(self.config.hit_cap - hits[cells], 0.0, None)
-        units = np.minimum(counts, room)
-        np.add.at(hits, flat, 1.0)
-        cells, units = cells[units > 0], units[units > 0]
-        if cells.size:
-            dr, dc, weight = self._stamp
-            rr = (cells // cols)[:, None] + dr[None, :]
-            cc = (cells % cols)[:, None] + dc[None, :]
-            ok = (rr >= 0) & (rr < rows) & (cc >= 0) & (cc < cols)
-            w = units[:, None] * weight[None, :]
-            np.add.at(self.field, (rr[ok], cc[ok]), w[ok])
+        dr, dc, weight = self._stamp
+        add_echo_counts(
+            flat.astype(np.int64),
+            self.hits.reshape(-1),
+            self.field,
+            dr,
+            dc,
+            weight,
+            float(self.config.hit_cap),
+        )
 
     def match(
         self, predicted: np.ndarray, ranges: np.ndarray, step: np.ndarray | None = None
@@ -319,7 +316,34 @@ class ScanMatchingMapper(EchoMapper):
         points: np.ndarray,
         poses: np.ndarray,
     ) -> np.ndarray:
-        """Summed field (bilinear) at the robot-frame points seen from each pose: ``(k,)``."""
+        """Summed field (bilinear) at the robot-frame points seen from each pose: ``(k,)``.
+
+        Zero outside the grid. Compiled (:func:`agents.kernels.scan_scores`, the numbers of
+        :meth:`_scores_numpy`, bit for bit) for scans of up to ``MAX_SUMMED`` points.
+        """
+        if len(points) > MAX_SUMMED:
+            return ScanMatchingMapper._scores_numpy(field, origin, res, points, poses)
+        headings = poses[:, 2]
+        return scan_scores(
+            field,
+            float(origin[0]),
+            float(origin[1]),
+            float(res),
+            np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2),
+            np.ascontiguousarray(poses, dtype=np.float64),
+            np.cos(headings),
+            np.sin(headings),
+        )
+
+    @staticmethod
+    def _scores_numpy(
+        field: np.ndarray,
+        origin: tuple[float, float],
+        res: float,
+        points: np.ndarray,
+        poses: np.ndarray,
+    ) -> np.ndarray:
+        """:meth:`_scores` with numpy and ``scipy.ndimage.map_coordinates``."""
         c, s = np.cos(poses[:, 2])[:, None], np.sin(poses[:, 2])[:, None]
         x = poses[:, 0:1] + c * points[:, 0] - s * points[:, 1]  # (k, n)
         y = poses[:, 1:2] + s * points[:, 0] + c * points[:, 1]

@@ -100,7 +100,15 @@ class Episode:
 
 
 def make_episodes(args: argparse.Namespace) -> list[Episode]:
-    """Every explorer x world x seed, started."""
+    """Every explorer x world x seed, started, after an untimed warm-up of each explorer.
+
+    The warm-up (100 steps in the tiny world) loads or compiles the numba kernels, which
+    would otherwise land in the first timed episode.
+    """
+    for explorer in args.explorers:
+        warm = Episode(explorer, "tiny", 0, 100)
+        warm.start()
+        warm.advance(100)
     episodes = []
     for explorer in args.explorers:
         for world in args.worlds:

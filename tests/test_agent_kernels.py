@@ -1,4 +1,4 @@
-"""The compiled planning kernels give the arrays of the numpy/scipy code they replaced.
+"""The explorers' compiled kernels give the arrays of the numpy/scipy code they replaced.
 
 The reference functions below are that code as it was (graph built with numpy, searched with
 ``scipy.sparse.csgraph.dijkstra``). The maps are drawn with few distinct costs, so that
@@ -19,6 +19,8 @@ from scipy.sparse.csgraph import dijkstra
 import occgrid_env  # noqa: F401
 from agents import make_explorer
 from agents.cost_map import CostRule, _masks, _step_cost, dijkstra_values, grid_graph
+from agents.kernels import add_echo_counts
+from agents.localization import ScanMatchingMapper, _gaussian_stamp
 from agents.planning import distance_map, obstacle_costs
 
 RULES = {
@@ -165,3 +167,59 @@ def test_planning_on_a_real_belief_map_is_unchanged(name: str) -> None:
         assert d_new.tobytes() == d_old.tobytes() and np.array_equal(p_new, p_old)
         checked += 1
     assert checked == 4
+
+
+def test_scan_scores_equal_map_coordinates_bit_for_bit() -> None:
+    """Random fields, points and poses, also on cell centres and off the grid's edges."""
+    rng = np.random.default_rng(1)
+    compared = 0
+    for t in range(400):
+        rows, cols = (int(v) for v in rng.integers(2, 40, 2))
+        field = rng.random((rows, cols)) * (rng.random((rows, cols)) < 0.7)
+        res = 0.01
+        origin = (float(rng.uniform(-0.1, 0.1)), float(rng.uniform(-0.1, 0.1)))
+        n, k = int(rng.integers(0, 25)), int(rng.integers(1, 80))
+        points = rng.uniform(-0.2, 0.2, (n, 2))
+        poses = np.stack(
+            [
+                rng.uniform(origin[0], origin[0] + cols * res, k),
+                rng.uniform(origin[1], origin[1] + rows * res, k),
+                rng.uniform(-4, 4, k),
+            ],
+            axis=1,
+        )
+        if t % 5 == 0:  # exactly on cell centres, the last row and column included
+            poses[:, :2] = np.round(poses[:, :2] / res) * res + 0.5 * res
+            points = np.round(points / res) * res
+            poses[:, 2] = 0.0
+        new = ScanMatchingMapper._scores(field, origin, res, points, poses)
+        old = ScanMatchingMapper._scores_numpy(field, origin, res, points, poses)
+        assert new.tobytes() == old.tobytes()
+        compared += k
+    assert compared > 10_000
+
+
+def test_echo_counts_equal_unique_and_add_at() -> None:
+    rng = np.random.default_rng(2)
+    dr, dc, weight = _gaussian_stamp(1.5)
+    rows, cols = 30, 40
+    hits_new = np.zeros(rows * cols, dtype=np.float32)
+    hits_old = hits_new.copy()
+    field_new = np.zeros((rows, cols))
+    field_old = field_new.copy()
+    for _ in range(200):
+        # Few cells, so that the cap of 4 per cell is reached; edge cells clip the stamp.
+        flat = rng.integers(0, 60, size=int(rng.integers(0, 20))) * 20
+        add_echo_counts(flat.astype(np.int64), hits_new, field_new, dr, dc, weight, 4.0)
+        cells, counts = np.unique(flat, return_counts=True)
+        room = np.clip(4.0 - hits_old[cells], 0.0, None)
+        units = np.minimum(counts, room)
+        np.add.at(hits_old, flat, 1.0)
+        cells, units = cells[units > 0], units[units > 0]
+        rr = (cells // cols)[:, None] + dr[None, :]
+        cc = (cells % cols)[:, None] + dc[None, :]
+        ok = (rr >= 0) & (rr < rows) & (cc >= 0) & (cc < cols)
+        np.add.at(field_old, (rr[ok], cc[ok]), (units[:, None] * weight[None, :])[ok])
+    assert hits_new.tobytes() == hits_old.tobytes()
+    assert field_new.tobytes() == field_old.tobytes()
+    assert hits_old.max() > 4  # the cap was reached
