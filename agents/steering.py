@@ -7,6 +7,7 @@ speeds are fractions of the maximum in [-1, 1], ordered (left, right).
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -124,6 +125,14 @@ def free_travel(
     return float(max(0.0, np.min(travel)))
 
 
+@functools.lru_cache(maxsize=8)
+def _candidates(n: int) -> np.ndarray:
+    """``n`` directions evenly around the circle from -pi (read-only, built once per n)."""
+    candidates = np.linspace(-math.pi, math.pi, n, endpoint=False)
+    candidates.flags.writeable = False
+    return candidates
+
+
 def free_heading(
     ranges: np.ndarray,
     angles: np.ndarray,
@@ -156,7 +165,7 @@ def free_heading(
     r = np.asarray(ranges, dtype=np.float64)
     a = np.asarray(angles, dtype=np.float64)
     echo = r < max_range
-    candidates = np.linspace(-math.pi, math.pi, n_candidates, endpoint=False)
+    candidates = _candidates(n_candidates)
     if not np.any(echo):
         return wrap_angle(desired), float(max_range)
     d = r[echo] + body_radius
