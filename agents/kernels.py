@@ -22,7 +22,10 @@ __all__ = [
     "add_echo_counts",
     "lattice_csr",
     "multi_source_dijkstra",
+    "near_distances",
     "scan_scores",
+    "travel_ahead",
+    "travel_per_direction",
 ]
 
 # The 8 neighbour offsets (drow, dcol), in the order of ``agents.cost_map._NEIGHBOURS``.
@@ -335,3 +338,117 @@ def add_echo_counts(
             rr, cc = r + dr[m], c + dc[m]
             if 0 <= rr < rows and 0 <= cc < cols:
                 field[rr, cc] += units[i] * weight[m]
+
+
+@njit(cache=True, nogil=True)
+def near_distances(occupied: np.ndarray, reach: int) -> np.ndarray:
+    """Distance (in cells) from each cell to the nearest ``occupied`` cell, up to ``reach``.
+
+    Cells whose nearest occupied cell is more than ``reach`` cells away get ``inf``;
+    every other cell gets ``sqrt(dr^2 + dc^2)`` of its nearest one, the number
+    ``scipy.ndimage.distance_transform_edt(~occupied)`` gives it, bit for bit. Only
+    occupied cells with a free 4-neighbour are stamped: the nearest occupied cell of a free
+    cell always has one (its neighbour towards the free cell along the longer axis is
+    nearer still, so it cannot be occupied).
+
+    Args:
+        occupied: 2-D bool mask.
+        reach: Largest distance computed (cells).
+
+    Returns:
+        float64 distances of the mask's shape (0 on occupied cells).
+    """
+    rows, cols = occupied.shape
+    best = np.full((rows, cols), np.iinfo(np.int64).max, dtype=np.int64)
+    limit = reach * reach
+    for r in range(rows):
+        for c in range(cols):
+            if not occupied[r, c]:
+                continue
+            best[r, c] = 0
+            edge = (
+                (r > 0 and not occupied[r - 1, c])
+                or (r + 1 < rows and not occupied[r + 1, c])
+                or (c > 0 and not occupied[r, c - 1])
+                or (c + 1 < cols and not occupied[r, c + 1])
+            )
+            if not edge:
+                continue
+            for rr in range(max(0, r - reach), min(rows, r + reach + 1)):
+                dr2 = (rr - r) * (rr - r)
+                for cc in range(max(0, c - reach), min(cols, c + reach + 1)):
+                    d2 = dr2 + (cc - c) * (cc - c)
+                    if d2 <= limit and d2 < best[rr, cc]:
+                        best[rr, cc] = d2
+    out = np.empty((rows, cols), dtype=np.float64)
+    for r in range(rows):
+        for c in range(cols):
+            d2 = best[r, c]
+            out[r, c] = math.sqrt(float(d2)) if d2 <= limit else math.inf
+    return out
+
+
+@njit(cache=True, nogil=True)
+def travel_ahead(
+    ranges: np.ndarray,
+    cos_a: np.ndarray,
+    sin_a: np.ndarray,
+    body_radius: float,
+    max_range: float,
+    half: float,
+    half2: float,
+) -> float:
+    """``agents.steering.free_travel`` from the beams' cosines and sines, the same number.
+
+    ``half`` is the corridor's half width, ``half2`` its square (as Python squares it).
+    """
+    best = math.inf
+    seen = False
+    for i in range(ranges.size):
+        if ranges[i] < max_range:
+            d = ranges[i] + body_radius
+            x = d * cos_a[i]
+            y = d * sin_a[i]
+            if x > 0 and abs(y) < half:
+                t = x - math.sqrt(half2 - y * y)
+                if t < best:
+                    best = t
+                seen = True
+    if not seen:
+        return max_range
+    return best if best > 0.0 else 0.0
+
+
+@njit(cache=True, nogil=True)
+def travel_per_direction(
+    ranges: np.ndarray,
+    cos_rel: np.ndarray,
+    sin_rel: np.ndarray,
+    body_radius: float,
+    max_range: float,
+    half: float,
+    half2: float,
+) -> np.ndarray:
+    """Free travel along each candidate direction (``agents.steering.free_heading``'s).
+
+    ``cos_rel[k, i]`` and ``sin_rel[k, i]`` are of beam ``i``'s bearing seen from
+    direction ``k``; beams without an echo are skipped. Each direction's travel is clipped
+    to ``[0, max_range]`` as numpy's ``minimum(maximum(min(...), 0), max_range)`` does.
+    """
+    n_dir, n_beams = cos_rel.shape
+    out = np.empty(n_dir)
+    for k in range(n_dir):
+        best = math.inf
+        for i in range(n_beams):
+            if ranges[i] < max_range:
+                d = ranges[i] + body_radius
+                x = d * cos_rel[k, i]
+                y = d * sin_rel[k, i]
+                if x > 0 and abs(y) < half:
+                    room = half2 - y * y
+                    t = x - math.sqrt(room if room >= 0.0 else 0.0)
+                    if t < best:
+                        best = t
+        best = best if best >= 0.0 else 0.0
+        out[k] = best if best <= max_range else max_range
+    return out

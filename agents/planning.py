@@ -7,12 +7,14 @@ the robot's own belief: cells it has not sensed as free are never planned throug
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from agents.kernels import lattice_csr
+from agents.kernels import lattice_csr, near_distances
 
 __all__ = [
     "bounding_box",
@@ -70,7 +72,13 @@ def obstacle_costs(
     """
     if not np.any(occupied):
         return np.zeros_like(occupied, dtype=bool), None
-    distance = ndimage.distance_transform_edt(~occupied) * resolution
+    # Only distances below the inflation (or the clearance, when it costs) matter: a
+    # bounded search gives those exactly and inf beyond, which blocks nothing and costs 0
+    # as the whole-grid transform's larger distances did.
+    limit = clearance if clearance > inflation and clearance_cost > 0 else inflation
+    reach = int(math.ceil(limit / resolution)) + 1
+    occupied = np.ascontiguousarray(occupied, dtype=bool)
+    distance = near_distances(occupied, reach) * resolution
     blocked = distance < inflation
     extra = None
     if clearance > inflation and clearance_cost > 0:

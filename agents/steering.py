@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from agents.kernels import travel_ahead, travel_per_direction
 from occgrid_env.robot import wrap_angle
 
 __all__ = [
@@ -112,17 +113,34 @@ def free_travel(
         The free distance, ``max_range`` when nothing is in the way (0 if already touching).
     """
     r = np.asarray(ranges, dtype=np.float64)
-    a = np.asarray(angles, dtype=np.float64)
-    echo = r < max_range
-    d = r[echo] + body_radius
-    x = d * np.cos(a[echo])
-    y = d * np.sin(a[echo])
+    cos_a, sin_a = _trig(np.asarray(angles, dtype=np.float64).tobytes())
     half = body_radius + margin
-    ahead = (x > 0) & (np.abs(y) < half)
-    if not np.any(ahead):
-        return float(max_range)
-    travel = x[ahead] - np.sqrt(half**2 - y[ahead] ** 2)
-    return float(max(0.0, np.min(travel)))
+    return travel_ahead(r, cos_a, sin_a, body_radius, max_range, half, half**2)
+
+
+@functools.lru_cache(maxsize=32)
+def _trig(angles: bytes) -> tuple[np.ndarray, np.ndarray]:
+    """Cosines and sines of float64 angles (given as bytes), by numpy, kept for reuse.
+
+    Explorers ask for the same beam directions every step; numpy computes them (a compiled
+    ``cos`` need not round the same way), the loops in :mod:`agents.kernels` use them.
+    """
+    a = np.frombuffer(angles, dtype=np.float64)
+    cos_a, sin_a = np.cos(a), np.sin(a)
+    cos_a.flags.writeable = False
+    sin_a.flags.writeable = False
+    return cos_a, sin_a
+
+
+@functools.lru_cache(maxsize=8)
+def _bearings(angles: bytes, n_candidates: int) -> tuple[np.ndarray, np.ndarray]:
+    """Cosines and sines of each beam's bearing seen from each candidate direction."""
+    a = np.frombuffer(angles, dtype=np.float64)
+    rel = a[None, :] - _candidates(n_candidates)[:, None]
+    cos_rel, sin_rel = np.cos(rel), np.sin(rel)
+    cos_rel.flags.writeable = False
+    sin_rel.flags.writeable = False
+    return cos_rel, sin_rel
 
 
 @functools.lru_cache(maxsize=8)
@@ -164,18 +182,12 @@ def free_heading(
     """
     r = np.asarray(ranges, dtype=np.float64)
     a = np.asarray(angles, dtype=np.float64)
-    echo = r < max_range
     candidates = _candidates(n_candidates)
-    if not np.any(echo):
+    if not np.any(r < max_range):
         return wrap_angle(desired), float(max_range)
-    d = r[echo] + body_radius
-    rel = a[echo][None, :] - candidates[:, None]  # echo bearings seen from each direction
-    x = d[None, :] * np.cos(rel)
-    y = d[None, :] * np.sin(rel)
+    cos_rel, sin_rel = _bearings(a.tobytes(), n_candidates)
     half = body_radius + margin
-    ahead = (x > 0) & (np.abs(y) < half)
-    travel_each = np.where(ahead, x - np.sqrt(np.maximum(half**2 - y**2, 0.0)), np.inf)
-    travel = np.minimum(np.maximum(np.min(travel_each, axis=1), 0.0), max_range)
+    travel = travel_per_direction(r, cos_rel, sin_rel, body_radius, max_range, half, half**2)
     offset = np.abs(wrap_angle(candidates - desired))
     ok = travel >= min_travel
     if np.any(ok):

@@ -13,6 +13,7 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from scipy import ndimage
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
@@ -95,6 +96,51 @@ def reference_distance_map(
     return np.asarray(d).reshape(rows, cols), np.asarray(pred, dtype=np.int64).reshape(rows, cols)
 
 
+def reference_obstacle_costs(
+    occupied: np.ndarray,
+    resolution: float,
+    inflation: float,
+    clearance: float = 0.0,
+    clearance_cost: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """``obstacle_costs`` before the bounded search: scipy's whole-grid distance transform."""
+    if not np.any(occupied):
+        return np.zeros_like(occupied, dtype=bool), None
+    distance = ndimage.distance_transform_edt(~occupied) * resolution
+    blocked = distance < inflation
+    extra = None
+    if clearance > inflation and clearance_cost > 0:
+        ramp = (clearance - distance) / (clearance - inflation)
+        extra = clearance_cost * np.clip(ramp, 0.0, 1.0)
+    return blocked, extra
+
+
+def assert_same_costs(occupied: np.ndarray, *args: float) -> None:
+    blocked, extra = obstacle_costs(occupied, *args)
+    blocked_old, extra_old = reference_obstacle_costs(occupied, *args)
+    assert np.array_equal(blocked, blocked_old)
+    assert (extra is None) == (extra_old is None)
+    if extra is not None and extra_old is not None:
+        assert extra.tobytes() == extra_old.tobytes()
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_obstacle_costs_equal_the_whole_grid_distance_transform(seed: int) -> None:
+    rng = np.random.default_rng(200 + seed)
+    # Blobs and single cells, touching the grid's edges.
+    occupied = ndimage.binary_dilation(rng.random((45, 61)) < 0.01, iterations=seed + 1)
+    occupied |= rng.random(occupied.shape) < 0.005
+    for args in (
+        (0.01, 0.025, 0.055, 0.5),
+        (0.01, 0.025, 0.0, 0.0),
+        (0.01, 0.03, 0.02, 1.0),  # clearance inside the inflation: no extra cost
+        (0.05, 0.12, 0.3, 2.0),
+    ):
+        assert_same_costs(occupied, *args)
+    assert_same_costs(np.zeros((4, 5), dtype=bool), 0.01, 0.025, 0.055, 0.5)
+    assert_same_costs(np.ones((4, 5), dtype=bool), 0.01, 0.025, 0.055, 0.5)
+
+
 def quantised_map(seed: int, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
     """p(occ) from a few levels, walls as blobs, 90 % explored."""
     rng = np.random.default_rng(seed)
@@ -154,6 +200,7 @@ def test_planning_on_a_real_belief_map_is_unchanged(name: str) -> None:
         p = grid.probabilities.astype(np.float64)
         explored = grid.explored
         occupied = explored & (p > 0.7)
+        assert_same_costs(occupied, grid.resolution, 0.025, 0.055, 2.0)
         blocked, extra = obstacle_costs(occupied, grid.resolution, 0.025, 0.055, 2.0)
         for rule in RULES.values():
             new = dijkstra_values(p, explored, rule, blocked, extra)
