@@ -23,6 +23,7 @@ from agents.cost_map import CostRule, _masks, _step_cost, dijkstra_values, grid_
 from agents.kernels import add_echo_counts
 from agents.localization import ScanMatchingMapper, _gaussian_stamp
 from agents.planning import distance_map, obstacle_costs
+from agents.steering import free_heading, free_travel, wrap_angle
 
 RULES = {
     "paper": CostRule(delta=0.2, eps=5e-4, cap=1.0, occupied_value=1.0, neighbourhood=2.75),
@@ -270,3 +271,77 @@ def test_echo_counts_equal_unique_and_add_at() -> None:
     assert hits_new.tobytes() == hits_old.tobytes()
     assert field_new.tobytes() == field_old.tobytes()
     assert hits_old.max() > 4  # the cap was reached
+
+
+def reference_free_travel(
+    ranges: np.ndarray, angles: np.ndarray, body_radius: float, max_range: float
+) -> float:
+    """``free_travel`` before the kernel (margin 5 mm)."""
+    r = np.asarray(ranges, dtype=np.float64)
+    a = np.asarray(angles, dtype=np.float64)
+    echo = r < max_range
+    d = r[echo] + body_radius
+    x = d * np.cos(a[echo])
+    y = d * np.sin(a[echo])
+    half = body_radius + 0.005
+    ahead = (x > 0) & (np.abs(y) < half)
+    if not np.any(ahead):
+        return float(max_range)
+    travel = x[ahead] - np.sqrt(half**2 - y[ahead] ** 2)
+    return float(max(0.0, np.min(travel)))
+
+
+def reference_free_heading(
+    ranges: np.ndarray,
+    angles: np.ndarray,
+    body_radius: float,
+    max_range: float,
+    desired: float,
+    min_travel: float,
+    n_candidates: int,
+) -> tuple[float, float]:
+    """``free_heading`` before the kernel (margin 5 mm)."""
+    r = np.asarray(ranges, dtype=np.float64)
+    a = np.asarray(angles, dtype=np.float64)
+    echo = r < max_range
+    candidates = np.linspace(-math.pi, math.pi, n_candidates, endpoint=False)
+    if not np.any(echo):
+        return wrap_angle(desired), float(max_range)
+    d = r[echo] + body_radius
+    rel = a[echo][None, :] - candidates[:, None]
+    x = d[None, :] * np.cos(rel)
+    y = d[None, :] * np.sin(rel)
+    half = body_radius + 0.005
+    ahead = (x > 0) & (np.abs(y) < half)
+    travel_each = np.where(ahead, x - np.sqrt(np.maximum(half**2 - y**2, 0.0)), np.inf)
+    travel = np.minimum(np.maximum(np.min(travel_each, axis=1), 0.0), max_range)
+    offset = np.abs(wrap_angle(candidates - desired))
+    ok = travel >= min_travel
+    if np.any(ok):
+        k = int(np.argmin(np.where(ok, offset, np.inf)))
+        if offset[k] <= math.pi / n_candidates:
+            own = reference_free_travel(ranges, angles - desired, body_radius, max_range)
+            if own >= min_travel:
+                return wrap_angle(desired), own
+    else:
+        k = int(np.argmax(travel - 1e-3 * offset))
+    return float(candidates[k]), float(travel[k])
+
+
+def test_free_travel_and_heading_equal_the_numpy_code() -> None:
+    rng = np.random.default_rng(3)
+    angles = np.arange(24) * (2 * math.pi / 24)
+    for t in range(3000):
+        ranges = np.where(rng.random(24) < 0.5, 0.15, rng.uniform(0, 0.15, 24))
+        ranges = ranges.astype(np.float32)
+        if t % 7 == 0:
+            ranges[:] = 0.15
+        desired = float(rng.uniform(-4, 4))
+        beams = angles - float(rng.uniform(-1, 1)) if t % 2 else angles
+        assert free_travel(ranges, beams, 0.0275, 0.15) == reference_free_travel(
+            ranges, beams, 0.0275, 0.15
+        )
+        for n in (48, 72):
+            new = free_heading(ranges, beams, 0.0275, 0.15, desired, 0.03, n_candidates=n)
+            old = reference_free_heading(ranges, beams, 0.0275, 0.15, desired, 0.03, n)
+            assert new == old
