@@ -20,6 +20,7 @@ from numba import njit
 __all__ = [
     "MAX_SUMMED",
     "add_echo_counts",
+    "match_pass",
     "lattice_csr",
     "multi_source_dijkstra",
     "near_distances",
@@ -452,3 +453,68 @@ def travel_per_direction(
         best = best if best >= 0.0 else 0.0
         out[k] = best if best <= max_range else max_range
     return out
+
+
+@njit(cache=True, nogil=True)
+def match_pass(
+    best: np.ndarray,
+    predicted: np.ndarray,
+    c: float,
+    s: float,
+    along: np.ndarray,
+    across: np.ndarray,
+    turn: np.ndarray,
+    cos_heading: np.ndarray,
+    sin_heading: np.ndarray,
+    sigmas: np.ndarray,
+    weight: float,
+    field: np.ndarray,
+    x0: float,
+    y0: float,
+    resolution: float,
+    points: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One pass of ``ScanMatchingMapper.match``: candidates, and score minus prior of each.
+
+    Candidate ``k`` is ``best`` moved by ``along[k]`` and ``across[k]`` in the frame of
+    the predicted heading (cosine ``c``, sine ``s``) and turned by ``turn[k]``; its prior
+    is the squared offset from ``predicted`` along, across (``sigmas`` 0 and 1) and in
+    heading (``sigmas[2]``), times ``weight``; its score is :func:`scan_scores`'s. The
+    same operations in the same order as the numpy code of ``match``; ``cos_heading`` and
+    ``sin_heading`` are numpy's of ``best[2] + turn``.
+
+    Returns:
+        Candidates ``(k, 3)``, their scores ``(k,)`` and totals ``score - weight * prior``.
+    """
+    k_all = along.size
+    n = points.shape[0]
+    candidates = np.empty((k_all, 3))
+    scores = np.empty(k_all)
+    totals = np.empty(k_all)
+    values = np.empty(n)
+    for k in range(k_all):
+        cx = (best[0] + c * along[k]) - s * across[k]
+        cy = (best[1] + s * along[k]) + c * across[k]
+        ch = best[2] + turn[k]
+        candidates[k, 0] = cx
+        candidates[k, 1] = cy
+        candidates[k, 2] = ch
+        o0 = cx - predicted[0]
+        o1 = cy - predicted[1]
+        o2 = ch - predicted[2]
+        o_along = c * o0 + s * o1
+        o_across = -s * o0 + c * o1
+        a = o_along / sigmas[0]
+        b = o_across / sigmas[1]
+        t = o2 / sigmas[2]
+        penalty = (a * a + b * b) + t * t
+        ck, sk = cos_heading[k], sin_heading[k]
+        for i in range(n):
+            x = (cx + ck * points[i, 0]) - sk * points[i, 1]
+            y = (cy + sk * points[i, 0]) + ck * points[i, 1]
+            v = (y - y0) / resolution - 0.5
+            u = (x - x0) / resolution - 0.5
+            values[i] = _linear_at(field, v, u)
+        scores[k] = _pairwise_sum(values, n)
+        totals[k] = scores[k] - weight * penalty
+    return candidates, scores, totals

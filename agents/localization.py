@@ -25,7 +25,7 @@ import numpy as np
 from scipy import ndimage
 
 from agents.base import Explorer
-from agents.kernels import MAX_SUMMED, add_echo_counts, scan_scores
+from agents.kernels import MAX_SUMMED, add_echo_counts, match_pass, scan_scores
 from agents.scan_matching import CorrelativeMapper, EchoMapper, compose, relative
 from occgrid_env.mapping import BeamModel, OccupancyGrid
 from occgrid_env.robot import wrap_angle
@@ -115,7 +115,11 @@ class ScanMatchingMapper(EchoMapper):
         pose: The corrected pose, or ``None`` before the first scan.
         scale: The learned odometry factors (distance, turn) applied to each increment.
         correction: Corrected minus odometry pose of the last step (dx, dy, dtheta).
+        use_kernels: Match with the compiled loops of :mod:`agents.kernels` (the default)
+            rather than the numpy code they repeat; both give the same poses.
     """
+
+    use_kernels: bool = True
 
     def __init__(
         self,
@@ -272,32 +276,38 @@ class ScanMatchingMapper(EchoMapper):
             grow_theta = max(1.0, cfg.scale_error * abs(float(step[2])) / cfg.search_theta)
         sigma_along = cfg.sigma_along * grow_xy
         sigma_theta = cfg.sigma_theta * grow_theta
+        compiled = self.use_kernels and n <= MAX_SUMMED
+        sigmas = np.array([sigma_along, cfg.sigma_across, sigma_theta])
         for k_pass, (along_unit, across, turn_unit) in enumerate(self._passes):
             along, turn = along_unit * grow_xy, turn_unit * grow_theta
-            # Offsets along and across the heading, and of the heading itself.
-            candidates = np.stack(
-                [
-                    best[0] + c * along - s * across,
-                    best[1] + s * along + c * across,
-                    best[2] + turn,
-                ],
-                axis=1,
-            )
-            offset = candidates - predicted
-            o_along = c * offset[:, 0] + s * offset[:, 1]
-            o_across = -s * offset[:, 0] + c * offset[:, 1]
-            # The motion prior: each correction costs, along the track most (odometry is
-            # least wrong there per step, and the scan least informative in a corridor).
-            penalty = (
-                (o_along / sigma_along) ** 2
-                + (o_across / cfg.sigma_across) ** 2
-                + (offset[:, 2] / sigma_theta) ** 2
-            )
-            scores = self._scores(field, origin, res, points, candidates)
+            if compiled:
+                # The loops of the numpy code below (agents.kernels.match_pass).
+                headings = best[2] + turn
+                candidates, scores, total = match_pass(
+                    np.asarray(best, dtype=np.float64),
+                    predicted,
+                    c,
+                    s,
+                    along,
+                    across,
+                    turn,
+                    np.cos(headings),
+                    np.sin(headings),
+                    sigmas,
+                    cfg.prior_weight * n,
+                    field,
+                    float(origin[0]),
+                    float(origin[1]),
+                    float(res),
+                    points,
+                )
+            else:
+                candidates, scores, total = self._pass_numpy(
+                    best, predicted, c, s, along, across, turn, sigmas, n, points
+                )
             if k_pass == 0:
                 base_score = float(scores[self._zero])  # the prediction itself
                 best_total = base_score
-            total = scores - cfg.prior_weight * n * penalty
             k = int(np.argmax(total))
             if total[k] > best_total:
                 best, best_total = candidates[k], float(total[k])
@@ -307,6 +317,47 @@ class ScanMatchingMapper(EchoMapper):
         best = best.copy()
         best[2] = wrap_angle(float(best[2]))
         return best
+
+    def _pass_numpy(
+        self,
+        best: np.ndarray,
+        predicted: np.ndarray,
+        c: float,
+        s: float,
+        along: np.ndarray,
+        across: np.ndarray,
+        turn: np.ndarray,
+        sigmas: np.ndarray,
+        n: int,
+        points: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One pass of :meth:`match` with numpy: candidates, scores, scores minus prior."""
+        cfg = self.config
+        sigma_along, _, sigma_theta = (float(v) for v in sigmas)
+        # Offsets along and across the heading, and of the heading itself.
+        candidates = np.stack(
+            [
+                best[0] + c * along - s * across,
+                best[1] + s * along + c * across,
+                best[2] + turn,
+            ],
+            axis=1,
+        )
+        offset = candidates - predicted
+        o_along = c * offset[:, 0] + s * offset[:, 1]
+        o_across = -s * offset[:, 0] + c * offset[:, 1]
+        # The motion prior: each correction costs, along the track most (odometry is
+        # least wrong there per step, and the scan least informative in a corridor).
+        penalty = (
+            (o_along / sigma_along) ** 2
+            + (o_across / cfg.sigma_across) ** 2
+            + (offset[:, 2] / sigma_theta) ** 2
+        )
+        grid = self.grid
+        score = self._scores if self.use_kernels else self._scores_numpy
+        scores = score(self.field, grid.origin, grid.resolution, points, candidates)
+        total = scores - cfg.prior_weight * n * penalty
+        return candidates, scores, total
 
     @staticmethod
     def _scores(

@@ -9,6 +9,7 @@ summed a path in another order, would give other predecessors or other last bits
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -345,3 +346,29 @@ def test_free_travel_and_heading_equal_the_numpy_code() -> None:
             new = free_heading(ranges, beams, 0.0275, 0.15, desired, 0.03, n_candidates=n)
             old = reference_free_heading(ranges, beams, 0.0275, 0.15, desired, 0.03, n)
             assert new == old
+
+
+def test_scan_matching_with_kernels_replays_the_numpy_matcher() -> None:
+    """The same drive through two mappers: poses, map, echo field equal bit for bit."""
+    env = gym.make("OccGrid-Maze-v0")
+    explorer = make_explorer("wall_follower", env)
+    obs, _ = env.reset(seed=3)
+    explorer.reset(3)
+    grid = env.unwrapped.grid  # type: ignore[attr-defined]
+    unwrapped: Any = env.unwrapped
+    mappers = []
+    for use_kernels in (True, False):
+        mapper = ScanMatchingMapper(
+            grid, unwrapped.sonar.angles, unwrapped.config.robot.radius, 0.15
+        )
+        mapper.use_kernels = use_kernels
+        mappers.append(mapper)
+    corrected = 0
+    for _ in range(400):
+        poses = [m.update(obs["odometry"][:3], obs["sonar"]) for m in mappers]
+        assert poses[0].tobytes() == poses[1].tobytes()
+        corrected += bool(np.any(mappers[0].correction != 0))
+        obs, *_ = env.step(explorer.act(obs))
+    assert corrected > 100  # the matcher did move the poses
+    assert mappers[0].field.tobytes() == mappers[1].field.tobytes()
+    assert mappers[0].grid.log_odds.tobytes() == mappers[1].grid.log_odds.tobytes()
