@@ -163,6 +163,8 @@ class FrontierExplorer(MappingExplorer):
         self._best_distance = math.inf
         self._last_progress = 0
         self._wander = Wander(self.config.free_travel_min)
+        self._path_xy = np.zeros((0, 2))
+        self._path_xy_of: list[tuple[float, float]] | None = None
 
     def reset(self, seed: int | None = None) -> None:
         """Start a new episode: forget the map, the goal and the blacklist."""
@@ -275,11 +277,18 @@ class FrontierExplorer(MappingExplorer):
         self.path = [grid.cell_to_world(r, c) for r, c in self._cells]
         return self.goal
 
+    def _path_array(self) -> np.ndarray:
+        """:attr:`path` as an ``(n, 2)`` array, converted once per new path list."""
+        if self._path_xy_of is not self.path:
+            self._path_xy = np.asarray(self.path)
+            self._path_xy_of = self.path
+        return self._path_xy
+
     def _aim(self, pose: np.ndarray) -> tuple[float, float] | None:
         """The point ``lookahead`` along the path past the path point nearest the robot."""
         if not self.path:
             return None
-        xy = np.asarray(self.path)
+        xy = self._path_array()
         d = np.hypot(xy[:, 0] - pose[0], xy[:, 1] - pose[1])
         i = int(np.argmin(d))
         steps = np.hypot(*np.diff(xy[i:], axis=0).T) if len(xy) - i > 1 else np.zeros(0)
@@ -367,7 +376,7 @@ class FrontierExplorer(MappingExplorer):
         """Length of the path from its point nearest the robot to the goal."""
         if not self.path:
             return math.inf
-        xy = np.asarray(self.path)
+        xy = self._path_array()
         d = np.hypot(xy[:, 0] - pose[0], xy[:, 1] - pose[1])
         i = int(np.argmin(d))
         rest = np.hypot(*np.diff(xy[i:], axis=0).T).sum() if len(xy) - i > 1 else 0.0

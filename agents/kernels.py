@@ -20,6 +20,7 @@ from numba import njit
 __all__ = [
     "MAX_SUMMED",
     "add_echo_counts",
+    "descend",
     "match_pass",
     "lattice_csr",
     "multi_source_dijkstra",
@@ -518,3 +519,52 @@ def match_pass(
         scores[k] = _pairwise_sum(values, n)
         totals[k] = scores[k] - weight * penalty
     return candidates, scores, totals
+
+
+@njit(cache=True, nogil=True)
+def descend(
+    values: np.ndarray,
+    cost: np.ndarray,
+    row: int,
+    col: int,
+    heading: float,
+    angles: np.ndarray,
+    weight: float,
+    n_steps: int,
+) -> np.ndarray:
+    """Cells along the descent of ``values`` (``ValueIterationExplorer._descend``'s loop).
+
+    Each step goes to the downhill 8-neighbour of least ``values + cost`` plus ``weight``
+    per radian of turn from the direction so far (``angles[k]`` is neighbour ``k``'s, in
+    ``_DR``/``_DC`` order; the first strictly best wins), until ``n_steps`` steps, a cell
+    of value 0 or no downhill neighbour.
+
+    Returns:
+        ``(m, 2)`` int64 cells, the start first.
+    """
+    rows, cols = values.shape
+    cells = np.empty((n_steps + 1, 2), dtype=np.int64)
+    cells[0, 0], cells[0, 1] = row, col
+    m = 1
+    current = values[row, col]
+    two_pi = 2.0 * math.pi
+    for _ in range(n_steps):
+        if current == 0.0:
+            break
+        best = math.inf
+        best_r, best_c, best_angle = -1, -1, heading
+        for k in range(8):
+            r, c = row + _DR[k], col + _DC[k]
+            if 0 <= r < rows and 0 <= c < cols and values[r, c] < current:
+                turn = abs((angles[k] - heading + math.pi) % two_pi - math.pi)
+                through = values[r, c] + cost[r, c] + weight * turn
+                if through < best:
+                    best, best_r, best_c, best_angle = through, r, c, angles[k]
+        if best_r < 0:
+            break
+        row, col = best_r, best_c
+        heading = best_angle
+        current = values[row, col]
+        cells[m, 0], cells[m, 1] = row, col
+        m += 1
+    return cells[:m].copy()

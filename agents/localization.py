@@ -148,6 +148,8 @@ class ScanMatchingMapper(EchoMapper):
         self._turn_sums = np.zeros(2)
         self._matched = False
         self._pending: collections.deque[np.ndarray] = collections.deque()
+        self._points_key: tuple[str, tuple[int, ...], bytes] = ("", (), b"")
+        self._points = np.zeros((0, 2))
         cfg = self.config
         coarse = np.meshgrid(
             _steps(cfg.search_along, cfg.step_xy),
@@ -215,6 +217,19 @@ class ScanMatchingMapper(EchoMapper):
         self.scale[1] = float(np.clip(self._turn_sums[0] / self._turn_sums[1], low, high))
 
     # ------------------------------------------------------------ matching
+
+    def _echo_points(self, ranges: np.ndarray) -> np.ndarray:
+        """Echo points in the robot frame, ``(n, 2)``; the last scan's are kept.
+
+        A step asks twice for the same scan's points (to match it, then to add its echoes).
+        """
+        ranges = np.asarray(ranges)
+        key = (ranges.dtype.str, ranges.shape, ranges.tobytes())
+        if key != self._points_key:
+            self._points = super()._echo_points(ranges)
+            self._points.flags.writeable = False
+            self._points_key = key
+        return self._points
 
     def _add_hits(self, pose: np.ndarray, ranges: np.ndarray) -> None:
         points = self._echo_points(ranges)

@@ -102,6 +102,7 @@ import numpy as np
 from scipy import ndimage
 
 from agents.cost_map import SOLVERS, CostRule, solve
+from agents.kernels import descend
 from agents.localization import MappingExplorer
 from agents.planning import bounding_box, lines_of_sight, obstacle_costs, small_patches
 from agents.steering import Wander, drive, free_travel, wrap_angle
@@ -110,6 +111,7 @@ __all__ = ["PRESETS", "ValueIterationConfig", "ValueIterationExplorer"]
 
 _NEIGHBOURS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
 _ANGLES = {(dr, dc): math.atan2(dr, dc) for dr, dc in _NEIGHBOURS}  # row is y, column is x
+_ANGLE_TABLE = np.array([_ANGLES[n] for n in _NEIGHBOURS])  # in agents.kernels' order
 
 
 @dataclass(frozen=True)
@@ -483,6 +485,24 @@ class ValueIterationExplorer(MappingExplorer):
         heading at the start): near-ties, as between two equally near openings, go the way
         the robot already faces instead of flipping from one update to the next.
         """
+        values, cost = self.values, self._cost
+        assert values is not None and cost is not None
+        n_steps = max(1, int(round(self.config.lookahead / self.belief.resolution)))
+        # The loop below as compiled code (agents.kernels.descend), the same cells.
+        cells = descend(
+            values,
+            cost,
+            int(row),
+            int(col),
+            float(heading),
+            _ANGLE_TABLE,
+            float(self.config.heading_weight),
+            n_steps,
+        )
+        return [(int(r), int(c)) for r, c in cells]
+
+    def _descend_python(self, row: int, col: int, heading: float) -> list[tuple[int, int]]:
+        """:meth:`_descend` in plain Python (the reference the compiled loop follows)."""
         values, cost = self.values, self._cost
         assert values is not None and cost is not None
         rows, cols = values.shape

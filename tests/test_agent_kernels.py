@@ -372,3 +372,23 @@ def test_scan_matching_with_kernels_replays_the_numpy_matcher() -> None:
     assert corrected > 100  # the matcher did move the poses
     assert mappers[0].field.tobytes() == mappers[1].field.tobytes()
     assert mappers[0].grid.log_odds.tobytes() == mappers[1].grid.log_odds.tobytes()
+
+
+def test_descent_of_v_equals_the_python_loop() -> None:
+    """Every cell the compiled descent returns along a drive, against the Python loop."""
+    env = gym.make("OccGrid-Office-v0")
+    explorer: Any = make_explorer("value_iteration", env)
+    obs, _ = env.reset(seed=2)
+    explorer.reset(seed=2)
+    rng = np.random.default_rng(0)
+    compared = 0
+    for _ in range(300):
+        obs, *_ = env.step(explorer.act(obs))
+        values = explorer.values
+        finite = np.argwhere(np.isfinite(values) & (values > 0))
+        for r, c in finite[rng.integers(0, len(finite), 5)]:
+            heading = float(rng.uniform(-4, 4))
+            cells = explorer._descend(int(r), int(c), heading)
+            assert cells == explorer._descend_python(int(r), int(c), heading)
+            compared += len(cells) > 1
+    assert compared > 500
