@@ -23,6 +23,7 @@ __all__ = [
     "descend",
     "match_pass",
     "lattice_csr",
+    "lattice_dijkstra",
     "multi_source_dijkstra",
     "near_distances",
     "scan_scores",
@@ -568,3 +569,97 @@ def descend(
         cells[m, 0], cells[m, 1] = row, col
         m += 1
     return cells[:m].copy()
+
+
+@njit(cache=True, nogil=True)
+def _before(key_a: float, item_a: int, key_b: float, item_b: int) -> bool:
+    """Whether entry a leaves the queue before entry b: smaller key, then larger index."""
+    return key_a < key_b or (key_a == key_b and item_a > item_b)
+
+
+@njit(cache=True, nogil=True)
+def lattice_dijkstra(
+    traversable: np.ndarray,
+    extra: np.ndarray,
+    rows: int,
+    cols: int,
+    resolution: float,
+    start: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Path costs and predecessors from ``start`` over the graph of :func:`lattice_csr`.
+
+    The search ``scipy.sparse.csgraph.dijkstra(graph, indices=start,
+    return_predecessors=True)`` makes on that graph (scipy 1.17: a binary heap of
+    ``(-distance, index)`` pairs with lazy deletion), step for step: entries leave the
+    queue by distance and, between equal distances, by the larger index first (every
+    entry is a distinct pair, so that order is the same in any heap); each settled cell
+    relaxes its neighbours in the graph's order, a predecessor changing only on a strict
+    improvement. So the distances and the predecessors (which decide between equally
+    short paths) are scipy's.
+
+    Returns:
+        Distances (float64, ``inf`` where unreachable) and predecessors (int64, -9999 for
+        none), flat.
+    """
+    n = rows * cols
+    straight = resolution
+    diagonal = math.sqrt(2.0) * resolution
+    has_extra = extra.size == n
+    dist = np.full(n, math.inf)
+    pred = np.full(n, -9999, dtype=np.int64)
+    capacity = 8 * n + 1
+    keys = np.empty(capacity, dtype=np.float64)
+    items = np.empty(capacity, dtype=np.int64)
+    dist[start] = 0.0
+    keys[0], items[0] = 0.0, start
+    size = 1
+    while size > 0:
+        key, u = keys[0], items[0]
+        size -= 1
+        if size > 0:
+            # Sift the last entry down from the root.
+            last_key, last_item = keys[size], items[size]
+            i = 0
+            while True:
+                child = 2 * i + 1
+                if child >= size:
+                    break
+                if child + 1 < size and _before(
+                    keys[child + 1], items[child + 1], keys[child], items[child]
+                ):
+                    child += 1
+                if _before(keys[child], items[child], last_key, last_item):
+                    keys[i], items[i] = keys[child], items[child]
+                    i = child
+                else:
+                    break
+            keys[i], items[i] = last_key, last_item
+        if dist[u] < key:
+            continue
+        r, c = u // cols, u % cols
+        for k in range(8):
+            rr = r + _DR[k]
+            cc = c + _DC[k]
+            if not (0 <= rr < rows and 0 <= cc < cols):
+                continue
+            v = rr * cols + cc
+            if not traversable[v]:
+                continue
+            w = diagonal if _DR[k] != 0 and _DC[k] != 0 else straight
+            if has_extra:
+                w = w * (1.0 + extra[v])
+            through = key + w
+            if dist[v] > through:
+                dist[v] = through
+                pred[v] = u
+                i = size
+                size += 1
+                while i > 0:
+                    parent = (i - 1) // 2
+                    if _before(through, v, keys[parent], items[parent]):
+                        keys[i], items[i] = keys[parent], items[parent]
+                        i = parent
+                    else:
+                        break
+                keys[i], items[i] = through, v
+    return dist, pred

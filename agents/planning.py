@@ -11,10 +11,8 @@ import math
 
 import numpy as np
 from scipy import ndimage
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
 
-from agents.kernels import lattice_csr, near_distances
+from agents.kernels import lattice_dijkstra, near_distances
 
 __all__ = [
     "bounding_box",
@@ -96,7 +94,9 @@ def distance_map(
     """Shortest 8-connected path lengths from ``start`` over traversable cells (Dijkstra).
 
     A step between neighbouring cells costs its length (``resolution``, or ``sqrt(2)`` times
-    it diagonally) times ``1 + extra_cost`` of the cell stepped into.
+    it diagonally) times ``1 + extra_cost`` of the cell stepped into. Compiled
+    (:func:`agents.kernels.lattice_dijkstra`): the distances and predecessors
+    ``scipy.sparse.csgraph.dijkstra`` 1.17 gives on that graph, equal paths included.
 
     Returns:
         Path cost per cell (m, inf where unreachable) and the predecessor of each cell on
@@ -110,16 +110,15 @@ def distance_map(
     if not (0 <= r < rows and 0 <= c < cols and traversable[r, c]):
         return dist.reshape(rows, cols), pred.reshape(rows, cols)
     extra = np.zeros(0) if extra_cost is None else np.asarray(extra_cost, dtype=np.float64)
-    indptr, dst, weight = lattice_csr(
+    d, p = lattice_dijkstra(
         np.ascontiguousarray(traversable, dtype=bool).reshape(-1),
         np.ascontiguousarray(extra).reshape(-1),
         rows,
         cols,
         float(resolution),
+        r * cols + c,
     )
-    graph = csr_matrix((weight, dst, indptr), shape=(n, n))
-    d, p = dijkstra(graph, directed=True, indices=r * cols + c, return_predecessors=True)
-    return np.asarray(d).reshape(rows, cols), np.asarray(p, dtype=np.int64).reshape(rows, cols)
+    return d.reshape(rows, cols), p.reshape(rows, cols)
 
 
 def extract_path(predecessors: np.ndarray, goal: tuple[int, int]) -> list[tuple[int, int]]:
