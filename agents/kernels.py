@@ -6,7 +6,7 @@ of some ten thousand cells; as numpy calls it was dominated by building edge lis
 Each kernel here does one such step in a loop over the cells or points. Every kernel is
 written to give the same numbers, bit for bit, as the numpy code it replaces (same
 operations in the same order, no fast-math), so that the explorers' decisions do not change;
-``tests/test_planning_kernels.py`` checks each against that code. ``cache=True`` keeps the
+``tests/test_agent_kernels.py`` checks each against that code. ``cache=True`` keeps the
 compiled code beside this file (or in numba's user cache).
 """
 
