@@ -34,7 +34,9 @@ Two presets (:data:`PRESETS`):
     "actual orientation of the robot is also taken into account": ``heading_weight`` per
     radian of turn added to V;
   - "front sonar sensors ... close objects force the robot to turn away": echoes within
-    5 cm in the front half turn it away (``avoid_gain``); no stop or slow-down distance.
+    5 cm in the front half turn it away (``avoid_gain``), and the robot advances no faster
+    than its free travel ahead allows (full speed from 5 cm, none at contact), so a close
+    object makes it turn rather than push on (see *Speed and wheels* below for why).
 
   What the paper does not state and the method needs, with why:
 
@@ -78,7 +80,16 @@ Two presets (:data:`PRESETS`):
   - *An extra total update* when the box search finds nothing before the next one is due
     (what it was heading for got explored in between), rather than waiting for it.
   - *Speed and wheels.* 80 % of the maximum speed, slower with the heading error and on the
-    spot beyond 90 degrees (:func:`agents.steering.drive`); the paper gives no speed.
+    spot beyond 90 degrees (:func:`agents.steering.drive`); the paper gives no speed. Forward
+    speed also falls linearly with the free travel ahead below ``slow_distance`` = 5 cm (the
+    avoidance turn's own ``safe_distance``) to 0 at contact. The paper's "force the robot to
+    turn away" is our reading of why: with the turn alone the planned direction and the
+    turn-away can cancel while the wheels still drive forward, and a robot pushing against a
+    wall spins its wheels, so the encoders (and the raw-odometry pose the map is drawn at)
+    run on while the body stands still. Measured on the maze (seeds 0 and 2, 25 simulated
+    min): with the turn alone both stalled at 92 % and 89 % for good, the estimate sliding
+    15 cm along a wall the robot was pressed against and the belief map smeared with it;
+    with the slow-down both reached 99 % (t95 8.8 and 7.7 min).
 
 * ``"default"``: what works better. V uncapped, so it stays informative anywhere; occupied
   cells inflated by the robot's radius are walls, with a clearance cost near them; small
@@ -238,7 +249,7 @@ PRESETS: dict[str, ValueIterationConfig] = {
         grow_box=True,
         heading_weight=5e-4,
         stop_distance=0.0,
-        slow_distance=0.0,
+        slow_distance=0.05,
     ),
     # Uncapped V through inflated walls, followed along its descent.
     "default": ValueIterationConfig(
