@@ -430,7 +430,9 @@ class ValueIterationExplorer(MappingExplorer):
         rows, cols = self.values.shape
         cap = math.inf if cfg.cap is None else cfg.cap
         while True:
-            cell, value = self._search_box(row, col, theta, half)
+            # Growing, only cells below the cap can end the search: test only those.
+            below = cap if cfg.grow_box else math.inf
+            cell, value = self._search_box(row, col, theta, half, below)
             if not cfg.grow_box or (cell is not None and value < cap):
                 return cell
             if half >= max(rows, cols):
@@ -438,9 +440,9 @@ class ValueIterationExplorer(MappingExplorer):
             half *= 2
 
     def _search_box(
-        self, row: int, col: int, theta: float, half: int
+        self, row: int, col: int, theta: float, half: int, below: float = math.inf
     ) -> tuple[tuple[int, int] | None, float]:
-        """The best cell of one box (and its V), or ``(None, inf)`` when none qualifies."""
+        """The best cell of one box with V below ``below`` (and its V), or ``(None, inf)``."""
         cfg = self.config
         values = self.values
         assert values is not None
@@ -455,6 +457,7 @@ class ValueIterationExplorer(MappingExplorer):
         turn = np.abs(wrap_angle(bearing - theta))
         score = window + cfg.heading_weight * turn
         score[(rr == row) & (cc == col)] = np.inf
+        score[~(window < below)] = np.inf
         finite = np.flatnonzero(np.isfinite(score))
         if finite.size == 0:
             return None, math.inf

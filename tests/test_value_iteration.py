@@ -24,6 +24,7 @@ from agents.planning import lines_of_sight
 from agents.steering import avoidance_turn, free_heading, free_travel, heading_to_wheels, wheels
 from agents.value_iteration import PRESETS
 from occgrid_env.config import make_config
+from occgrid_env.robot import wrap_angle
 from occgrid_env.worlds import builtin_world
 
 RULES = {
@@ -359,3 +360,44 @@ def test_the_paper_preset_leaves_its_start_on_the_tiny_world() -> None:
             break
     assert farthest > 0.1  # 10 cm: more than the robot's diameter away
     assert info["coverage"] > 0.9
+
+
+def test_the_paper_preset_turns_rather_than_pushes_against_a_close_object() -> None:
+    """Front sonars at contact: the wheels turn the robot on the spot, they do not drive on."""
+    env = gym.make("OccGrid-Tiny-v0", config="configs/env/paper.yaml")
+    explorer = make_explorer("value_iteration", env, preset="paper")
+    env.reset(seed=0)
+    explorer.reset(0)
+    angles = explorer.sonar_angles
+    free = np.full(angles.shape, explorer.max_range, dtype=np.float32)
+    left, right = explorer._steer(free, 0.0)
+    assert left == right == pytest.approx(PRESETS["paper"].speed)  # nothing close: full speed
+    touching = free.copy()
+    touching[np.abs(wrap_angle(angles)) < 0.3] = 0.0  # a wall against the front
+    left, right = explorer._steer(touching, 0.0)  # the plan still points into it
+    assert left + right == pytest.approx(0.0, abs=1e-6)  # no forward push
+    assert abs(right - left) > 0.5  # but a firm turn away
+    half = free.copy()
+    half[np.abs(wrap_angle(angles)) < 0.3] = 0.025  # half the slow-down distance
+    left, right = explorer._steer(half, 0.0)
+    assert 0.0 < 0.5 * (left + right) < PRESETS["paper"].speed
+
+
+def test_the_grown_box_finds_the_cell_below_the_cap_in_line_of_sight() -> None:
+    env = gym.make("OccGrid-Tiny-v0", config="configs/env/paper.yaml")
+    explorer = make_explorer("value_iteration", env, preset="paper")
+    env.reset(seed=0)
+    explorer.reset(0)
+    grid = env.unwrapped.grid
+    grid.log_odds[:] = -20.0
+    grid.explored[:] = True
+    explorer.update_values()  # everything explored: V is the cap everywhere
+    assert explorer.values is not None and np.all(explorer.values == 1.0)
+    row, col = grid.shape[0] // 2, grid.shape[1] // 2
+    explorer.values[row + 20, col - 25] = 0.7  # 32 cm away: far outside the 5 cm box
+    cell = explorer._box_minimum(row, col, 0.0)
+    assert cell == (row + 20, col - 25)
+    # The same cell behind a wall is no target, and nothing else is below the cap.
+    explorer._occupied[row + 10, :] = True  # type: ignore[index]
+    explorer._clearance = None
+    assert explorer._box_minimum(row, col, 0.0) is None
