@@ -86,10 +86,12 @@ Two presets (:data:`PRESETS`):
     turn away" is our reading of why: with the turn alone the planned direction and the
     turn-away can cancel while the wheels still drive forward, and a robot pushing against a
     wall spins its wheels, so the encoders (and the raw-odometry pose the map is drawn at)
-    run on while the body stands still. Measured on the maze (seeds 0 and 2, 25 simulated
-    min): with the turn alone both stalled at 92 % and 89 % for good, the estimate sliding
-    15 cm along a wall the robot was pressed against and the belief map smeared with it;
-    with the slow-down both reached 99 % (t95 8.8 and 7.7 min).
+    run on while the body stands still. Measured on the maze with the turn alone: seed 0
+    stalled at 92 % from 5 to 8 simulated min, the estimate sliding 15 cm along a wall the
+    robot stood pressed against (0.9 m of position error after 20 m of route) and the map
+    smeared with it until it held no unexplored cell the robot could reach; seed 2 stalled
+    at 96.5 % from 9 to 11 min (when stopped). With the slow-down seeds 0 and 2 reached 99 %
+    in 9.4 and 8.3 min.
 
 * ``"default"``: what works better. V uncapped, so it stays informative anywhere; occupied
   cells inflated by the robot's radius are walls, with a clearance cost near them; small
