@@ -73,6 +73,11 @@ Two presets (:data:`PRESETS`):
     it, and so stay goals; they pull only where V can reach them, and their margin (which
     the obstacle test gives every sensed wall) and the line-of-sight condition keep the
     search from taking them through a wall.
+  - *The cells under the robot* count as explored when V is updated (``footprint_free``):
+    the robot stands on them, so they are free, but its sonars, which start at the body's
+    surface, never see them. Left unexplored they are goals (V = 0) a centimetre away, and
+    a robot that starts facing an obstacle, slowed to a stop by it, spins in place for good
+    around a box minimum inside its own body (held-out ring map, seed 104: 9 % in 30 min).
   - *Recovery when nothing is in the box.* When the box holds no cell of V below 1 in line
     of sight (the robot stands where V is flat, e.g. on the margin), the search box is
     doubled until one does, up to the whole grid; with none anywhere (nothing reachable is
@@ -175,6 +180,9 @@ class ValueIterationConfig:
         walls_from_echoes: With ``localize``, occupied cells of the map with no echo point
             within a cell count as uncertain (p = 0.5), not as walls: the sideways spill of
             the broadened sensor model, which narrows doorways.
+        footprint_free: Cells within the robot's radius of its estimated pose count as
+            explored for V's update (the robot stands on them; its sonars never see them),
+            so they are no goals.
         localize: Plan on the explorer's own map, drawn at scan-matched poses
             (:mod:`agents.localization`), instead of the env's belief grid drawn at the raw
             odometry (the paper's way).
@@ -206,6 +214,7 @@ class ValueIterationConfig:
     stuck_steps: int = 0
     no_go_radius: float = 0.03
     walls_from_echoes: bool = False
+    footprint_free: bool = False
     localize: bool = False
 
     def __post_init__(self) -> None:
@@ -249,6 +258,7 @@ PRESETS: dict[str, ValueIterationConfig] = {
         neighbourhood=None,
         line_of_sight=True,
         grow_box=True,
+        footprint_free=True,
         heading_weight=5e-4,
         stop_distance=0.0,
         slow_distance=0.05,
@@ -342,6 +352,7 @@ class ValueIterationExplorer(MappingExplorer):
         self.reset_mapper(self.config.localize)
         self.values = None
         self.blocked = None
+        self.pose = None
         self.no_go = np.zeros((0, 0), dtype=bool)
         self.target = None
         self.path = []
@@ -369,10 +380,13 @@ class ValueIterationExplorer(MappingExplorer):
         values = np.zeros(grid.shape)
         cost = p_full + cfg.eps
         blocked_full = np.zeros(grid.shape, dtype=bool)
-        box = bounding_box(grid.explored | self.no_go, margin=2)
+        explored_full = grid.explored
+        if cfg.footprint_free and self.pose is not None:
+            explored_full = explored_full | self._footprint(grid.shape)
+        box = bounding_box(explored_full | self.no_go, margin=2)
         if box is not None:
             p = p_full[box]
-            explored = grid.explored[box]
+            explored = explored_full[box]
             no_go = self.no_go[box]
             if cfg.walls_from_echoes and self.mapper is not None:
                 # Occupied cells without an echo point near are the sensor model's sideways
@@ -416,6 +430,22 @@ class ValueIterationExplorer(MappingExplorer):
         self._cost = cost
         self._since_update = 0
         return self.values
+
+    def _footprint(self, shape: tuple[int, ...]) -> np.ndarray:
+        """The cells whose centres lie within the robot's radius of its estimated pose."""
+        assert self.pose is not None
+        grid = self.belief
+        mask = np.zeros(shape, dtype=bool)
+        row, col = grid.world_to_cell(float(self.pose[0]), float(self.pose[1]))
+        half = int(math.ceil(self.robot_radius / grid.resolution)) + 1
+        r0, r1 = max(0, row - half), min(shape[0], row + half + 1)
+        c0, c1 = max(0, col - half), min(shape[1], col + half + 1)
+        if r0 >= r1 or c0 >= c1:
+            return mask
+        ys = grid.origin[1] + (np.arange(r0, r1) + 0.5) * grid.resolution - float(self.pose[1])
+        xs = grid.origin[0] + (np.arange(c0, c1) + 0.5) * grid.resolution - float(self.pose[0])
+        mask[r0:r1, c0:c1] = np.hypot(xs[None, :], ys[:, None]) <= self.robot_radius
+        return mask
 
     # ---------------------------------------------------------- direction
 

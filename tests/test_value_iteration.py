@@ -401,3 +401,23 @@ def test_the_grown_box_finds_the_cell_below_the_cap_in_line_of_sight() -> None:
     explorer._occupied[row + 10, :] = True  # type: ignore[index]
     explorer._clearance = None
     assert explorer._box_minimum(row, col, 0.0) is None
+
+
+def test_the_cells_under_the_robot_are_no_goals_for_the_paper_preset() -> None:
+    """The sonars start at the body's surface, so the cells under it stay unexplored: the
+    paper preset counts them as explored (the robot stands on them), else they are V = 0
+    goals a centimetre away."""
+    env = gym.make("OccGrid-Tiny-v0", config="configs/env/paper.yaml")
+    for footprint_free, expect_goal in ((True, False), (False, True)):
+        explorer = make_explorer(
+            "value_iteration", env, preset="paper", footprint_free=footprint_free
+        )
+        obs, info = env.reset(seed=0)
+        explorer.reset(0)
+        explorer.act(obs)
+        grid = env.unwrapped.grid
+        row, col = grid.world_to_cell(*obs["odometry"][:2].tolist())
+        assert not grid.explored[row, col]  # the env's grid never saw under the body
+        assert explorer.values is not None
+        under = explorer.values[row - 1 : row + 2, col - 1 : col + 2]
+        assert bool(np.any(under == 0.0)) == expect_goal
