@@ -34,7 +34,9 @@ Two presets (:data:`PRESETS`):
     "actual orientation of the robot is also taken into account": ``heading_weight`` per
     radian of turn added to V;
   - "front sonar sensors ... close objects force the robot to turn away": echoes within
-    5 cm in the front half turn it away (``avoid_gain``); no stop or slow-down distance.
+    5 cm in the front half turn it away (``avoid_gain``), and the robot advances no faster
+    than its free travel ahead allows (full speed from 5 cm, none at contact), so a close
+    object makes it turn rather than push on (see *Speed and wheels* below for why).
 
   What the paper does not state and the method needs, with why:
 
@@ -71,6 +73,11 @@ Two presets (:data:`PRESETS`):
     it, and so stay goals; they pull only where V can reach them, and their margin (which
     the obstacle test gives every sensed wall) and the line-of-sight condition keep the
     search from taking them through a wall.
+  - *The cells under the robot* count as explored when V is updated (``footprint_free``):
+    the robot stands on them, so they are free, but its sonars, which start at the body's
+    surface, never see them. Left unexplored they are goals (V = 0) a centimetre away, and
+    a robot that starts facing an obstacle, slowed to a stop by it, spins in place for good
+    around a box minimum inside its own body (held-out ring map, seed 104: 9 % in 30 min).
   - *Recovery when nothing is in the box.* When the box holds no cell of V below 1 in line
     of sight (the robot stands where V is flat, e.g. on the margin), the search box is
     doubled until one does, up to the whole grid; with none anywhere (nothing reachable is
@@ -78,7 +85,18 @@ Two presets (:data:`PRESETS`):
   - *An extra total update* when the box search finds nothing before the next one is due
     (what it was heading for got explored in between), rather than waiting for it.
   - *Speed and wheels.* 80 % of the maximum speed, slower with the heading error and on the
-    spot beyond 90 degrees (:func:`agents.steering.drive`); the paper gives no speed.
+    spot beyond 90 degrees (:func:`agents.steering.drive`); the paper gives no speed. Forward
+    speed also falls linearly with the free travel ahead below ``slow_distance`` = 5 cm (the
+    avoidance turn's own ``safe_distance``) to 0 at contact. The paper's "force the robot to
+    turn away" is our reading of why: with the turn alone the planned direction and the
+    turn-away can cancel while the wheels still drive forward, and a robot pushing against a
+    wall spins its wheels, so the encoders (and the raw-odometry pose the map is drawn at)
+    run on while the body stands still. Measured on the maze with the turn alone: seed 0
+    stalled at 92 % from 5 to 8 simulated min, the estimate sliding 15 cm along a wall the
+    robot stood pressed against (0.9 m of position error after 20 m of route) and the map
+    smeared with it until it held no unexplored cell the robot could reach; seed 2 stalled
+    at 96.5 % from 9 to 11 min (when stopped). With the slow-down seeds 0 and 2 reached 99 %
+    in 9.4 and 8.3 min.
 
 * ``"default"``: what works better. V uncapped, so it stays informative anywhere; occupied
   cells inflated by the robot's radius are walls, with a clearance cost near them; small
@@ -164,6 +182,9 @@ class ValueIterationConfig:
         walls_from_echoes: With ``localize``, occupied cells of the map with no echo point
             within a cell count as uncertain (p = 0.5), not as walls: the sideways spill of
             the broadened sensor model, which narrows doorways.
+        footprint_free: Cells within the robot's radius of its estimated pose count as
+            explored for V's update (the robot stands on them; its sonars never see them),
+            so they are no goals.
         localize: Plan on the explorer's own map, drawn at scan-matched poses
             (:mod:`agents.localization`), instead of the env's belief grid drawn at the raw
             odometry (the paper's way).
@@ -195,6 +216,7 @@ class ValueIterationConfig:
     stuck_steps: int = 0
     no_go_radius: float = 0.03
     walls_from_echoes: bool = False
+    footprint_free: bool = False
     localize: bool = False
 
     def __post_init__(self) -> None:
@@ -238,9 +260,10 @@ PRESETS: dict[str, ValueIterationConfig] = {
         neighbourhood=None,
         line_of_sight=True,
         grow_box=True,
+        footprint_free=True,
         heading_weight=5e-4,
         stop_distance=0.0,
-        slow_distance=0.0,
+        slow_distance=0.05,
     ),
     # Uncapped V through inflated walls, followed along its descent.
     "default": ValueIterationConfig(
@@ -331,6 +354,7 @@ class ValueIterationExplorer(MappingExplorer):
         self.reset_mapper(self.config.localize)
         self.values = None
         self.blocked = None
+        self.pose = None
         self.no_go = np.zeros((0, 0), dtype=bool)
         self.target = None
         self.path = []
@@ -358,10 +382,13 @@ class ValueIterationExplorer(MappingExplorer):
         values = np.zeros(grid.shape)
         cost = p_full + cfg.eps
         blocked_full = np.zeros(grid.shape, dtype=bool)
-        box = bounding_box(grid.explored | self.no_go, margin=2)
+        explored_full = grid.explored
+        if cfg.footprint_free and self.pose is not None:
+            explored_full = explored_full | self._footprint(grid.shape)
+        box = bounding_box(explored_full | self.no_go, margin=2)
         if box is not None:
             p = p_full[box]
-            explored = grid.explored[box]
+            explored = explored_full[box]
             no_go = self.no_go[box]
             if cfg.walls_from_echoes and self.mapper is not None:
                 # Occupied cells without an echo point near are the sensor model's sideways
@@ -406,6 +433,22 @@ class ValueIterationExplorer(MappingExplorer):
         self._since_update = 0
         return self.values
 
+    def _footprint(self, shape: tuple[int, ...]) -> np.ndarray:
+        """The cells whose centres lie within the robot's radius of its estimated pose."""
+        assert self.pose is not None
+        grid = self.belief
+        mask = np.zeros(shape, dtype=bool)
+        row, col = grid.world_to_cell(float(self.pose[0]), float(self.pose[1]))
+        half = int(math.ceil(self.robot_radius / grid.resolution)) + 1
+        r0, r1 = max(0, row - half), min(shape[0], row + half + 1)
+        c0, c1 = max(0, col - half), min(shape[1], col + half + 1)
+        if r0 >= r1 or c0 >= c1:
+            return mask
+        ys = grid.origin[1] + (np.arange(r0, r1) + 0.5) * grid.resolution - float(self.pose[1])
+        xs = grid.origin[0] + (np.arange(c0, c1) + 0.5) * grid.resolution - float(self.pose[0])
+        mask[r0:r1, c0:c1] = np.hypot(xs[None, :], ys[:, None]) <= self.robot_radius
+        return mask
+
     # ---------------------------------------------------------- direction
 
     def _box_minimum(self, row: int, col: int, theta: float) -> tuple[int, int] | None:
@@ -421,7 +464,9 @@ class ValueIterationExplorer(MappingExplorer):
         rows, cols = self.values.shape
         cap = math.inf if cfg.cap is None else cfg.cap
         while True:
-            cell, value = self._search_box(row, col, theta, half)
+            # Growing, only cells below the cap can end the search: test only those.
+            below = cap if cfg.grow_box else math.inf
+            cell, value = self._search_box(row, col, theta, half, below)
             if not cfg.grow_box or (cell is not None and value < cap):
                 return cell
             if half >= max(rows, cols):
@@ -429,9 +474,9 @@ class ValueIterationExplorer(MappingExplorer):
             half *= 2
 
     def _search_box(
-        self, row: int, col: int, theta: float, half: int
+        self, row: int, col: int, theta: float, half: int, below: float = math.inf
     ) -> tuple[tuple[int, int] | None, float]:
-        """The best cell of one box (and its V), or ``(None, inf)`` when none qualifies."""
+        """The best cell of one box with V below ``below`` (and its V), or ``(None, inf)``."""
         cfg = self.config
         values = self.values
         assert values is not None
@@ -446,6 +491,7 @@ class ValueIterationExplorer(MappingExplorer):
         turn = np.abs(wrap_angle(bearing - theta))
         score = window + cfg.heading_weight * turn
         score[(rr == row) & (cc == col)] = np.inf
+        score[~(window < below)] = np.inf
         finite = np.flatnonzero(np.isfinite(score))
         if finite.size == 0:
             return None, math.inf
