@@ -290,8 +290,7 @@ def test_tiny_synthetic_world_with_one_door() -> None:
     occupied[:, 49:51] = True
     occupied[20:35, 49:51] = False  # a 15 cm doorway in the wall at x = 0.5
     world = World("two-rooms", occupied, 0.01, (0.0, 0.0), start_pose=(0.2, 0.3, 0.0))
-    env = OccGridEnv(default_world="tiny", world={"movers": {"doors": 1, "door_period": 2.0}})
-    env._fixed_world = world
+    env = OccGridEnv(world=world, defaults={"world": {"movers": {"doors": 1, "door_period": 2.0}}})
     env.reset(seed=0)
     assert env.movers is not None
     door = env.movers.boxes[0]
