@@ -21,6 +21,7 @@ __all__ = [
     "MAX_SUMMED",
     "add_echo_counts",
     "descend",
+    "first_in_sight",
     "match_pass",
     "lattice_csr",
     "lattice_dijkstra",
@@ -663,3 +664,43 @@ def lattice_dijkstra(
                         break
                 keys[i], items[i] = through, v
     return dist, pred
+
+
+@njit(cache=True, nogil=True)
+def first_in_sight(
+    blocking: np.ndarray,
+    clearance: np.ndarray,
+    min_clearance: float,
+    start_row: int,
+    start_col: int,
+    rows: np.ndarray,
+    cols: np.ndarray,
+) -> int:
+    """Index of the first end cell whose straight line from the start is clear, or -1.
+
+    The test of :func:`agents.planning.lines_of_sight` (the same samples: step ``k`` of
+    ``n = max(|drow|, |dcol|)`` at ``rint(start + d * (k / n))``; samples outside the grid
+    block nothing; a cell blocks when ``blocking`` or, with a non-empty ``clearance`` and
+    ``min_clearance`` > 0, when its clearance is below ``min_clearance``), run over the ends
+    in order and stopping at the first clear one: a best-first search tests only the
+    candidates before its answer, and each line only up to its first blocked sample.
+    """
+    n_rows, n_cols = blocking.shape
+    use_clearance = clearance.size > 0 and min_clearance > 0
+    for i in range(rows.size):
+        drow = rows[i] - start_row
+        dcol = cols[i] - start_col
+        n = max(abs(drow), abs(dcol))
+        denominator = max(n, 1)
+        clear = True
+        for k in range(1, n + 1):
+            fraction = k / denominator
+            r = int(np.rint(start_row + drow * fraction))
+            c = int(np.rint(start_col + dcol * fraction))
+            if 0 <= r < n_rows and 0 <= c < n_cols:
+                if blocking[r, c] or (use_clearance and clearance[r, c] < min_clearance):
+                    clear = False
+                    break
+        if clear:
+            return i
+    return -1

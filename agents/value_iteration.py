@@ -120,15 +120,16 @@ import numpy as np
 from scipy import ndimage
 
 from agents.cost_map import SOLVERS, CostRule, solve
-from agents.kernels import descend
+from agents.kernels import descend, first_in_sight
 from agents.localization import MappingExplorer
-from agents.planning import bounding_box, lines_of_sight, obstacle_costs, small_patches
+from agents.planning import bounding_box, obstacle_costs, small_patches
 from agents.steering import Wander, drive, free_travel, wrap_angle
 
 __all__ = ["PRESETS", "ValueIterationConfig", "ValueIterationExplorer"]
 
 _NEIGHBOURS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
 _ANGLES = {(dr, dc): math.atan2(dr, dc) for dr, dc in _NEIGHBOURS}  # row is y, column is x
+_NO_CLEARANCE = np.empty((0, 0))
 _ANGLE_TABLE = np.array([_ANGLES[n] for n in _NEIGHBOURS])  # in agents.kernels' order
 
 
@@ -511,17 +512,21 @@ class ValueIterationExplorer(MappingExplorer):
             inside = 0 <= row < rows and 0 <= col < cols
             own = float(clearance[row, col]) if inside else reach
             min_clearance = min(own, reach) - 1e-9
-        for chunk in range(0, order.size, 256):  # best first, a vectorised chunk at a time
-            ks = order[chunk : chunk + 256]
-            seen = np.flatnonzero(
-                lines_of_sight(
-                    occupied, (row, col), rr.flat[ks], cc.flat[ks], clearance, min_clearance
-                )
-            )
-            if seen.size:
-                k = int(ks[seen[0]])
-                return (int(rr.flat[k]), int(cc.flat[k])), float(window.flat[k])
-        return None, math.inf
+        # Best first: the first candidate in line of sight (agents.planning.lines_of_sight's
+        # test, compiled, stopping at the first clear line).
+        first = first_in_sight(
+            occupied,
+            _NO_CLEARANCE if clearance is None else clearance,
+            min_clearance,
+            row,
+            col,
+            rr.flat[order],
+            cc.flat[order],
+        )
+        if first < 0:
+            return None, math.inf
+        k = int(order[first])
+        return (int(rr.flat[k]), int(cc.flat[k])), float(window.flat[k])
 
     def _descend(self, row: int, col: int, heading: float) -> list[tuple[int, int]]:
         """Cells along the descent of V from a cell, up to ``lookahead``.

@@ -400,3 +400,50 @@ def test_descent_of_v_equals_the_python_loop() -> None:
             assert cells == explorer._descend_python(int(r), int(c), heading)
             compared += len(cells) > 1
     assert compared > 500
+
+
+@pytest.mark.parametrize("with_clearance", [False, True])
+def test_first_in_sight_is_the_first_clear_line_of_lines_of_sight(with_clearance: bool) -> None:
+    """The compiled best-first test answers what the first True of the numpy test is,
+    on cluttered random grids, for starts at the edge and ends outside the grid."""
+    from agents.kernels import first_in_sight
+    from agents.planning import lines_of_sight
+
+    rng = np.random.default_rng(3)
+    for trial in range(60):
+        shape = (int(rng.integers(5, 60)), int(rng.integers(5, 60)))
+        blocking = rng.random(shape) < rng.uniform(0.0, 0.3)
+        clearance = ndimage.distance_transform_edt(~blocking) * 0.01
+        min_clearance = float(rng.uniform(0.0, 0.03)) if with_clearance else 0.0
+        start = (int(rng.integers(0, shape[0])), int(rng.integers(0, shape[1])))
+        rows = rng.integers(-3, shape[0] + 3, size=200)
+        cols = rng.integers(-3, shape[1] + 3, size=200)
+        clear = lines_of_sight(
+            blocking, start, rows, cols, clearance if with_clearance else None, min_clearance
+        )
+        expected = int(np.flatnonzero(clear)[0]) if clear.any() else -1
+        got = first_in_sight(
+            blocking,
+            clearance if with_clearance else np.empty((0, 0)),
+            min_clearance,
+            start[0],
+            start[1],
+            rows.astype(np.int64),
+            cols.astype(np.int64),
+        )
+        assert got == expected, trial
+        # and over the ends that are blocked only, none is found
+        blocked = ~clear
+        if blocked.any():
+            assert (
+                first_in_sight(
+                    blocking,
+                    clearance if with_clearance else np.empty((0, 0)),
+                    min_clearance,
+                    start[0],
+                    start[1],
+                    rows[blocked].astype(np.int64),
+                    cols[blocked].astype(np.int64),
+                )
+                == -1
+            )
