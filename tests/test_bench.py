@@ -237,6 +237,20 @@ def test_env_overrides_reach_every_run_and_bad_keys_fail_by_name(
     assert result.skipped == ["wall_follower__tiny__0"] and not result.ran
 
 
+def test_an_explorer_that_cannot_act_in_the_overridden_env_fails_before_any_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The shipped policy reads 24 sonars: with --env sonar.n_beams=12 the sweep's explorer
+    check (on an env with the same overrides) refuses it, and no run is started."""
+    out = tmp_path / "beams"
+    argv = ["run", "--explorers", "ppo", "--worlds", "tiny", "--seeds", "1"]
+    argv += ["--max-sim-time", "5", "--out", str(out), "--quiet", "--no-plots"]
+    assert bench.main([*argv, "--env", "sonar.n_beams=12"]) == 2
+    err = capsys.readouterr().err
+    assert "explorer 'ppo'" in err and "shape (24,), the env gives (12,)" in err
+    assert not (out / "runs").exists()
+
+
 def test_world_specs() -> None:
     assert parse_world("random:3").label == "gen:mixed:3"
     assert parse_world("gen:maze:seed=2:size=1.2").label == "gen:maze:2:size=1.2"

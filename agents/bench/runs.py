@@ -257,8 +257,15 @@ def explorer_env_kwargs(spec: ExplorerSpec) -> dict[str, Any]:
     return dict(hook(**kwargs))
 
 
-def validate_explorer(spec: ExplorerSpec) -> None:
+def validate_explorer(spec: ExplorerSpec, env_overrides: Mapping[str, Any] | None = None) -> None:
     """Build the explorer on a tiny env and take one decision, so bad inputs fail early.
+
+    Args:
+        spec: The explorer.
+        env_overrides: The sweep's env config overrides (:func:`check_env_overrides`), merged
+            over what the explorer asks for, as its runs will have them: an explorer that
+            cannot act in the env the sweep configures (a policy trained on 24 sonars, with
+            ``--env sonar.n_beams=12``) fails here rather than in every run.
 
     Raises:
         BenchSpecError: Naming the explorer: a missing module, a missing or malformed policy
@@ -268,7 +275,8 @@ def validate_explorer(spec: ExplorerSpec) -> None:
         raise BenchSpecError(f"explorer {spec.label!r}: file {spec.path!r} does not exist")
     env: gym.Env[Any, Any] | None = None
     try:
-        env = gym.make("OccGrid-Tiny-v0", disable_env_checker=True, **explorer_env_kwargs(spec))
+        env_kwargs = merge_mappings(explorer_env_kwargs(spec), dict(env_overrides or {}))
+        env = gym.make("OccGrid-Tiny-v0", disable_env_checker=True, **env_kwargs)
         explorer = make_explorer(spec.name, env, **spec.kwargs)
         obs, _ = env.reset(seed=0)
         explorer.reset(seed=0)

@@ -199,7 +199,7 @@ def plan_sweep(
     seed_range = range(seed_start, seed_start + seeds)
     if validate:
         for explorer in explorer_specs:
-            validate_explorer(explorer)
+            validate_explorer(explorer, env_overrides)
         for world in world_specs:
             validate_world(world, seed_range, env_overrides)
     return [
