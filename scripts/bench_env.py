@@ -28,8 +28,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
-import subprocess
 import sys
 import time
 from collections.abc import Callable
@@ -37,6 +35,7 @@ from collections.abc import Callable
 import gymnasium as gym
 import numpy as np
 import pymunk
+from baseline_worker import start_worker
 
 import occgrid_env  # noqa: F401  (registers the ids)
 from occgrid_env.khepera import ROBOT_RADIUS
@@ -150,16 +149,8 @@ def main() -> None:
     child = None
     names_there: list[str] = []
     if args.baseline:
-        env = dict(os.environ, PYTHONPATH=os.path.abspath(args.baseline))
-        child = subprocess.Popen(
-            [sys.executable, os.path.abspath(__file__), "--worker", "--env", args.env],
-            stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE,
-            text=True,
-            env=env,
-            cwd=args.baseline,
-        )
-        assert child.stdin is not None and child.stdout is not None
+        child = start_worker(__file__, args.baseline, ["--env", args.env])
+        assert child.stdout is not None
         names_there = child.stdout.readline().rstrip("\n").split("\t")
     runners = make_runners(args.env)
     seconds = dict.fromkeys(runners, 0.0)

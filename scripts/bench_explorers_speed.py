@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import hashlib
 import os
-import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
@@ -28,6 +27,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from baseline_worker import start_worker
 
 import occgrid_env  # noqa: F401  (registers the ids)
 from agents import make_explorer
@@ -159,16 +159,8 @@ def main() -> None:
             "--sim-time",
             str(args.sim_time),
         ]
-        env = dict(os.environ, PYTHONPATH=os.path.abspath(args.baseline))
-        child = subprocess.Popen(
-            [sys.executable, os.path.abspath(__file__), "--worker", *forwarded],
-            stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE,
-            text=True,
-            env=env,
-            cwd=args.baseline,
-        )
-        assert child.stdin is not None and child.stdout is not None
+        child = start_worker(__file__, args.baseline, forwarded)
+        assert child.stdout is not None
         child.stdout.readline()
     episodes = make_episodes(args)
     there_done = [child is None] * len(episodes)
