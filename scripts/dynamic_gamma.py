@@ -102,33 +102,35 @@ def box_cells(env: OccGridEnv) -> np.ndarray:
     return near & (grid.probabilities >= OCCUPIED_THRESHOLD)
 
 
+def move_box(scene: Scene, cells: np.ndarray, to: tuple[float, ...], away: float) -> float:
+    """Move the box to ``to``, behind the screen for ``away`` s when ``away`` > 0.
+
+    Returns:
+        The median p(occ) of ``cells`` when the robot sees the place again (at once when
+        nothing hides it).
+    """
+    if away > 0:
+        scene.place(screen=SCREEN)
+    scene.place(box=to)
+    if away > 0:
+        scene.run(away)
+    median = float(np.median(scene.p()[cells]))
+    if away > 0:
+        scene.place(screen=PARKED)
+    return median
+
+
 def measure(gamma: float, clamp: float | None, away: float, window: float, seed: int) -> dict:
     scene = Scene(gamma, clamp, seed)
     scene.place(box=BOX)
     scene.run(OBSERVE_S)
     cells = box_cells(scene.env)
-    if away > 0:
-        scene.place(screen=SCREEN)
-    scene.place(box=PARKED)
-    if away > 0:
-        scene.run(away)
-        hidden_p = float(np.median(scene.p()[cells]))
-        scene.place(screen=PARKED)
-    else:
-        hidden_p = float(np.median(scene.p()[cells]))
+    hidden_p = move_box(scene, cells, PARKED, away)
     vacated = scene.until(cells, "free", window)
     # Sense the empty place for OBSERVE_S in all (the wait above counts), then the box returns.
     spent = float(np.max(np.where(np.isfinite(vacated), vacated, window)))
     scene.run(max(OBSERVE_S - spent, 0.0))
-    if away > 0:
-        scene.place(screen=SCREEN)
-    scene.place(box=BOX)
-    if away > 0:
-        scene.run(away)
-        hidden_q = float(np.median(scene.p()[cells]))
-        scene.place(screen=PARKED)
-    else:
-        hidden_q = float(np.median(scene.p()[cells]))
+    hidden_q = move_box(scene, cells, BOX, away)
     blocked = scene.until(cells, "occupied", window)
     return {
         "cells": int(cells.sum()),
