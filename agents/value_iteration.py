@@ -464,9 +464,9 @@ class ValueIterationExplorer(MappingExplorer):
         half = max(1, int(round(cfg.box_size / self.belief.resolution)))
         rows, cols = self.values.shape
         cap = math.inf if cfg.cap is None else cfg.cap
+        # Growing, only cells below the cap can end the search: test only those.
+        below = cap if cfg.grow_box else math.inf
         while True:
-            # Growing, only cells below the cap can end the search: test only those.
-            below = cap if cfg.grow_box else math.inf
             cell, value = self._search_box(row, col, theta, half, below)
             if not cfg.grow_box or (cell is not None and value < cap):
                 return cell
