@@ -22,9 +22,7 @@ from __future__ import annotations
 
 import argparse
 import math
-import tempfile
 import time
-from pathlib import Path
 from typing import Any
 
 from agents import make_explorer
@@ -41,9 +39,9 @@ def _scores(accuracy: MapAccuracy) -> str:
     return text + (" -" if p95 is None else f" {100 * p95:.1f}")
 
 
-def run(world: str, seed: int, seconds: float, mapper: str, folder: Path) -> dict[str, Any]:
+def run(world: str, seed: int, seconds: float, mapper: str) -> dict[str, Any]:
     """One episode; returns the figures."""
-    env = _make_env(parse_world(world), seed, folder, 1.0, int(round(seconds / 0.1)), {})
+    env = _make_env(parse_world(world), seed, 1.0, int(round(seconds / 0.1)), {})
     explorer: Any = make_explorer("value_iteration", env)
     explorer.mapper_kind = mapper
     obs, info = env.reset(seed=seed)
@@ -53,11 +51,14 @@ def run(world: str, seed: int, seconds: float, mapper: str, folder: Path) -> dic
     start = time.process_time()
     done = False
     while not done:
-        obs, _, terminated, truncated, info = env.step(explorer.act(obs))
-        done = terminated or truncated
+        action = explorer.act(obs)
+        # The mapper's pose is that of the scan it just took: compare it with the true
+        # pose of the same step, before the env moves on.
         true = info["true_pose"]
         err_odo.append(math.hypot(*(info["estimated_pose"][:2] - true[:2])))
         err_own.append(math.hypot(*(explorer.mapper.pose[:2] - true[:2])))
+        obs, _, terminated, truncated, info = env.step(action)
+        done = terminated or truncated
     cpu = time.process_time() - start
     result = {
         "env": u.map_accuracy(),
@@ -87,17 +88,16 @@ def main() -> None:
         "world seed | env grid P R F1 p95cm | own map P R F1 p95cm | odometry error end/max cm"
         " | own pose error end/max cm | coverage | cpu s"
     )
-    with tempfile.TemporaryDirectory(prefix="eval-loc-") as tmp:
-        for world in args.worlds.split(","):
-            for seed in (int(s) for s in args.seeds.split(",")):
-                r = run(world, seed, args.seconds, args.mapper, Path(tmp))
-                print(
-                    f"{world} {seed} | {_scores(r['env'])} | {_scores(r['own'])} | "
-                    f"{100 * r['odo_end']:.1f}/{100 * r['odo_max']:.1f} | "
-                    f"{100 * r['own_end']:.1f}/{100 * r['own_max']:.1f} | "
-                    f"{r['coverage']:.2f} | {r['cpu_s']:.1f}",
-                    flush=True,
-                )
+    for world in args.worlds.split(","):
+        for seed in (int(s) for s in args.seeds.split(",")):
+            r = run(world, seed, args.seconds, args.mapper)
+            print(
+                f"{world} {seed} | {_scores(r['env'])} | {_scores(r['own'])} | "
+                f"{100 * r['odo_end']:.1f}/{100 * r['odo_max']:.1f} | "
+                f"{100 * r['own_end']:.1f}/{100 * r['own_max']:.1f} | "
+                f"{r['coverage']:.2f} | {r['cpu_s']:.1f}",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":
