@@ -453,10 +453,19 @@ class FilterConfig:
         drift_noise: Variance of the heading per metre travelled (rad^2/m).
         lateral_noise: Variance across the heading per metre travelled (m^2/m).
         scale_sigma: Prior standard deviation of the distance and turn factors (1 = exact).
-        curve_sigma: Prior standard deviation of the turn per metre (rad/m).
+        curve_sigma: Prior standard deviation of the turn per metre (rad/m). Unequal
+            wheel diameters turn the robot by ``(E_d - 1) / wheelbase`` per metre; the
+            default, 0.02 rad/m, is E_d within about 1 +- 0.001 on a 52 mm wheelbase, what a
+            calibrated robot keeps (UMBmark). A loose prior lets the small biases of the
+            scan match pose as a curve: with exact odometry and a prior of 0.3 rad/m the
+            learned turn per metre reached 0.03 rad/m and the heading drifted by 10 degrees
+            in 150 s of exploring the maze.
         scale_walk: Variance growth of the distance and turn factors per metre travelled
-            and per radian turned: lets them follow slowly changing errors.
-        curve_walk: Variance growth of the turn per metre per metre travelled.
+            and per radian turned: lets them follow slowly changing errors. 0 by default:
+            the systematic factors are constants of the robot (wheel diameters, wheelbase),
+            and a walk lets correlated match errors drag them.
+        curve_walk: Variance growth of the turn per metre per metre travelled (0, as
+            ``scale_walk``).
         scale_bounds: The factors are kept inside this range.
     """
 
@@ -465,9 +474,9 @@ class FilterConfig:
     drift_noise: float = 1e-4
     lateral_noise: float = 5e-6
     scale_sigma: float = 0.15
-    curve_sigma: float = 0.3
-    scale_walk: float = 1e-5
-    curve_walk: float = 1e-4
+    curve_sigma: float = 0.02
+    scale_walk: float = 0.0
+    curve_walk: float = 0.0
     scale_bounds: tuple[float, float] = (0.6, 1.4)
 
     def __post_init__(self) -> None:
