@@ -451,7 +451,7 @@ class OwnMapper(Protocol):
 
 
 #: The own mappers an explorer can keep, by :attr:`MappingExplorer.mapper_kind`.
-MAPPER_KINDS = ("scan_matching", "correlative")
+MAPPER_KINDS = ("scan_matching", "correlative", "graph")
 
 
 class MappingExplorer(Explorer):
@@ -486,6 +486,12 @@ class MappingExplorer(Explorer):
             return
         if self.mapper_kind == "correlative":
             self.mapper = CorrelativeMapper(
+                self.grid, self.sonar_angles, self.robot_radius, self.max_range
+            )
+        elif self.mapper_kind == "graph":
+            from agents.slam import LoopClosingMapper
+
+            self.mapper = LoopClosingMapper(
                 self.grid, self.sonar_angles, self.robot_radius, self.max_range
             )
         elif self.mapper_kind == "scan_matching":
