@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from agents.bench.runs import COVERAGE_LEVELS, RECORD_KEYS, slug
+from agents.bench.stats import aggregate, time_to_level
 
 __all__ = [
     "plot_coverage",
@@ -146,6 +147,40 @@ def _overview(records: Sequence[dict[str, Any]]) -> list[str]:
     return lines
 
 
+#: The coverage level whose time the aggregate table reports.
+AGGREGATE_LEVEL = 95
+
+
+def _aggregate(records: Sequence[dict[str, Any]]) -> list[str]:
+    """Explorer: IQM and mean over all runs, with stratified bootstrap intervals."""
+    level = AGGREGATE_LEVEL if AGGREGATE_LEVEL in COVERAGE_LEVELS else COVERAGE_LEVELS[0]
+    coverage_iqm = aggregate(records, lambda r: float(r["coverage_final"]))
+    coverage_mean = aggregate(records, lambda r: float(r["coverage_final"]), np.mean)
+    time_iqm = aggregate(records, lambda r: time_to_level(r, level))
+    lines = [
+        "## Aggregate over worlds and seeds: IQM [95 % CI]",
+        "",
+        "Interquartile mean of all runs, with 95 % intervals from a stratified bootstrap "
+        "(runs resampled within each world, 2,000 resamples, seed 0; Agarwal et al. 2021). "
+        f"t{level}: a run that never reached {level} % counts at its time limit.",
+        "",
+        f"| explorer | runs (worlds) | coverage % IQM | coverage % mean | t{level} (min) IQM "
+        f"| reached {level} % |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
+    for explorer, interval in coverage_iqm.items():
+        mine = [r for r in records if r["explorer"] == explorer]
+        worlds = len({r["world"] for r in mine})
+        reached = sum(r.get(f"t{level}_s") is not None for r in mine)
+        lines.append(
+            f"| `{explorer}` | {len(mine)} ({worlds}) | {interval.text(100.0, 1)} | "
+            f"{coverage_mean[explorer].text(100.0, 1)} | "
+            f"{time_iqm[explorer].text(1.0 / 60.0, 1)} | {reached}/{len(mine)} |"
+        )
+    lines.append("")
+    return lines
+
+
 def _provenance_lines(origin: dict[str, Any]) -> list[str]:
     commit = origin.get("git_commit")
     if commit is None:
@@ -211,6 +246,7 @@ def summary_markdown(
     )
     lines.append("")
     lines += _overview(records)
+    lines += _aggregate(records)
     for world in _ordered([r["world"] for r in records]):
         runs = [r for r in records if r["world"] == world]
         seeds = sorted({r["seed"] for r in runs})

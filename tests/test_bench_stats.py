@@ -1,0 +1,89 @@
+"""IQM and stratified bootstrap intervals of the benchmark's aggregate table."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+from agents.bench.report import summary_markdown
+from agents.bench.stats import aggregate, iqm, stratified_bootstrap, time_to_level
+
+
+def test_iqm_is_the_mean_of_the_middle_half() -> None:
+    assert iqm([1.0, 2.0, 3.0, 4.0]) == pytest.approx(2.5)
+    # One wild run out of eight moves the IQM not at all, the mean by a lot.
+    runs = [0.9, 0.91, 0.92, 0.93, 0.94, 0.95, 0.96, 0.0]
+    assert iqm(runs) == pytest.approx(np.mean([0.91, 0.92, 0.93, 0.94]))
+    assert np.mean(runs) < 0.83
+    with pytest.raises(ValueError, match="at least one value"):
+        iqm([])
+    with pytest.raises(ValueError, match="all finite"):
+        iqm([0.5, float("nan")])
+
+
+def test_stratified_bootstrap_brackets_the_estimate_and_repeats() -> None:
+    rng = np.random.default_rng(1)
+    groups = [rng.normal(0.8, 0.05, 5), rng.normal(0.6, 0.05, 5)]
+    interval = stratified_bootstrap(groups, np.mean)
+    assert interval.low < interval.estimate < interval.high
+    assert interval.estimate == pytest.approx(np.mean(np.concatenate(groups)))
+    assert stratified_bootstrap(groups, np.mean) == interval  # seeded: the same every time
+    # Constant groups leave nothing to resample: a zero-width interval.
+    flat = stratified_bootstrap([[0.5, 0.5], [0.7, 0.7, 0.7]], np.mean)
+    assert flat.low == flat.high == pytest.approx(flat.estimate)
+
+
+def test_stratification_keeps_every_worlds_weight() -> None:
+    # Two worlds of very different scores: an unstratified bootstrap of the 6 pooled runs
+    # could draw all of them from one world; the stratified one always draws 3 of each,
+    # so its mean never leaves the middle.
+    groups = [[1.0, 1.0, 1.0], [0.0, 0.0, 0.0]]
+    interval = stratified_bootstrap(groups, np.mean, repetitions=500)
+    assert interval.low == interval.high == pytest.approx(0.5)
+    with pytest.raises(ValueError, match="none of them empty"):
+        stratified_bootstrap([[0.5], []])
+    with pytest.raises(ValueError, match="confidence"):
+        stratified_bootstrap([[0.5]], confidence=1.0)
+
+
+def _record(explorer: str, world: str, seed: int, coverage: float, t95: float | None) -> dict:
+    return {
+        "explorer": explorer,
+        "world": world,
+        "seed": seed,
+        "coverage_final": coverage,
+        "t95_s": t95,
+        "max_sim_time_s": 600.0,
+    }
+
+
+def _records() -> list[dict[str, Any]]:
+    out = []
+    for seed in range(4):
+        for world in ("maze", "office"):
+            out.append(_record("good", world, seed, 0.99 - 0.001 * seed, 120.0 + seed))
+            out.append(_record("poor", world, seed, 0.70 + 0.01 * seed, None))
+    return out
+
+
+def test_aggregate_separates_explorers_and_counts_unreached_levels_at_the_budget() -> None:
+    records = _records()
+    assert time_to_level(records[1], 95) == 600.0
+    coverage = aggregate(records, lambda r: r["coverage_final"])
+    assert coverage["good"].low > coverage["poor"].high  # intervals do not overlap
+    times = aggregate(records, lambda r: time_to_level(r, 95))
+    assert times["poor"].estimate == 600.0 and times["good"].high < 130.0
+
+
+def test_summary_has_the_aggregate_table() -> None:
+    records = _records()
+    for r in records:
+        r.update({"coverage_target": 0.99, "auc": r["coverage_final"]})
+    text = summary_markdown(records)
+    table = text.split("## Aggregate over worlds and seeds: IQM [95 % CI]")[1].split("## ")[0]
+    good = next(line for line in table.splitlines() if line.startswith("| `good`"))
+    poor = next(line for line in table.splitlines() if line.startswith("| `poor`"))
+    assert "| 8 (2) |" in good and good.endswith("| 8/8 |")
+    assert poor.endswith("| 0/8 |") and "10.0 [10.0, 10.0]" in poor  # 600 s at the budget
