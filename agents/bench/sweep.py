@@ -32,7 +32,7 @@ import zipfile
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -57,7 +57,9 @@ __all__ = [
     "BACKENDS",
     "DEFAULT_WORLDS",
     "SweepResult",
+    "check_backend",
     "default_explorers",
+    "execute",
     "load_records",
     "plan_sweep",
     "run_sweep",
@@ -74,6 +76,9 @@ DEFAULT_OUT = "out/bench"
 DEFAULT_JOBS = max(1, min(2, os.cpu_count() or 1))
 _CLASSIC = ("value_iteration", "frontier", "random", "wall_follower")
 BACKENDS = ("local", "ray")
+
+SpecT = TypeVar("SpecT")
+ResultT = TypeVar("ResultT")
 
 
 def _module_available(name: str) -> bool:
@@ -330,19 +335,19 @@ def _worker_init(parent: int) -> None:
     threading.Thread(target=_exit_with_parent, args=(parent,), daemon=True).start()
 
 
-def _run_in_worker(spec: RunSpec) -> RunResult:
+def _run_in_worker(task: Callable[[SpecT], ResultT], spec: SpecT) -> ResultT:
     if "torch" in sys.modules:
         sys.modules["torch"].set_num_threads(1)
-    return run_one(spec)
+    return task(spec)
 
 
 def _local_results(
-    specs: Sequence[RunSpec], jobs: int
-) -> Iterator[tuple[RunSpec, RunResult | BaseException]]:
+    specs: Sequence[SpecT], jobs: int, task: Callable[[SpecT], ResultT]
+) -> Iterator[tuple[SpecT, ResultT | BaseException]]:
     if jobs == 1:
         for spec in specs:
             try:
-                yield spec, run_one(spec)
+                yield spec, task(spec)
             except Exception as exc:  # reported per run; the sweep goes on
                 yield spec, exc
         return
@@ -351,7 +356,7 @@ def _local_results(
         jobs, mp_context=context, initializer=_worker_init, initargs=(os.getpid(),)
     )
     try:
-        futures = {pool.submit(_run_in_worker, spec): spec for spec in specs}
+        futures = {pool.submit(_run_in_worker, task, spec): spec for spec in specs}
         for future in cf.as_completed(futures):
             error = future.exception()
             yield futures[future], error if error is not None else future.result()
@@ -361,8 +366,8 @@ def _local_results(
 
 
 def _ray_results(
-    specs: Sequence[RunSpec], jobs: int, address: str | None
-) -> Iterator[tuple[RunSpec, RunResult | BaseException]]:
+    specs: Sequence[SpecT], jobs: int, address: str | None, task: Callable[[SpecT], ResultT]
+) -> Iterator[tuple[SpecT, ResultT | BaseException]]:
     try:
         import ray
     except ImportError as exc:
@@ -377,8 +382,8 @@ def _ray_results(
             ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False)
         started = True
     try:
-        task = ray.remote(num_cpus=1)(_run_in_worker)
-        pending = {task.remote(spec): spec for spec in specs}
+        remote: Any = ray.remote(num_cpus=1)(_run_in_worker)
+        pending = {remote.remote(task, spec): spec for spec in specs}
         while pending:
             done, _ = ray.wait(list(pending), num_returns=1)
             for ref in done:
@@ -390,6 +395,50 @@ def _ray_results(
     finally:
         if started:
             ray.shutdown()
+
+
+def execute(
+    task: Callable[[SpecT], ResultT],
+    specs: Sequence[SpecT],
+    backend: str = "local",
+    jobs: int = 1,
+    ray_address: str | None = None,
+) -> Iterator[tuple[SpecT, ResultT | BaseException]]:
+    """Run ``task`` on every spec on a backend; yields each spec with its result or error.
+
+    The benchmark's runs go through this, and so do training seeds
+    (:mod:`agents.training.seeds`). ``task`` and the specs must pickle (a module-level
+    function and plain data) for ``jobs > 1`` and for Ray. Results arrive as they finish.
+
+    Args:
+        task: What to run per spec.
+        specs: The inputs.
+        backend: ``"local"`` (worker processes, one thread each) or ``"ray"``.
+        jobs: Worker processes (local) or CPUs of a new local Ray instance.
+        ray_address: Address of a running Ray cluster (``"auto"``), else a local instance.
+
+    Raises:
+        BenchSpecError: For an unknown backend, a bad ``jobs`` or Ray missing.
+    """
+    check_backend(backend, jobs)
+    if backend == "ray":
+        return _ray_results(specs, jobs, ray_address, task)
+    return _local_results(specs, jobs, task)
+
+
+def check_backend(backend: str, jobs: int) -> None:
+    """Raise :class:`BenchSpecError` unless ``backend`` and ``jobs`` can run (Ray installed)."""
+    if backend not in BACKENDS:
+        raise BenchSpecError(f"--backend {backend!r} must be one of {', '.join(BACKENDS)}")
+    if not (isinstance(jobs, int) and jobs >= 1):
+        raise BenchSpecError(f"--jobs {jobs!r} must be an integer >= 1")
+    if backend == "ray":
+        try:
+            import ray  # noqa: F401
+        except ImportError as exc:
+            raise BenchSpecError(
+                '--backend ray needs Ray: pip install "occgrid[ray]" (or "ray[default]")'
+            ) from exc
 
 
 # ----------------------------------------------------------------------------------- sweep
@@ -467,17 +516,7 @@ def run_sweep(
         BenchSpecError: For any bad input, before anything runs.
     """
     started = time.perf_counter()
-    if backend not in BACKENDS:
-        raise BenchSpecError(f"--backend {backend!r} must be one of {', '.join(BACKENDS)}")
-    if not (isinstance(jobs, int) and jobs >= 1):
-        raise BenchSpecError(f"--jobs {jobs!r} must be an integer >= 1")
-    if backend == "ray":
-        try:
-            import ray  # noqa: F401
-        except ImportError as exc:
-            raise BenchSpecError(
-                '--backend ray needs Ray: pip install "occgrid[ray]" (or "ray[default]")'
-            ) from exc
+    check_backend(backend, jobs)
     specs = plan_sweep(
         default_explorers() if explorers is None else explorers,
         list(DEFAULT_WORLDS) if worlds is None else worlds,
@@ -529,12 +568,7 @@ def run_sweep(
     bar = _progress(len(specs), len(result.skipped), progress)
     try:
         if todo:
-            results = (
-                _ray_results(todo, jobs, ray_address)
-                if backend == "ray"
-                else _local_results(todo, jobs)
-            )
-            for spec, outcome in results:
+            for spec, outcome in execute(run_one, todo, backend, jobs, ray_address):
                 if isinstance(outcome, BaseException):
                     result.failed.append((spec.key, f"{type(outcome).__name__}: {outcome}"))
                     bar.write(f"run {spec.key} failed: {type(outcome).__name__}: {outcome}")
