@@ -292,6 +292,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("--total-timesteps", type=int, help="overrides total_timesteps")
     parser.add_argument("--seed", type=int, help="overrides seed")
+    parser.add_argument(
+        "--seeds",
+        type=int,
+        nargs="+",
+        metavar="SEED",
+        help="train one run per seed into OUT/seed_<k> side by side, then write "
+        "OUT/seeds.md and OUT/learning_curves.png (agents.training.seeds)",
+    )
+    parser.add_argument("--jobs", type=int, default=1, help="with --seeds: seeds trained at once")
+    parser.add_argument(
+        "--backend", choices=("local", "ray"), default="local", help="with --seeds: where they run"
+    )
+    parser.add_argument("--ray-address", help="with --seeds --backend ray: a running cluster")
     parser.add_argument("--no-progress-bar", action="store_true", help="hide the progress bar")
     parser.add_argument(
         "--set",
@@ -311,8 +324,32 @@ def main(argv: Sequence[str] | None = None) -> int:
             overrides["seed"] = args.seed
         if args.no_progress_bar:
             overrides["progress_bar"] = False
-        config = load_train_config(args.config, overrides)
         start = time.perf_counter()
+        if args.seeds:
+            if args.seed is not None or args.resume:
+                raise ConfigError("--seeds cannot be combined with --seed or --resume")
+            from agents.training.seeds import train_seeds
+
+            out = overrides.pop("out_dir", None) or load_train_config(args.config).out_dir
+            try:
+                finished = train_seeds(
+                    args.config,
+                    args.seeds,
+                    out,
+                    overrides,
+                    args.backend,
+                    args.jobs,
+                    args.ray_address,
+                )
+            except RuntimeError as exc:  # a seed failed; the others' report is written
+                print(f"occgrid-train: error: {exc}", file=sys.stderr)
+                return 1
+            except ValueError as exc:  # bad seeds, jobs or backend
+                raise ConfigError(str(exc)) from exc
+            minutes = (time.perf_counter() - start) / 60
+            print(f"done in {minutes:.1f} min: {len(finished)} seeds; report {out}/seeds.md")
+            return 0
+        config = load_train_config(args.config, overrides)
         model = train(config, resume=True if args.resume else None)
     except ConfigError as exc:
         print(f"occgrid-train: error: {exc}", file=sys.stderr)
