@@ -35,7 +35,6 @@ from agents.planning import (
     distance_map,
     extract_path,
     nearest_cell,
-    obstacle_costs,
     small_patches,
 )
 from agents.steering import Wander, drive, wrap_angle
@@ -210,8 +209,8 @@ class FrontierExplorer(MappingExplorer):
             # Occupied cells far from every echo point are the broadened sensor model's
             # sideways spill: passable (at the clearance cost), not walls.
             occupied &= self.mapper.near_echoes(box)
-        blocked, extra = obstacle_costs(
-            occupied, res, cfg.inflation, cfg.clearance, cfg.clearance_cost
+        blocked, extra = self.obstacle_costs(
+            occupied, box, cfg.inflation, cfg.clearance, cfg.clearance_cost
         )
         # Sensed cells that are not obstacles are passable; those not clearly free (a wall
         # smeared by a small pose error, a spill) cost extra, rising with p(occ).

@@ -20,6 +20,7 @@ from numba import njit
 __all__ = [
     "MAX_SUMMED",
     "add_echo_counts",
+    "choose_heading",
     "descend",
     "first_in_sight",
     "match_pass",
@@ -27,7 +28,10 @@ __all__ = [
     "lattice_dijkstra",
     "multi_source_dijkstra",
     "near_distances",
+    "near_in_box",
+    "refresh_obstacle_costs",
     "scan_scores",
+    "stamp_near",
     "travel_ahead",
     "travel_per_direction",
 ]
@@ -704,3 +708,192 @@ def first_in_sight(
         if clear:
             return i
     return -1
+
+
+@njit(cache=True, nogil=True)
+def choose_heading(
+    ranges: np.ndarray,
+    cos_rel: np.ndarray,
+    sin_rel: np.ndarray,
+    candidates: np.ndarray,
+    desired: float,
+    body_radius: float,
+    max_range: float,
+    half: float,
+    half2: float,
+    min_travel: float,
+) -> tuple[int, int, float]:
+    """The candidate direction ``agents.steering.free_heading`` takes, in one pass.
+
+    :func:`travel_per_direction` along every candidate, then the numpy steps that followed
+    it: the offset ``|wrap(candidate - desired)|`` (``(x + pi) % 2 pi - pi``, the
+    project's wrap, which numba's float ``%`` computes as numpy and Python do), the first
+    candidate of least offset among those with ``min_travel`` (``argmin`` of ``where``),
+    else the first of most ``travel - 1e-3 * offset`` (``argmax``).
+
+    Returns:
+        ``(status, k, travel[k])``: status 0 when no beam has an echo (``k`` is -1), 1 when
+        candidate ``k`` is free and within half a candidate step of ``desired`` (the caller
+        then tests ``desired`` itself), 2 when ``k`` is free, 3 when none is (``k`` has the
+        most room).
+    """
+    n_beams = ranges.size
+    seen = False
+    for i in range(n_beams):
+        if ranges[i] < max_range:
+            seen = True
+            break
+    if not seen:
+        return 0, -1, max_range
+    travel = travel_per_direction(ranges, cos_rel, sin_rel, body_radius, max_range, half, half2)
+    n = candidates.size
+    two_pi = 2.0 * math.pi
+    best_k = -1
+    best_offset = math.inf
+    for k in range(n):
+        if travel[k] >= min_travel:
+            offset = abs((candidates[k] - desired + math.pi) % two_pi - math.pi)
+            if offset < best_offset:
+                best_offset, best_k = offset, k
+    if best_k >= 0:
+        status = 1 if best_offset <= math.pi / n else 2
+        return status, best_k, travel[best_k]
+    best_room = -math.inf
+    for k in range(n):
+        offset = abs((candidates[k] - desired + math.pi) % two_pi - math.pi)
+        room = travel[k] - 1e-3 * offset
+        if room > best_room or best_k < 0:
+            best_room, best_k = room, k
+    return 3, best_k, travel[best_k]
+
+
+@njit(cache=True, nogil=True)
+def stamp_near(flat: np.ndarray, near: np.ndarray, reach: int) -> None:
+    """Set ``near`` (2-D bool) within ``reach`` cells (a square) of each flat cell, in place.
+
+    With ``near`` all false and every cell holding an echo stamped, ``near`` is
+    ``scipy.ndimage.maximum_filter(hits, size=2 * reach + 1) > 0`` of the whole grid (for
+    counts >= 0; the filter's ``reflect`` border adds no other cell).
+    """
+    rows, cols = near.shape
+    for i in range(flat.size):
+        r, c = flat[i] // cols, flat[i] % cols
+        for rr in range(max(0, r - reach), min(rows, r + reach + 1)):
+            for cc in range(max(0, c - reach), min(cols, c + reach + 1)):
+                near[rr, cc] = True
+
+
+@njit(cache=True, nogil=True)
+def near_in_box(hits: np.ndarray, out: np.ndarray, r0: int, c0: int, reach: int) -> None:
+    """Redo the cells of ``out`` within ``reach`` of its border from the hits in the box only.
+
+    ``out`` holds the whole grid's near mask cut to the box at ``(r0, c0)``; the filter run
+    on the box alone sees no echo outside it, which only the border cells can tell.
+    """
+    h, w = out.shape
+    for r in range(h):
+        edge_row = r < reach or r >= h - reach
+        for c in range(w):
+            if not (edge_row or c < reach or c >= w - reach):
+                continue
+            found = False
+            for rr in range(max(0, r - reach), min(h, r + reach + 1)):
+                for cc in range(max(0, c - reach), min(w, c + reach + 1)):
+                    if hits[r0 + rr, c0 + cc] > 0:
+                        found = True
+                        break
+                if found:
+                    break
+            out[r, c] = found
+
+
+@njit(cache=True, nogil=True)
+def refresh_obstacle_costs(
+    occupied: np.ndarray,
+    previous: np.ndarray,
+    squares: np.ndarray,
+    blocked: np.ndarray,
+    extra: np.ndarray,
+    reach: int,
+    tile: int,
+    resolution: float,
+    inflation: float,
+    clearance: float,
+    clearance_cost: float,
+) -> int:
+    """Bring :func:`near_distances`' results up to date where ``occupied`` changed, in place.
+
+    ``previous`` is the mask the arrays were last computed for; ``squares`` holds each
+    cell's squared distance (cells) to its nearest occupied cell up to ``reach``
+    (``int64`` max beyond), ``blocked`` and ``extra`` the two arrays
+    ``agents.planning.obstacle_costs`` derives from the distance. A cell's distance depends
+    only on the occupied cells within ``reach`` of it, so only the tiles (``tile`` cells a
+    side) within ``reach`` of a changed cell are recomputed, each from the occupied cells
+    around it, with the arithmetic of the whole-grid functions: the same numbers bit for
+    bit. ``previous`` becomes ``occupied``.
+
+    Returns:
+        The number of tiles recomputed.
+    """
+    rows, cols = occupied.shape
+    n_tr = (rows + tile - 1) // tile
+    n_tc = (cols + tile - 1) // tile
+    dirty = np.zeros((n_tr, n_tc), dtype=np.bool_)
+    any_dirty = False
+    for r in range(rows):
+        for c in range(cols):
+            if occupied[r, c] != previous[r, c]:
+                previous[r, c] = occupied[r, c]
+                any_dirty = True
+                for tr in range(max(0, r - reach) // tile, min(rows - 1, r + reach) // tile + 1):
+                    for tc in range(
+                        max(0, c - reach) // tile, min(cols - 1, c + reach) // tile + 1
+                    ):
+                        dirty[tr, tc] = True
+    if not any_dirty:
+        return 0
+    limit = reach * reach
+    far = np.iinfo(np.int64).max
+    span = clearance - inflation
+    n_done = 0
+    for tr in range(n_tr):
+        for tc in range(n_tc):
+            if not dirty[tr, tc]:
+                continue
+            n_done += 1
+            r0, r1 = tr * tile, min(rows, (tr + 1) * tile)
+            c0, c1 = tc * tile, min(cols, (tc + 1) * tile)
+            for r in range(r0, r1):
+                for c in range(c0, c1):
+                    squares[r, c] = far
+            for r in range(max(0, r0 - reach), min(rows, r1 + reach)):
+                for c in range(max(0, c0 - reach), min(cols, c1 + reach)):
+                    if not occupied[r, c]:
+                        continue
+                    if r0 <= r < r1 and c0 <= c < c1:
+                        squares[r, c] = 0
+                    edge = (
+                        (r > 0 and not occupied[r - 1, c])
+                        or (r + 1 < rows and not occupied[r + 1, c])
+                        or (c > 0 and not occupied[r, c - 1])
+                        or (c + 1 < cols and not occupied[r, c + 1])
+                    )
+                    if not edge:
+                        continue
+                    for rr in range(max(r0, r - reach), min(r1, r + reach + 1)):
+                        dr2 = (rr - r) * (rr - r)
+                        for cc in range(max(c0, c - reach), min(c1, c + reach + 1)):
+                            d2 = dr2 + (cc - c) * (cc - c)
+                            if d2 <= limit and d2 < squares[rr, cc]:
+                                squares[rr, cc] = d2
+            for r in range(r0, r1):
+                for c in range(c0, c1):
+                    d2 = squares[r, c]
+                    cells = math.sqrt(float(d2)) if d2 <= limit else math.inf
+                    distance = cells * resolution
+                    blocked[r, c] = distance < inflation
+                    if extra.size > 0:
+                        ramp = (clearance - distance) / span
+                        ramp = min(max(ramp, 0.0), 1.0)
+                        extra[r, c] = clearance_cost * ramp
+    return n_done

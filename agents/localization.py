@@ -25,7 +25,15 @@ import numpy as np
 from scipy import ndimage
 
 from agents.base import Explorer
-from agents.kernels import MAX_SUMMED, add_echo_counts, match_pass, scan_scores
+from agents.kernels import (
+    MAX_SUMMED,
+    add_echo_counts,
+    match_pass,
+    near_in_box,
+    scan_scores,
+    stamp_near,
+)
+from agents.planning import ObstacleCosts
 from agents.scan_matching import CorrelativeMapper, EchoMapper, compose, relative
 from occgrid_env.mapping import BeamModel, OccupancyGrid
 from occgrid_env.robot import wrap_angle
@@ -137,6 +145,8 @@ class ScanMatchingMapper(EchoMapper):
         self.max_range = float(max_range)
         self.hits = np.zeros(like.shape, dtype=np.float32)
         self.n_hits = 0
+        # Cells within one cell of an echo, kept up to date echo by echo (near_echoes).
+        self._near = np.zeros(like.shape, dtype=bool)
         # The blurred, capped echo counts, kept up to date point by point.
         self.field = np.zeros(like.shape, dtype=np.float64)
         self._stamp = _gaussian_stamp(self.config.blur)
@@ -167,6 +177,7 @@ class ScanMatchingMapper(EchoMapper):
         """Forget the map and the pose."""
         self.grid.reset()
         self.hits.fill(0.0)
+        self._near.fill(False)
         self.field.fill(0.0)
         self.n_hits = 0
         self.pose = None
@@ -247,6 +258,7 @@ class ScanMatchingMapper(EchoMapper):
             return
         flat = self._pending.popleft()
         self.n_hits += int(flat.size)
+        stamp_near(flat.astype(np.int64), self._near, self._NEAR_REACH)
         # Below the cap each echo adds one blurred unit to the field.
         dr, dc, weight = self._stamp
         add_echo_counts(
@@ -258,6 +270,30 @@ class ScanMatchingMapper(EchoMapper):
             weight,
             float(self.config.hit_cap),
         )
+
+    #: The reach of the near mask kept echo by echo (the explorers' ``near_echoes`` calls).
+    _NEAR_REACH = 1
+
+    def near_echoes(self, box: tuple[slice, slice] | None = None, reach: int = 1) -> np.ndarray:
+        """Cells within ``reach`` cells of an echo point (in ``box`` if given).
+
+        :meth:`~agents.scan_matching.EchoMapper.near_echoes`' mask (a maximum filter of
+        :attr:`hits` over the box), read from a mask that each echo updates as it joins
+        instead of filtering the box on every call; only the box's border cells, where the
+        filter of the box alone cannot see echoes just outside it, are redone.
+        """
+        if reach != self._NEAR_REACH:
+            return super().near_echoes(box, reach)
+        if box is None:
+            return self._near.copy()
+        rows, cols = self._near.shape
+        r0, r1, r_step = box[0].indices(rows)
+        c0, c1, c_step = box[1].indices(cols)
+        if r_step != 1 or c_step != 1 or r0 >= r1 or c0 >= c1:
+            return super().near_echoes(box, reach)
+        out = self._near[r0:r1, c0:c1].copy()
+        near_in_box(self.hits, out, r0, c0, reach)
+        return out
 
     def match(
         self, predicted: np.ndarray, ranges: np.ndarray, step: np.ndarray | None = None
@@ -468,6 +504,7 @@ class MappingExplorer(Explorer):
 
     mapper: OwnMapper | None = None
     mapper_kind: str = "scan_matching"
+    _obstacle_costs: ObstacleCosts | None = None
 
     @property
     def belief(self) -> OccupancyGrid:
@@ -480,8 +517,9 @@ class MappingExplorer(Explorer):
         return self.mapper.grid if self.mapper is not None else None
 
     def reset_mapper(self, localize: bool) -> None:
-        """Forget the own map; start a new one if ``localize``."""
+        """Forget the own map and the obstacle costs kept for it; a new map if ``localize``."""
         self.mapper = None
+        self._obstacle_costs = None
         if not localize:
             return
         if self.mapper_kind == "correlative":
@@ -502,6 +540,33 @@ class MappingExplorer(Explorer):
             raise ValueError(
                 f"unknown mapper_kind {self.mapper_kind!r}; valid: {', '.join(MAPPER_KINDS)}"
             )
+
+    def obstacle_costs(
+        self,
+        occupied: np.ndarray,
+        box: tuple[slice, slice],
+        inflation: float,
+        clearance: float = 0.0,
+        clearance_cost: float = 0.0,
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """:func:`agents.planning.obstacle_costs` of the obstacles in ``box`` of :attr:`belief`.
+
+        The same arrays, kept from one plan to the next over the whole grid and recomputed
+        only near the cells whose occupancy changed (:class:`agents.planning.ObstacleCosts`).
+        """
+        grid = self.belief
+        key = (grid.shape, grid.resolution, inflation, clearance, clearance_cost)
+        costs = self._obstacle_costs
+        if costs is None or key != (
+            costs.shape,
+            costs.resolution,
+            costs.inflation,
+            costs.clearance,
+            costs.clearance_cost,
+        ):
+            costs = ObstacleCosts(grid.shape, grid.resolution, inflation, clearance, clearance_cost)
+            self._obstacle_costs = costs
+        return costs(occupied, box)
 
     def localized_pose(self, observation: dict[str, np.ndarray], localize: bool) -> np.ndarray:
         """The odometry pose, corrected by scan matching if ``localize``."""

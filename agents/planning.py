@@ -12,9 +12,10 @@ import math
 import numpy as np
 from scipy import ndimage
 
-from agents.kernels import lattice_dijkstra, near_distances
+from agents.kernels import lattice_dijkstra, near_distances, refresh_obstacle_costs
 
 __all__ = [
+    "ObstacleCosts",
     "bounding_box",
     "distance_map",
     "extract_path",
@@ -83,6 +84,84 @@ def obstacle_costs(
         ramp = (clearance - distance) / (clearance - inflation)
         extra = clearance_cost * np.clip(ramp, 0.0, 1.0)
     return blocked, extra
+
+
+class ObstacleCosts:
+    """:func:`obstacle_costs` of one grid's successive maps, updated where they changed.
+
+    A planner asks for the costs of nearly the same obstacles again and again: between two
+    plans a few scans change a few cells. This keeps the squared distances, the blocked
+    mask and the extra cost over the whole grid, and recomputes them only in the tiles
+    within the reach of the distances (the inflation, or the clearance when it costs) of
+    a cell whose occupancy changed (:func:`agents.kernels.refresh_obstacle_costs`): the
+    arrays :func:`obstacle_costs` gives, bit for bit (tested).
+
+    Args:
+        shape: The grid's ``(rows, cols)``.
+        resolution: Cell side (m).
+        inflation: As for :func:`obstacle_costs`.
+        clearance: As for :func:`obstacle_costs`.
+        clearance_cost: As for :func:`obstacle_costs`.
+    """
+
+    #: Side of the tiles recomputed (cells).
+    TILE = 16
+
+    def __init__(
+        self,
+        shape: tuple[int, int],
+        resolution: float,
+        inflation: float,
+        clearance: float = 0.0,
+        clearance_cost: float = 0.0,
+    ) -> None:
+        self.shape = (int(shape[0]), int(shape[1]))
+        self.resolution = float(resolution)
+        self.inflation = float(inflation)
+        self.clearance = float(clearance)
+        self.clearance_cost = float(clearance_cost)
+        self.has_extra = clearance > inflation and clearance_cost > 0
+        limit = clearance if self.has_extra else inflation
+        self.reach = int(math.ceil(limit / resolution)) + 1
+        self._occupied = np.zeros(self.shape, dtype=bool)
+        self._squares = np.full(self.shape, np.iinfo(np.int64).max, dtype=np.int64)
+        self._blocked = np.zeros(self.shape, dtype=bool)
+        self._extra = np.zeros(self.shape if self.has_extra else (0, 0))
+        #: Tiles recomputed by the last call.
+        self.last_tiles = 0
+
+    def __call__(
+        self, occupied: np.ndarray, box: tuple[slice, slice] | None = None
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """``obstacle_costs(occupied, ...)`` for a map of ``box`` of the grid (or all of it).
+
+        Args:
+            occupied: Obstacle cells of the box (every obstacle of the grid lies in it).
+            box: Where ``occupied`` lies in the grid (``None``: the whole grid).
+
+        Returns:
+            The blocked mask and the extra cost (``None`` when there is none), of the box.
+        """
+        box = box or (slice(0, self.shape[0]), slice(0, self.shape[1]))
+        whole = np.zeros(self.shape, dtype=bool)
+        whole[box] = occupied
+        self.last_tiles = refresh_obstacle_costs(
+            whole,
+            self._occupied,
+            self._squares,
+            self._blocked,
+            self._extra,
+            self.reach,
+            self.TILE,
+            self.resolution,
+            self.inflation,
+            self.clearance,
+            self.clearance_cost,
+        )
+        if not np.any(occupied):
+            return np.zeros_like(occupied, dtype=bool), None
+        extra = self._extra[box].copy() if self.has_extra else None
+        return self._blocked[box].copy(), extra
 
 
 def distance_map(

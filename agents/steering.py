@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from agents.kernels import travel_ahead, travel_per_direction
+from agents.kernels import choose_heading, travel_ahead
 from occgrid_env.robot import wrap_angle
 
 __all__ = [
@@ -183,23 +183,21 @@ def free_heading(
     r = np.asarray(ranges, dtype=np.float64)
     a = np.asarray(angles, dtype=np.float64)
     candidates = _candidates(n_candidates)
-    if not np.any(r < max_range):
-        return wrap_angle(desired), float(max_range)
     cos_rel, sin_rel = _bearings(a.tobytes(), n_candidates)
     half = body_radius + margin
-    travel = travel_per_direction(r, cos_rel, sin_rel, body_radius, max_range, half, half**2)
-    offset = np.abs(wrap_angle(candidates - desired))
-    ok = travel >= min_travel
-    if np.any(ok):
-        k = int(np.argmin(np.where(ok, offset, np.inf)))
+    # The travel per candidate and the choice among them in one compiled pass
+    # (agents.kernels.choose_heading, the numbers of the numpy steps it replaced).
+    status, k, travel = choose_heading(
+        r, cos_rel, sin_rel, candidates, desired, body_radius, max_range, half, half**2, min_travel
+    )
+    if status == 0:
+        return wrap_angle(desired), float(max_range)
+    if status == 1:
         # The desired direction itself when it is free (the candidates are coarse).
-        if offset[k] <= math.pi / n_candidates:
-            own = free_travel(ranges, angles - desired, body_radius, max_range, margin)
-            if own >= min_travel:
-                return wrap_angle(desired), own
-    else:
-        k = int(np.argmax(travel - 1e-3 * offset))
-    return float(candidates[k]), float(travel[k])
+        own = free_travel(ranges, angles - desired, body_radius, max_range, margin)
+        if own >= min_travel:
+            return wrap_angle(desired), own
+    return float(candidates[k]), float(travel)
 
 
 class Wander:

@@ -122,7 +122,7 @@ from scipy import ndimage
 from agents.cost_map import SOLVERS, CostRule, solve
 from agents.kernels import descend, first_in_sight
 from agents.localization import MappingExplorer
-from agents.planning import bounding_box, obstacle_costs, small_patches
+from agents.planning import bounding_box, small_patches
 from agents.steering import Wander, drive, free_travel, wrap_angle
 
 __all__ = ["PRESETS", "ValueIterationConfig", "ValueIterationExplorer"]
@@ -401,8 +401,8 @@ class ValueIterationExplorer(MappingExplorer):
             extra = None
             if cfg.inflation > 0 or cfg.clearance > 0:
                 occupied = (explored & (p > 1.0 - cfg.delta)) | no_go
-                blocked, extra = obstacle_costs(
-                    occupied, grid.resolution, cfg.inflation, cfg.clearance, cfg.clearance_cost
+                blocked, extra = self.obstacle_costs(
+                    occupied, box, cfg.inflation, cfg.clearance, cfg.clearance_cost
                 )
             elif np.any(no_go):
                 blocked = no_go.copy()

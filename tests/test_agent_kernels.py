@@ -24,7 +24,8 @@ from agents import make_explorer
 from agents.cost_map import CostRule, _masks, _step_cost, dijkstra_values, grid_graph
 from agents.kernels import add_echo_counts
 from agents.localization import ScanMatchingMapper, _gaussian_stamp
-from agents.planning import distance_map, obstacle_costs
+from agents.planning import ObstacleCosts, bounding_box, distance_map, obstacle_costs
+from agents.scan_matching import EchoMapper
 from agents.steering import free_heading, free_travel, wrap_angle
 
 RULES = {
@@ -142,6 +143,37 @@ def test_obstacle_costs_equal_the_whole_grid_distance_transform(seed: int) -> No
         assert_same_costs(occupied, *args)
     assert_same_costs(np.zeros((4, 5), dtype=bool), 0.01, 0.025, 0.055, 0.5)
     assert_same_costs(np.ones((4, 5), dtype=bool), 0.01, 0.025, 0.055, 0.5)
+
+
+@pytest.mark.parametrize("args", [(0.01, 0.025, 0.055, 0.5), (0.01, 0.025, 0.0, 0.0)])
+def test_obstacle_costs_kept_up_to_date_equal_the_whole_grid(args: tuple[float, ...]) -> None:
+    """Maps that change a few blobs at a time, in growing and moving boxes, through
+    :class:`ObstacleCosts`, against the whole-grid transform of each."""
+    rng = np.random.default_rng(11)
+    shape = (70, 90)
+    costs = ObstacleCosts(shape, *args)
+    occupied = np.zeros(shape, dtype=bool)
+    recomputed = []
+    for t in range(60):
+        # Add or clear a few small blobs (some on the grid's edges), now and then many.
+        for _ in range(int(rng.integers(0, 4)) if t % 15 else 40):
+            r, c = int(rng.integers(0, shape[0])), int(rng.integers(0, shape[1]))
+            h, w = int(rng.integers(1, 5)), int(rng.integers(1, 5))
+            occupied[r : r + h, c : c + w] = rng.random() < 0.7
+        box = bounding_box(occupied, margin=int(rng.integers(0, 3)))
+        if box is None:
+            box = (slice(0, shape[0]), slice(0, shape[1]))
+        if t % 4 == 0:
+            box = (slice(0, shape[0]), slice(0, shape[1]))
+        blocked, extra = costs(occupied[box], box if t % 8 else None if t % 4 == 0 else box)
+        blocked_old, extra_old = reference_obstacle_costs(occupied[box], *args)
+        assert np.array_equal(blocked, blocked_old)
+        assert (extra is None) == (extra_old is None)
+        if extra is not None and extra_old is not None:
+            assert extra.tobytes() == extra_old.tobytes()
+        recomputed.append(costs.last_tiles)
+    tiles = -(-shape[0] // ObstacleCosts.TILE) * -(-shape[1] // ObstacleCosts.TILE)
+    assert 0 < np.median(recomputed) < tiles  # only part of the grid was redone
 
 
 def quantised_map(seed: int, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
@@ -380,6 +412,39 @@ def test_scan_matching_with_kernels_replays_the_numpy_matcher() -> None:
     assert corrected > 100  # the matcher did move the poses
     assert mappers[0].field.tobytes() == mappers[1].field.tobytes()
     assert mappers[0].grid.log_odds.tobytes() == mappers[1].grid.log_odds.tobytes()
+
+
+def test_near_echoes_kept_echo_by_echo_equal_the_maximum_filter() -> None:
+    """The mask each echo updates, cut to boxes (also through echoes), against the filter."""
+    env = gym.make("OccGrid-Maze-v0")
+    explorer: Any = make_explorer("frontier", env)
+    obs, _ = env.reset(seed=1)
+    explorer.reset(seed=1)
+    mapper = explorer.mapper
+    rng = np.random.default_rng(5)
+    rows, cols = mapper.hits.shape
+    cut = 0
+    for step in range(400):
+        obs, *_ = env.step(explorer.act(obs))
+        if step % 20:
+            continue
+        boxes: list[Any] = [None, bounding_box(mapper.grid.explored, margin=2)]
+        hit_rows, hit_cols = np.nonzero(mapper.hits)
+        for _ in range(6):
+            # A box with an echo on (or just outside) its border.
+            k = int(rng.integers(0, hit_rows.size))
+            r0 = int(hit_rows[k]) + int(rng.integers(-1, 2))
+            c0 = max(0, int(hit_cols[k]) - int(rng.integers(0, 30)))
+            boxes.append((slice(max(0, r0), rows), slice(c0, min(cols, c0 + 40))))
+        for box in boxes:
+            for reach in (1, 2):
+                new = mapper.near_echoes(box, reach)
+                old = EchoMapper.near_echoes(mapper, box, reach)
+                assert new.dtype == old.dtype and np.array_equal(new, old)
+            if box is not None and box[0].start > 0:
+                outside = mapper.hits[box[0].start - 1, box[1]] > 0
+                cut += bool(np.any(outside))
+    assert cut > 5  # boxes with echoes just outside their border were tested
 
 
 def test_descent_of_v_equals_the_python_loop() -> None:
