@@ -39,11 +39,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from agents.kernels import multi_source_dijkstra
+from agents.kernels import multi_source_dijkstra, repair_multi_source
 
 __all__ = [
     "SOLVERS",
     "CostRule",
+    "RepairedValues",
     "dijkstra_values",
     "grid_graph",
     "initial_values",
@@ -266,6 +267,61 @@ def dijkstra_values(
     if rule.cap is not None:
         values[free] = np.minimum(values[free], rule.cap)
     return values
+
+
+class RepairedValues:
+    """:func:`dijkstra_values` of successive maps of one grid, repaired where they changed.
+
+    The first call solves the whole grid; each later one compares the search's inputs
+    (start values, step costs, the cells it updates) with the last call's and repairs
+    the last V where they changed (:func:`agents.kernels.repair_multi_source`): only the
+    cells whose shortest path ran through a changed cell are recomputed. The result is
+    :func:`dijkstra_values`' array bit for bit (the converged V is the unique fixed point
+    of the update, tested).
+
+    Attributes:
+        last_invalidated: Cells the last repair recomputed from scratch (-1: a full solve).
+    """
+
+    def __init__(self) -> None:
+        self._values: np.ndarray | None = None
+        self._start = np.zeros(0)
+        self._cost = np.zeros(0)
+        self._update = np.zeros(0, dtype=bool)
+        self.last_invalidated = -1
+
+    def solve(
+        self,
+        p: np.ndarray,
+        explored: np.ndarray,
+        rule: CostRule,
+        blocked: np.ndarray | None = None,
+        extra_cost: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """:func:`dijkstra_values` of these arguments (a new array)."""
+        unexplored, occupied, free = _masks(p, explored, rule, blocked)
+        rows, cols = free.shape
+        cost = _step_cost(p, rule, extra_cost).reshape(-1)
+        start = np.full(rows * cols, np.inf)
+        start[unexplored.reshape(-1)] = 0.0
+        start[occupied.reshape(-1)] = rule.occupied_value
+        update = free.reshape(-1)
+        if self._values is None or self._values.size != rows * cols:
+            values = start.copy()
+            multi_source_dijkstra(values, cost, update, rows, cols)
+            self.last_invalidated = -1
+        else:
+            values = self._values
+            self.last_invalidated = repair_multi_source(
+                values, self._start, start, self._cost, cost, self._update, update, rows, cols
+            )
+        self._values, self._start, self._cost, self._update = values, start, cost, update
+        out = values.reshape(rows, cols).copy()
+        out[unexplored] = 0.0
+        out[occupied] = rule.occupied_value
+        if rule.cap is not None:
+            out[free] = np.minimum(out[free], rule.cap)
+        return out
 
 
 SOLVERS = ("dijkstra", "sweep")

@@ -164,6 +164,7 @@ class FrontierExplorer(MappingExplorer):
         self._wander = Wander(self.config.free_travel_min)
         self._path_xy = np.zeros((0, 2))
         self._path_xy_of: list[tuple[float, float]] | None = None
+        self._nearest_of: tuple[Any, ...] | None = None
 
     def reset(self, seed: int | None = None) -> None:
         """Start a new episode: forget the map, the goal and the blacklist."""
@@ -288,9 +289,7 @@ class FrontierExplorer(MappingExplorer):
         if not self.path:
             return None
         xy = self._path_array()
-        d = np.hypot(xy[:, 0] - pose[0], xy[:, 1] - pose[1])
-        i = int(np.argmin(d))
-        steps = np.hypot(*np.diff(xy[i:], axis=0).T) if len(xy) - i > 1 else np.zeros(0)
+        i, _, steps = self._nearest_on_path(pose)
         along = np.concatenate([[0.0], np.cumsum(steps)])
         j = i + int(np.searchsorted(along, self.config.lookahead))
         j = min(j, len(xy) - 1)
@@ -375,8 +374,23 @@ class FrontierExplorer(MappingExplorer):
         """Length of the path from its point nearest the robot to the goal."""
         if not self.path:
             return math.inf
+        _, distance, steps = self._nearest_on_path(pose)
+        rest = steps.sum() if steps.size else 0.0
+        return float(rest + distance)
+
+    def _nearest_on_path(self, pose: np.ndarray) -> tuple[int, float, np.ndarray]:
+        """The path point nearest ``pose``: its index, its distance and the steps after it.
+
+        Kept for the pose and path it was computed for: a step asks twice (for the progress
+        check and the aim).
+        """
+        cached = self._nearest_of
+        if cached is not None and cached[0] is pose and cached[1] is self.path:
+            return cached[2]
         xy = self._path_array()
         d = np.hypot(xy[:, 0] - pose[0], xy[:, 1] - pose[1])
         i = int(np.argmin(d))
-        rest = np.hypot(*np.diff(xy[i:], axis=0).T).sum() if len(xy) - i > 1 else 0.0
-        return float(rest + d[i])
+        steps = np.hypot(*np.diff(xy[i:], axis=0).T) if len(xy) - i > 1 else np.zeros(0)
+        result = (i, d[i], steps)
+        self._nearest_of = (pose, self.path, result)
+        return result

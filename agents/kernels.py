@@ -22,11 +22,14 @@ __all__ = [
     "add_echo_counts",
     "choose_heading",
     "descend",
+    "echo_cells",
     "first_in_sight",
     "match_pass",
+    "match_passes",
     "lattice_csr",
     "lattice_dijkstra",
     "multi_source_dijkstra",
+    "repair_multi_source",
     "near_distances",
     "near_in_box",
     "refresh_obstacle_costs",
@@ -897,3 +900,276 @@ def refresh_obstacle_costs(
                         ramp = min(max(ramp, 0.0), 1.0)
                         extra[r, c] = clearance_cost * ramp
     return n_done
+
+
+@njit(cache=True, nogil=True)
+def match_passes(
+    predicted: np.ndarray,
+    c: float,
+    s: float,
+    along: np.ndarray,
+    across: np.ndarray,
+    turn: np.ndarray,
+    cos_heading: np.ndarray,
+    sin_heading: np.ndarray,
+    fine_along: np.ndarray,
+    fine_across: np.ndarray,
+    fine_turn: np.ndarray,
+    fine_cos: np.ndarray,
+    fine_sin: np.ndarray,
+    heading_of: np.ndarray,
+    zero: int,
+    sigmas: np.ndarray,
+    weight: float,
+    field: np.ndarray,
+    x0: float,
+    y0: float,
+    resolution: float,
+    points: np.ndarray,
+) -> tuple[np.ndarray, float, float]:
+    """Both passes of ``ScanMatchingMapper.match`` (coarse, then fine around the best).
+
+    :func:`match_pass` from ``predicted``, then from the best candidate if its total beats
+    the prediction's own score (candidate ``zero``), the first of the largest total
+    winning each pass as ``np.argmax`` picks it. The fine pass's heading cosines and sines
+    come in for every heading the coarse pass can pick: row ``heading_of[k]`` of
+    ``fine_cos`` and ``fine_sin`` is numpy's of coarse candidate ``k``'s heading plus
+    ``fine_turn`` (row ``heading_of[zero]`` for the prediction itself).
+
+    Returns:
+        The best pose, its total and the prediction's score.
+    """
+    best = predicted.copy()
+    row = heading_of[zero]
+    candidates, scores, total = match_pass(
+        best,
+        predicted,
+        c,
+        s,
+        along,
+        across,
+        turn,
+        cos_heading,
+        sin_heading,
+        sigmas,
+        weight,
+        field,
+        x0,
+        y0,
+        resolution,
+        points,
+    )
+    base_score = scores[zero]
+    best_total = base_score
+    k = np.argmax(total)
+    if total[k] > best_total:
+        best = candidates[k].copy()
+        best_total = total[k]
+        row = heading_of[k]
+    candidates, scores, total = match_pass(
+        best,
+        predicted,
+        c,
+        s,
+        fine_along,
+        fine_across,
+        fine_turn,
+        fine_cos[row],
+        fine_sin[row],
+        sigmas,
+        weight,
+        field,
+        x0,
+        y0,
+        resolution,
+        points,
+    )
+    k = np.argmax(total)
+    if total[k] > best_total:
+        best = candidates[k].copy()
+        best_total = total[k]
+    return best, best_total, base_score
+
+
+@njit(cache=True, nogil=True)
+def _heap_push(keys: np.ndarray, items: np.ndarray, size: int, key: float, item: int) -> int:
+    """Push onto a binary min-heap of ``size`` entries (growing the arrays is the
+    caller's: they hold ``9 n + 1`` entries); returns the new size."""
+    i = size
+    while i > 0:
+        parent = (i - 1) // 2
+        if key < keys[parent]:
+            keys[i], items[i] = keys[parent], items[parent]
+            i = parent
+        else:
+            break
+    keys[i], items[i] = key, item
+    return size + 1
+
+
+@njit(cache=True, nogil=True)
+def _heap_pop(keys: np.ndarray, items: np.ndarray, size: int) -> tuple[float, int, int]:
+    """The least entry of the heap and the new size."""
+    key, item = keys[0], items[0]
+    size -= 1
+    if size > 0:
+        _sift_down(keys, items, size)
+    return key, item, size
+
+
+@njit(cache=True, nogil=True)
+def repair_multi_source(
+    values: np.ndarray,
+    old_start: np.ndarray,
+    start: np.ndarray,
+    old_cost: np.ndarray,
+    cost: np.ndarray,
+    old_update: np.ndarray,
+    update: np.ndarray,
+    rows: int,
+    cols: int,
+) -> int:
+    """Turn :func:`multi_source_dijkstra`'s result for old inputs into the new one, in place.
+
+    ``values`` holds the search's result for the initial values ``old_start``, the costs
+    ``old_cost`` and the mask ``old_update``; on return it holds the result for
+    ``start``, ``cost`` and ``update``, the same array bit for bit, touching only the
+    cells whose value depends on a changed cell. With positive costs the result is the
+    unique fixed point ``v[c] = min_u (v[u] + cost[u])`` of the updated cells (sources
+    keeping their start value), so any procedure that reaches it gives the same array:
+
+    1. Invalidation, in increasing order of the old values: a cell whose start value or
+       update flag changed is invalid; so is an updated cell that got its value from an
+       invalid neighbour or one whose cost changed (``v[c] == v[u] + old_cost[u]``) and has
+       no other valid neighbour giving exactly its value with the new costs.
+    2. Every valid value is still the cost of a path; invalid cells restart (sources at
+       their start value, updated cells from their valid neighbours, others ``inf``), and a
+       Dijkstra search from them and from the cells whose cost changed lowers every value
+       that a cheaper path now reaches.
+
+    Returns:
+        The number of cells invalidated.
+    """
+    n = rows * cols
+    # Each cell is pushed at most once per neighbour in either phase, and once more.
+    capacity = 17 * n + 1
+    keys = np.empty(capacity, dtype=np.float64)
+    items = np.empty(capacity, dtype=np.int64)
+    invalid = np.zeros(n, dtype=np.bool_)
+    checked = np.zeros(n, dtype=np.bool_)
+    size = 0
+    # Cells whose own definition changed are invalid; they and the cells whose cost
+    # changed may have given their old value to neighbours: those are suspects.
+    for x in range(n):
+        redefined = old_start[x] != start[x] or old_update[x] != update[x]
+        if redefined:
+            invalid[x] = True
+        if (redefined or old_cost[x] != cost[x]) and values[x] < math.inf:
+            through = values[x] + old_cost[x]
+            r, c = x // cols, x % cols
+            for k in range(8):
+                rr, cc = r + _DR[k], c + _DC[k]
+                if 0 <= rr < rows and 0 <= cc < cols:
+                    y = rr * cols + cc
+                    if old_update[y] and values[y] == through:
+                        size = _heap_push(keys, items, size, values[y], y)
+    n_invalid = 0
+    while size > 0:
+        key, y, size = _heap_pop(keys, items, size)
+        if checked[y]:
+            continue
+        checked[y] = True
+        if not invalid[y]:
+            r, c = y // cols, y % cols
+            supported = False
+            for k in range(8):
+                rr, cc = r + _DR[k], c + _DC[k]
+                if 0 <= rr < rows and 0 <= cc < cols:
+                    z = rr * cols + cc
+                    if not invalid[z] and values[z] < math.inf and values[z] + cost[z] == key:
+                        supported = True
+                        break
+            if supported:
+                continue
+            invalid[y] = True
+        # An invalid cell: its dependents are suspects in turn.
+        through = key + old_cost[y]
+        r, c = y // cols, y % cols
+        for k in range(8):
+            rr, cc = r + _DR[k], c + _DC[k]
+            if 0 <= rr < rows and 0 <= cc < cols:
+                v = rr * cols + cc
+                if old_update[v] and not checked[v] and values[v] == through:
+                    size = _heap_push(keys, items, size, values[v], v)
+    # Restart the invalid cells (first all of them, so none restarts from another).
+    for x in range(n):
+        if invalid[x]:
+            n_invalid += 1
+            values[x] = start[x]
+    size = 0
+    for x in range(n):
+        if invalid[x]:
+            if update[x]:
+                r, c = x // cols, x % cols
+                best = math.inf
+                for k in range(8):
+                    rr, cc = r + _DR[k], c + _DC[k]
+                    if 0 <= rr < rows and 0 <= cc < cols:
+                        z = rr * cols + cc
+                        if not invalid[z] and values[z] < math.inf:
+                            through = values[z] + cost[z]
+                            if through < best:
+                                best = through
+                values[x] = best
+            if values[x] < math.inf:
+                size = _heap_push(keys, items, size, values[x], x)
+        elif old_cost[x] != cost[x] and values[x] < math.inf:
+            size = _heap_push(keys, items, size, values[x], x)
+    # Lower what the new paths reach.
+    while size > 0:
+        key, u, size = _heap_pop(keys, items, size)
+        if key > values[u]:
+            continue
+        through = key + cost[u]
+        r, c = u // cols, u % cols
+        for k in range(8):
+            rr, cc = r + _DR[k], c + _DC[k]
+            if 0 <= rr < rows and 0 <= cc < cols:
+                v = rr * cols + cc
+                if update[v] and through < values[v]:
+                    values[v] = through
+                    size = _heap_push(keys, items, size, through, v)
+    return n_invalid
+
+
+@njit(cache=True, nogil=True)
+def echo_cells(
+    points: np.ndarray,
+    x: float,
+    y: float,
+    c: float,
+    s: float,
+    x0: float,
+    y0: float,
+    inverse_resolution: float,
+    rows: int,
+    cols: int,
+) -> np.ndarray:
+    """Flat grid cells of robot-frame points seen from a pose, those inside the grid.
+
+    The numbers of ``ScanMatchingMapper._add_hits``' numpy code and
+    ``OccupancyGrid.flat_cells``: each point moved by the heading's cosine ``c`` and sine
+    ``s`` as ``(x + c px) - s py``, ``(y + s px) + c py``, its cell the floor of
+    ``(coordinate - origin) * inverse_resolution``, in the points' order.
+    """
+    out = np.empty(points.shape[0], dtype=np.int64)
+    m = 0
+    for i in range(points.shape[0]):
+        px = (x + c * points[i, 0]) - s * points[i, 1]
+        py = (y + s * points[i, 0]) + c * points[i, 1]
+        col = math.floor((px - x0) * inverse_resolution)
+        row = math.floor((py - y0) * inverse_resolution)
+        if 0 <= col < cols and 0 <= row < rows:
+            out[m] = int(row) * cols + int(col)
+            m += 1
+    return out[:m].copy()

@@ -28,7 +28,9 @@ from agents.base import Explorer
 from agents.kernels import (
     MAX_SUMMED,
     add_echo_counts,
+    echo_cells,
     match_pass,
+    match_passes,
     near_in_box,
     scan_scores,
     stamp_near,
@@ -172,6 +174,8 @@ class ScanMatchingMapper(EchoMapper):
         # (along, across, heading) offsets of the coarse search and of its refinement.
         self._passes = [np.stack([g.ravel() for g in coarse]), np.stack([g.ravel() for g in fine])]
         self._zero = int(np.argmin(np.abs(self._passes[0]).sum(axis=0)))
+        # The coarse pass's distinct heading offsets, and which one each candidate has.
+        self._turn_values, self._heading_of = np.unique(self._passes[0][2], return_inverse=True)
 
     def reset(self) -> None:
         """Forget the map and the pose."""
@@ -223,9 +227,13 @@ class ScanMatchingMapper(EchoMapper):
         if not self._matched or abs(raw[2]) < 1e-3:
             return
         keep = 1.0 - cfg.calibration_rate
-        self._turn_sums = keep * self._turn_sums + np.array([matched[2] * raw[2], raw[2] ** 2])
+        # Scalar float64 arithmetic, the numbers of the two-element array sums.
+        sums = self._turn_sums
+        turn = raw[2]
+        sums[0] = keep * sums[0] + matched[2] * turn
+        sums[1] = keep * sums[1] + turn**2
         low, high = cfg.scale_bounds
-        self.scale[1] = float(np.clip(self._turn_sums[0] / self._turn_sums[1], low, high))
+        self.scale[1] = float(min(max(sums[0] / sums[1], low), high))
 
     # ------------------------------------------------------------ matching
 
@@ -247,18 +255,30 @@ class ScanMatchingMapper(EchoMapper):
         if points.size == 0:
             return
         c, s = math.cos(pose[2]), math.sin(pose[2])
-        x = pose[0] + c * points[:, 0] - s * points[:, 1]
-        y = pose[1] + s * points[:, 0] + c * points[:, 1]
-        flat, inside = self.grid.flat_cells(x, y)
+        grid = self.grid
+        # The points' cells (agents.kernels.echo_cells: the arithmetic of moving them with
+        # numpy and grid.flat_cells, those inside the grid, in order).
+        cells = echo_cells(
+            points,
+            float(pose[0]),
+            float(pose[1]),
+            c,
+            s,
+            float(grid.origin[0]),
+            float(grid.origin[1]),
+            1.0 / grid.resolution,
+            grid.shape[0],
+            grid.shape[1],
+        )
         # Echoes join the match field only after ``field_delay`` steps: the newest wall
         # points sit at the edge of what is mapped, and matching against them would pull
         # every pose back along the track, towards where the wall is already drawn.
-        self._pending.append(flat[inside])
+        self._pending.append(cells)
         if len(self._pending) <= self.config.field_delay:
             return
         flat = self._pending.popleft()
         self.n_hits += int(flat.size)
-        stamp_near(flat.astype(np.int64), self._near, self._NEAR_REACH)
+        stamp_near(flat, self._near, self._NEAR_REACH)
         # Below the cap each echo adds one blurred unit to the field.
         dr, dc, weight = self._stamp
         add_echo_counts(
@@ -316,8 +336,6 @@ class ScanMatchingMapper(EchoMapper):
         grid = self.grid
         field, origin, res = self.field, grid.origin, grid.resolution
         n = len(points)
-        best, best_total = predicted, -math.inf
-        base_score = 0.0
         c, s = math.cos(predicted[2]), math.sin(predicted[2])
         # Widen the search (and the prior) with the motion: odometry errs in proportion.
         grow_xy = grow_theta = 1.0
@@ -329,6 +347,68 @@ class ScanMatchingMapper(EchoMapper):
         sigma_theta = cfg.sigma_theta * grow_theta
         compiled = self.use_kernels and n <= MAX_SUMMED
         sigmas = np.array([sigma_along, cfg.sigma_across, sigma_theta])
+        if compiled and len(self._passes) == 2:
+            # Both passes in one compiled call (agents.kernels.match_passes, the loops of the
+            # numpy code below). The headings' cosines and sines stay numpy's: the coarse
+            # pass's, and the fine pass's around each heading the coarse pass can pick.
+            (along, across, turn), (fine_along, fine_across, fine_turn) = self._passes
+            turn, fine_turn = turn * grow_theta, fine_turn * grow_theta
+            headings = predicted[2] + turn
+            picked = predicted[2] + self._turn_values * grow_theta
+            fine_headings = picked[:, None] + fine_turn[None, :]
+            best, best_total, base_score = match_passes(
+                np.asarray(predicted, dtype=np.float64),
+                c,
+                s,
+                along * grow_xy,
+                across,
+                turn,
+                np.cos(headings),
+                np.sin(headings),
+                fine_along * grow_xy,
+                fine_across,
+                fine_turn,
+                np.cos(fine_headings),
+                np.sin(fine_headings),
+                self._heading_of,
+                self._zero,
+                sigmas,
+                cfg.prior_weight * n,
+                field,
+                float(origin[0]),
+                float(origin[1]),
+                float(res),
+                points,
+            )
+        else:
+            best, best_total, base_score = self._match_passes(
+                predicted, c, s, grow_xy, grow_theta, sigmas, n, points, compiled
+            )
+        self._matched = True
+        if best_total < base_score + cfg.min_gain * n:
+            return predicted
+        best = best.copy()
+        best[2] = wrap_angle(float(best[2]))
+        return best
+
+    def _match_passes(
+        self,
+        predicted: np.ndarray,
+        c: float,
+        s: float,
+        grow_xy: float,
+        grow_theta: float,
+        sigmas: np.ndarray,
+        n: int,
+        points: np.ndarray,
+        compiled: bool,
+    ) -> tuple[np.ndarray, float, float]:
+        """:meth:`match`'s passes one at a time: the best pose, its total, the base score."""
+        cfg = self.config
+        grid = self.grid
+        field, origin, res = self.field, grid.origin, grid.resolution
+        best, best_total = predicted, -math.inf
+        base_score = 0.0
         for k_pass, (along_unit, across, turn_unit) in enumerate(self._passes):
             along, turn = along_unit * grow_xy, turn_unit * grow_theta
             if compiled:
@@ -362,12 +442,7 @@ class ScanMatchingMapper(EchoMapper):
             k = int(np.argmax(total))
             if total[k] > best_total:
                 best, best_total = candidates[k], float(total[k])
-        self._matched = True
-        if best_total < base_score + cfg.min_gain * n:
-            return predicted
-        best = best.copy()
-        best[2] = wrap_angle(float(best[2]))
-        return best
+        return best, best_total, base_score
 
     def _pass_numpy(
         self,

@@ -119,7 +119,7 @@ import gymnasium as gym
 import numpy as np
 from scipy import ndimage
 
-from agents.cost_map import SOLVERS, CostRule, solve
+from agents.cost_map import SOLVERS, CostRule, RepairedValues, solve
 from agents.kernels import descend, first_in_sight
 from agents.localization import MappingExplorer
 from agents.planning import bounding_box, small_patches
@@ -131,6 +131,17 @@ _NEIGHBOURS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1,
 _ANGLES = {(dr, dc): math.atan2(dr, dc) for dr, dc in _NEIGHBOURS}  # row is y, column is x
 _NO_CLEARANCE = np.empty((0, 0))
 _ANGLE_TABLE = np.array([_ANGLES[n] for n in _NEIGHBOURS])  # in agents.kernels' order
+
+
+def _in_grid(
+    part: np.ndarray | None, box: tuple[slice, slice], shape: tuple[int, ...]
+) -> np.ndarray | None:
+    """An array of the grid's ``shape``, zero but for ``part`` in ``box`` (None for None)."""
+    if part is None:
+        return None
+    out = np.zeros(shape, dtype=part.dtype)
+    out[box] = part
+    return out
 
 
 @dataclass(frozen=True)
@@ -306,6 +317,9 @@ class ValueIterationExplorer(MappingExplorer):
     """
 
     name = "value_iteration"
+    #: Repair V where the map changed at each total update (the dijkstra solver; the same
+    #: V as solving it anew, :class:`agents.cost_map.RepairedValues`) rather than solve it.
+    repair_values: bool = True
 
     def __init__(self, env: gym.Env[Any, Any], preset: str = "default", **overrides: Any) -> None:
         super().__init__(env)
@@ -326,6 +340,7 @@ class ValueIterationExplorer(MappingExplorer):
         self._steps = 0
         self._since_update = 0
         self._cost: np.ndarray | None = None
+        self._repair = RepairedValues()
         self._occupied: np.ndarray | None = None
         self._clearance: np.ndarray | None = None
         self._stuck = 0
@@ -362,6 +377,7 @@ class ValueIterationExplorer(MappingExplorer):
         self._steps = 0
         self._since_update = 0
         self._cost = None
+        self._repair = RepairedValues()
         self._stuck = 0
         self._anchor = (0.0, 0.0, 0)
         self._wander.reset()
@@ -410,14 +426,23 @@ class ValueIterationExplorer(MappingExplorer):
                 # Small unexplored holes are neither goals nor ways through.
                 holes = small_patches(~explored, cfg.min_goal_area / grid.resolution**2)
                 blocked = holes if blocked is None else blocked | holes
-            values[box] = solve(
-                p,
-                explored,
-                cfg.rule(grid.resolution, self.robot_radius),
-                blocked,
-                cfg.solver,
-                extra,
-            )
+            rule = cfg.rule(grid.resolution, self.robot_radius)
+            if cfg.solver == "dijkstra" and self.repair_values:
+                # The whole grid's V, repaired where the map changed since the last total
+                # update (the same V, agents.cost_map.RepairedValues); outside the box
+                # every cell is unexplored, V = 0, as the box's solve assumes.
+                p_whole = p_full.copy()
+                p_whole[box] = p
+                shape = grid.shape
+                values[box] = self._repair.solve(
+                    p_whole,
+                    explored_full,
+                    rule,
+                    _in_grid(blocked, box, shape),
+                    _in_grid(extra, box, shape),
+                )[box]
+            else:
+                values[box] = solve(p, explored, rule, blocked, cfg.solver, extra)
             if blocked is not None:
                 blocked_full[box] = blocked
             if extra is not None:

@@ -21,7 +21,14 @@ from scipy.sparse.csgraph import dijkstra
 
 import occgrid_env  # noqa: F401
 from agents import make_explorer
-from agents.cost_map import CostRule, _masks, _step_cost, dijkstra_values, grid_graph
+from agents.cost_map import (
+    CostRule,
+    RepairedValues,
+    _masks,
+    _step_cost,
+    dijkstra_values,
+    grid_graph,
+)
 from agents.kernels import add_echo_counts
 from agents.localization import ScanMatchingMapper, _gaussian_stamp
 from agents.planning import ObstacleCosts, bounding_box, distance_map, obstacle_costs
@@ -201,6 +208,37 @@ def test_dijkstra_values_equal_the_scipy_search_bit_for_bit(rule_name: str, seed
         dijkstra_values(all_free, np.ones((5, 6), bool), RULES["default"]),
         reference_dijkstra_values(all_free, np.ones((5, 6), bool), RULES["default"]),
     )
+
+
+@pytest.mark.parametrize("rule_name", sorted(RULES))
+@pytest.mark.parametrize("seed", range(3))
+def test_repaired_values_equal_a_fresh_solve_bit_for_bit(rule_name: str, seed: int) -> None:
+    """A map changed a patch at a time (explored, p(occ), blocked and extra cost), repaired
+    from the last V each time, against a fresh :func:`dijkstra_values` of each."""
+    rule = RULES[rule_name]
+    rng = np.random.default_rng(300 + seed)
+    shape = (48, 57)
+    p, explored = quantised_map(seed, shape)
+    explored &= rng.random(shape) < 0.6
+    repaired = RepairedValues()
+    invalidated = []
+    levels = np.array([0.02, 0.1, 0.5, 0.75, 0.95])
+    for t in range(40):
+        # A scan-like patch: cells explored, p(occ) moved; now and then a patch forgotten.
+        r, c = int(rng.integers(0, shape[0])), int(rng.integers(0, shape[1]))
+        patch = (slice(max(0, r - 4), r + 5), slice(max(0, c - 4), c + 5))
+        explored[patch] = True if t % 9 else False
+        p[patch] = rng.choice(levels, size=p[patch].shape)
+        occupied = explored & (p > 0.7)
+        blocked, extra = obstacle_costs(occupied, 0.01, 0.02, 0.04, 0.5)
+        # Without blocked cells, with them, with them and the clearance cost.
+        args = [(None, None), (blocked, None), (blocked, extra)][seed]
+        new = repaired.solve(p, explored, rule, *args)
+        old = dijkstra_values(p, explored, rule, *args)
+        assert new.tobytes() == old.tobytes()
+        invalidated.append(repaired.last_invalidated)
+    assert invalidated[0] == -1 and min(invalidated[1:]) >= 0
+    assert np.median(invalidated[1:]) < shape[0] * shape[1] / 4  # a repair, not a re-solve
 
 
 #: scipy 1.17's Dijkstra settles equal distances by the larger index first (a binary heap
@@ -445,6 +483,31 @@ def test_near_echoes_kept_echo_by_echo_equal_the_maximum_filter() -> None:
                 outside = mapper.hits[box[0].start - 1, box[1]] > 0
                 cut += bool(np.any(outside))
     assert cut > 5  # boxes with echoes just outside their border were tested
+
+
+@pytest.mark.parametrize("world", ["maze", "office"])
+def test_value_iteration_with_repaired_v_replays_the_fresh_solves(world: str) -> None:
+    """Two explorers, V repaired at each total update or solved anew: the same V (bit for
+    bit) at every step, so the same actions."""
+    runs = []
+    for repair in (True, False):
+        env = gym.make("OccGrid-v0", world=world)
+        explorer: Any = make_explorer("value_iteration", env)
+        explorer.repair_values = repair
+        obs, _ = env.reset(seed=4)
+        explorer.reset(seed=4)
+        runs.append((env, explorer, obs))
+    repaired = 0
+    for _ in range(500):
+        actions = []
+        for k, (env, explorer, obs) in enumerate(runs):
+            action = explorer.act(obs)
+            actions.append(action.tobytes())
+            runs[k] = (env, explorer, env.step(action)[0])
+        assert actions[0] == actions[1]
+        assert runs[0][1].values.tobytes() == runs[1][1].values.tobytes()
+        repaired += runs[0][1]._repair.last_invalidated >= 0 and runs[0][1]._since_update == 1
+    assert repaired > 10
 
 
 def test_descent_of_v_equals_the_python_loop() -> None:
