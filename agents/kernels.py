@@ -1033,7 +1033,7 @@ def repair_multi_source(
 
     ``values`` holds the search's result for the initial values ``old_start``, the costs
     ``old_cost`` and the mask ``old_update``; on return it holds the result for
-    ``start``, ``cost`` and ``update``, the same array bit for bit, touching only the
+    ``start``, ``cost`` and ``update``, the same array bit for bit, recomputing only the
     cells whose value depends on a changed cell. With positive costs the result is the
     unique fixed point ``v[c] = min_u (v[u] + cost[u])`` of the updated cells (sources
     keeping their start value), so any procedure that reaches it gives the same array:
@@ -1057,14 +1057,24 @@ def repair_multi_source(
     items = np.empty(capacity, dtype=np.int64)
     invalid = np.zeros(n, dtype=np.bool_)
     checked = np.zeros(n, dtype=np.bool_)
+    restart = np.empty(n, dtype=np.int64)  # the invalid cells, then those of changed cost
+    n_invalid = 0
+    costed = np.empty(n, dtype=np.int64)
+    n_costed = 0
     size = 0
     # Cells whose own definition changed are invalid; they and the cells whose cost
     # changed may have given their old value to neighbours: those are suspects.
     for x in range(n):
         redefined = old_start[x] != start[x] or old_update[x] != update[x]
+        recosted = old_cost[x] != cost[x]
         if redefined:
             invalid[x] = True
-        if (redefined or old_cost[x] != cost[x]) and values[x] < math.inf:
+            restart[n_invalid] = x
+            n_invalid += 1
+        elif recosted:
+            costed[n_costed] = x
+            n_costed += 1
+        if (redefined or recosted) and values[x] < math.inf:
             through = values[x] + old_cost[x]
             r, c = x // cols, x % cols
             for k in range(8):
@@ -1073,7 +1083,6 @@ def repair_multi_source(
                     y = rr * cols + cc
                     if old_update[y] and values[y] == through:
                         size = _heap_push(keys, items, size, values[y], y)
-    n_invalid = 0
     while size > 0:
         key, y, size = _heap_pop(keys, items, size)
         if checked[y]:
@@ -1092,6 +1101,8 @@ def repair_multi_source(
             if supported:
                 continue
             invalid[y] = True
+            restart[n_invalid] = y
+            n_invalid += 1
         # An invalid cell: its dependents are suspects in turn.
         through = key + old_cost[y]
         r, c = y // cols, y % cols
@@ -1102,28 +1113,28 @@ def repair_multi_source(
                 if old_update[v] and not checked[v] and values[v] == through:
                     size = _heap_push(keys, items, size, values[v], v)
     # Restart the invalid cells (first all of them, so none restarts from another).
-    for x in range(n):
-        if invalid[x]:
-            n_invalid += 1
-            values[x] = start[x]
+    for i in range(n_invalid):
+        values[restart[i]] = start[restart[i]]
     size = 0
-    for x in range(n):
-        if invalid[x]:
-            if update[x]:
-                r, c = x // cols, x % cols
-                best = math.inf
-                for k in range(8):
-                    rr, cc = r + _DR[k], c + _DC[k]
-                    if 0 <= rr < rows and 0 <= cc < cols:
-                        z = rr * cols + cc
-                        if not invalid[z] and values[z] < math.inf:
-                            through = values[z] + cost[z]
-                            if through < best:
-                                best = through
-                values[x] = best
-            if values[x] < math.inf:
-                size = _heap_push(keys, items, size, values[x], x)
-        elif old_cost[x] != cost[x] and values[x] < math.inf:
+    for i in range(n_invalid):
+        x = restart[i]
+        if update[x]:
+            r, c = x // cols, x % cols
+            best = math.inf
+            for k in range(8):
+                rr, cc = r + _DR[k], c + _DC[k]
+                if 0 <= rr < rows and 0 <= cc < cols:
+                    z = rr * cols + cc
+                    if not invalid[z] and values[z] < math.inf:
+                        through = values[z] + cost[z]
+                        if through < best:
+                            best = through
+            values[x] = best
+        if values[x] < math.inf:
+            size = _heap_push(keys, items, size, values[x], x)
+    for i in range(n_costed):
+        x = costed[i]
+        if not invalid[x] and values[x] < math.inf:
             size = _heap_push(keys, items, size, values[x], x)
     # Lower what the new paths reach.
     while size > 0:
