@@ -34,6 +34,7 @@ from agents.planning import (
     bounding_box,
     distance_map,
     extract_path,
+    four_dilation,
     nearest_cell,
     small_patches,
 )
@@ -41,7 +42,6 @@ from agents.steering import Wander, drive, wrap_angle
 
 __all__ = ["FrontierConfig", "FrontierExplorer"]
 
-_FOUR = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], dtype=bool)
 _EIGHT = np.ones((3, 3), dtype=bool)
 
 
@@ -230,7 +230,7 @@ class FrontierExplorer(MappingExplorer):
         reachable = np.isfinite(dist)
 
         # Frontier: unexplored cells with a reachable 4-neighbour, grouped 8-connected.
-        frontier = unknown & ndimage.binary_dilation(reachable, structure=_FOUR)
+        frontier = unknown & four_dilation(reachable)
         for bx, by in self.blacklist:
             br, bc = grid.world_to_cell(bx, by)
             rr, cc = np.ogrid[r0 : r0 + frontier.shape[0], c0 : c0 + frontier.shape[1]]
@@ -244,14 +244,20 @@ class FrontierExplorer(MappingExplorer):
         best_cell = np.full(n + 1, -1, dtype=np.int64)
         flat_dist = dist.reshape(-1)
         h, w = frontier.shape
-        index = np.arange(h * w).reshape(h, w)
+        # The frontier cells in row-major order (as a mask over the grid lists them).
+        cells = np.flatnonzero(labels)
+        cell_rows, cell_cols = np.divmod(cells, w)
+        flat_labels = labels.reshape(-1)
+        flat_reachable = reachable.reshape(-1)
         for dr, dc in ((0, 1), (0, -1), (1, 0), (-1, 0)):
-            src = (slice(max(0, dr), h + min(0, dr)), slice(max(0, dc), w + min(0, dc)))
-            nbr = (slice(max(0, -dr), h + min(0, -dr)), slice(max(0, -dc), w + min(0, -dc)))
-            lab = labels[src]
-            cand = index[nbr]
-            ok = (lab > 0) & reachable[nbr]
-            lab, cand = lab[ok], cand[ok]
+            # Each frontier cell with its neighbour at (-dr, -dc), if that is reachable.
+            inside = (
+                (cell_rows >= dr) & (cell_rows - dr < h) & (cell_cols >= dc) & (cell_cols - dc < w)
+            )
+            src = cells[inside]
+            cand = src - (dr * w + dc)
+            ok = flat_reachable[cand]
+            lab, cand = flat_labels[src[ok]], cand[ok]
             d = flat_dist[cand]
             order = np.argsort(d)[::-1]  # the smallest distance is written last and wins
             lab, cand, d = lab[order], cand[order], d[order]

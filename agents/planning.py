@@ -19,6 +19,7 @@ __all__ = [
     "bounding_box",
     "distance_map",
     "extract_path",
+    "four_dilation",
     "in_line_of_sight",
     "lines_of_sight",
     "nearest_cell",
@@ -36,6 +37,17 @@ def bounding_box(mask: np.ndarray, margin: int) -> tuple[slice, slice] | None:
     r0, r1 = max(0, rows[0] - margin), min(mask.shape[0], rows[-1] + margin + 1)
     c0, c1 = max(0, cols[0] - margin), min(mask.shape[1], cols[-1] + margin + 1)
     return slice(int(r0), int(r1)), slice(int(c0), int(c1))
+
+
+def four_dilation(mask: np.ndarray) -> np.ndarray:
+    """The cells of ``mask`` and their 4-neighbours: ``scipy.ndimage.binary_dilation``
+    with the cross, outside the grid empty, in five slice operations."""
+    out = np.array(mask, dtype=bool, copy=True)
+    out[1:] |= mask[:-1]
+    out[:-1] |= mask[1:]
+    out[:, 1:] |= mask[:, :-1]
+    out[:, :-1] |= mask[:, 1:]
+    return out
 
 
 def small_patches(mask: np.ndarray, min_cells: float) -> np.ndarray:

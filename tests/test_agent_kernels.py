@@ -31,7 +31,13 @@ from agents.cost_map import (
 )
 from agents.kernels import add_echo_counts
 from agents.localization import ScanMatchingMapper, _gaussian_stamp
-from agents.planning import ObstacleCosts, bounding_box, distance_map, obstacle_costs
+from agents.planning import (
+    ObstacleCosts,
+    bounding_box,
+    distance_map,
+    four_dilation,
+    obstacle_costs,
+)
 from agents.scan_matching import EchoMapper
 from agents.steering import free_heading, free_travel, wrap_angle
 
@@ -181,6 +187,17 @@ def test_obstacle_costs_kept_up_to_date_equal_the_whole_grid(args: tuple[float, 
         recomputed.append(costs.last_tiles)
     tiles = -(-shape[0] // ObstacleCosts.TILE) * -(-shape[1] // ObstacleCosts.TILE)
     assert 0 < np.median(recomputed) < tiles  # only part of the grid was redone
+
+
+def test_four_dilation_equals_the_binary_dilation() -> None:
+    rng = np.random.default_rng(8)
+    cross = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], dtype=bool)
+    for shape in ((1, 1), (1, 7), (6, 1), (23, 31)):
+        for density in (0.0, 0.05, 0.5, 1.0):
+            mask = rng.random(shape) < density
+            assert np.array_equal(
+                four_dilation(mask), ndimage.binary_dilation(mask, structure=cross)
+            )
 
 
 def quantised_map(seed: int, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
