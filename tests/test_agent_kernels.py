@@ -502,20 +502,23 @@ def test_near_echoes_kept_echo_by_echo_equal_the_maximum_filter() -> None:
     assert cut > 5  # boxes with echoes just outside their border were tested
 
 
-@pytest.mark.parametrize("world", ["maze", "office"])
-def test_value_iteration_with_repaired_v_replays_the_fresh_solves(world: str) -> None:
+@pytest.mark.parametrize(
+    ("world", "preset"), [("maze", "default"), ("office", "default"), ("maze", "paper")]
+)
+def test_value_iteration_with_repaired_v_replays_the_fresh_solves(world: str, preset: str) -> None:
     """Two explorers, V repaired at each total update or solved anew: the same V (bit for
-    bit) at every step, so the same actions."""
+    bit) at every step, so the same actions (the paper's preset: capped V, occupied cells
+    as goals of cost 1, the cells under the robot explored only while it stands there)."""
     runs = []
     for repair in (True, False):
         env = gym.make("OccGrid-v0", world=world)
-        explorer: Any = make_explorer("value_iteration", env)
+        explorer: Any = make_explorer("value_iteration", env, preset=preset)
         explorer.repair_values = repair
         obs, _ = env.reset(seed=4)
         explorer.reset(seed=4)
         runs.append((env, explorer, obs))
     repaired = 0
-    for _ in range(500):
+    for _ in range(500 if preset == "default" else 250):
         actions = []
         for k, (env, explorer, obs) in enumerate(runs):
             action = explorer.act(obs)
