@@ -245,8 +245,8 @@ class FrontierExplorer(MappingExplorer):
         flat_dist = dist.reshape(-1)
         h, w = frontier.shape
         # The frontier cells in row-major order (as a mask over the grid lists them).
-        cells = np.flatnonzero(labels)
-        cell_rows, cell_cols = np.divmod(cells, w)
+        frontier_cells = np.flatnonzero(labels)
+        cell_rows, cell_cols = np.divmod(frontier_cells, w)
         flat_labels = labels.reshape(-1)
         flat_reachable = reachable.reshape(-1)
         for dr, dc in ((0, 1), (0, -1), (1, 0), (-1, 0)):
@@ -254,7 +254,7 @@ class FrontierExplorer(MappingExplorer):
             inside = (
                 (cell_rows >= dr) & (cell_rows - dr < h) & (cell_cols >= dc) & (cell_cols - dc < w)
             )
-            src = cells[inside]
+            src = frontier_cells[inside]
             cand = src - (dr * w + dc)
             ok = flat_reachable[cand]
             lab, cand = flat_labels[src[ok]], cand[ok]
