@@ -265,7 +265,7 @@ class FrontierExplorer(MappingExplorer):
             frontier &= (rr - br) ** 2 + (cc - bc) ** 2 > (cfg.blacklist_radius / res) ** 2
         labels, n = ndimage.label(frontier, structure=_EIGHT)
         if n == 0:
-            return self._look_again(pose, box, explored, reachable, pred, traversable)
+            return self._look_again(pose, box, explored, reachable, pred)
         sizes = np.bincount(labels.reshape(-1), minlength=n + 1).astype(np.float64)
         # Each group's nearest reachable cell: the reachable 4-neighbours of its cells.
         best_dist = np.full(n + 1, np.inf)
@@ -299,7 +299,7 @@ class FrontierExplorer(MappingExplorer):
             # Only small frontiers left: a door the map shows ajar can hide a whole room.
             keep = reachable_groups
         if not np.any(keep):
-            return self._look_again(pose, box, explored, reachable, pred, traversable)
+            return self._look_again(pose, box, explored, reachable, pred)
         cost = cfg.distance_weight * best_dist - cfg.size_weight * sizes * res
         cost[~keep] = np.inf
         k = int(np.argmin(cost))
@@ -319,7 +319,6 @@ class FrontierExplorer(MappingExplorer):
         explored: np.ndarray,
         reachable: np.ndarray,
         pred: np.ndarray,
-        passable: np.ndarray,
     ) -> tuple[int, int] | None:
         """No frontier in reach: retry old blacklist entries, or go and look again.
 
@@ -336,7 +335,7 @@ class FrontierExplorer(MappingExplorer):
             self.blacklist = [self.blacklist[i] for i in keep]
             self._blacklisted_at = [self._blacklisted_at[i] for i in keep]
             return self.plan(pose)
-        points = self._revisits.viewpoints(explored, reachable, self._steps, box, passable)
+        points = self._revisits.viewpoints(explored, reachable, self._steps, box)
         if points is None or self.distances is None:
             return None
         dist = self.distances[box]

@@ -11,11 +11,10 @@ seen shut).
 :class:`Revisits` keeps, per cell of the explorer's map, when the robot last stood within
 ``view_distance`` of it (close enough for its sonars to re-sense whatever blocks it), and
 when asked names *viewpoints*: reachable cells within ``view_distance`` of unexplored space
-(or of space mapped passable but now out of reach: the corridor beyond the door that shut
-behind the robot) that lies right behind the reachable space (within ``view_distance``
-less the robot's diameter of it, so that every such cell has viewpoints a robot's radius
-deep, not a sliver at the edge of the reachable space the robot cannot steer into) and is
-roomy enough to hold the robot's body (a sliver inside a wall or a hole between beams is not a
+that lies right behind the reachable space (within ``view_distance`` less the robot's
+diameter of it, so that every such cell has viewpoints a robot's radius deep, not a sliver
+at the edge of the reachable space the robot cannot steer into) and is roomy enough to hold
+the robot's body (a sliver inside a wall or a hole between beams is not a
 room), not looked at since the current round began. Driving to the nearest viewpoint
 re-senses the obstacle in front of that space: a door now open reads free at once (the
 log-odds clamp bounds how long evidence holds) and the space behind it becomes an ordinary
@@ -167,7 +166,6 @@ class Revisits:
         reachable: np.ndarray,
         step: int,
         box: tuple[slice, slice] | None = None,
-        passable: np.ndarray | None = None,
     ) -> np.ndarray | None:
         """Reachable cells from which to look again at unexplored space behind obstacles.
 
@@ -177,10 +175,6 @@ class Revisits:
             step: The control step now.
             box: The part of the map the two masks cover (all of it if None); the space
                 outside it is taken as unexplored and out of reach.
-            passable: The cells the planner would pass (same shape), if known: those out of
-                reach count as space behind an obstacle too. A robot shut in a room by a
-                door has nothing unexplored in reach, but the corridor it came from is
-                mapped free beyond the door, and the door is what to look at.
 
         Returns:
             The viewpoint mask, or ``None`` when there is nothing to look at in this round
@@ -193,8 +187,7 @@ class Revisits:
         # Unexplored space that could hold the robot, within sight of the reachable space.
         to_reachable = ndimage.distance_transform_edt(~reachable) * res
         near = to_reachable <= self.view_distance - 2.0 * self.body_radius
-        beyond = ~explored if passable is None else ~explored | (passable & ~reachable)
-        behind = roomy(beyond, self.body_radius / res) & near
+        behind = roomy(~explored, self.body_radius / res) & near
         if not np.any(behind):
             return None
         # Space enclosed by what the robot mapped (a room off a corridor) before the space

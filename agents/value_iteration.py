@@ -103,12 +103,9 @@ Two presets (:data:`PRESETS`):
   unexplored holes (between beams, inside obstacles) are neither goals nor ways through; the
   path is followed with a free-direction search on the sonars; a spot the plan keeps pushing
   into while the sonars say it is shut is marked as blocked; with nothing reachable left it
-  goes to look again at what stands in front of unexplored space the robot would fit in
-  (:mod:`agents.revisit`: a door shut when it passed may be open now), each such place once
-  per round, and wanders only when none is due. And it plans on its own map drawn at
-  scan-matched poses (:mod:`agents.localization`): dead reckoning alone bends the env's
-  belief grid within a minute or two (position error near 10 % of the route, as in the
-  paper's Fig. 9).
+  wanders. And it plans on its own map drawn at scan-matched poses
+  (:mod:`agents.localization`): dead reckoning alone bends the env's belief grid within a
+  minute or two (position error near 10 % of the route, as in the paper's Fig. 9).
 """
 
 from __future__ import annotations
@@ -789,7 +786,7 @@ class ValueIterationExplorer(MappingExplorer):
             return None
         labels, _ = ndimage.label(passable, structure=np.ones((3, 3), dtype=bool))
         reachable = labels == labels[start]
-        points = revisits.viewpoints(explored, reachable, self._steps, box, passable)
+        points = revisits.viewpoints(explored, reachable, self._steps, box)
         if points is None:
             return None
         goals = np.zeros(grid.shape, dtype=bool)
