@@ -10,7 +10,11 @@ Every ``replan_interval`` steps (and whenever its goal is gone) the explorer
 3. scores each group by ``distance_weight * distance - size_weight * size`` (both in
    metres, explore_lite's ``potential_scale`` and ``gain_scale``, 3 and 1 as in its launch
    files) and heads for the best one's nearest reachable cell along the shortest path;
-4. blacklists a goal after ``progress_timeout`` seconds without getting closer to it.
+4. blacklists a goal after ``progress_timeout`` seconds without getting closer to it;
+5. with no frontier in reach (``revisit_interval``): forgets blacklist entries older than
+   that, and otherwise drives to look again at what stands between the reachable space and
+   unexplored space big enough for the robot (:mod:`agents.revisit`: a door that was shut
+   when the robot passed), else wanders.
 
 The path is followed by aiming ``lookahead`` metres along it with the shared sonar
 steering (:func:`agents.steering.drive`). Like the value-iteration explorer it plans by
@@ -38,6 +42,7 @@ from agents.planning import (
     obstacle_costs,
     small_patches,
 )
+from agents.revisit import Revisits
 from agents.steering import Wander, drive, wrap_angle
 
 __all__ = ["FrontierConfig", "FrontierExplorer"]
@@ -80,6 +85,11 @@ class FrontierConfig:
         when_done: With no frontier in reach, ``"wander"`` (random directions, replanning as
             the map changes) or ``"stop"`` (explore_lite's way).
         localize: Plan on the explorer's own scan-matched map instead of the env's grid.
+        revisit_interval: With no frontier in reach, look again at the obstacles in front of
+            unexplored space, each once per round, a round starting at most every this many
+            seconds, and forget blacklist entries this old (``None``: wander instead).
+        view_distance: How close the robot comes to such a place to look at it (m, robot
+            centre to cell); ``None``: its radius plus the sonar range.
     """
 
     free_threshold: float = 0.45
@@ -103,6 +113,8 @@ class FrontierConfig:
     walls_from_echoes: bool = True
     when_done: str = "wander"
     localize: bool = True
+    revisit_interval: float | None = 30.0
+    view_distance: float | None = None
 
     def __post_init__(self) -> None:
         if not 0.0 < self.free_threshold <= 0.5 <= self.occupied_threshold < 1.0:
@@ -122,6 +134,16 @@ class FrontierConfig:
             raise ValueError(f"speed must be in (0, 1], got {self.speed}")
         if self.when_done not in ("wander", "stop"):
             raise ValueError(f"when_done must be 'wander' or 'stop', got {self.when_done!r}")
+        if self.revisit_interval is not None and not (
+            math.isfinite(self.revisit_interval) and self.revisit_interval >= 0
+        ):
+            raise ValueError(
+                f"revisit_interval must be a time >= 0 (s) or None, got {self.revisit_interval}"
+            )
+        if self.view_distance is not None and not (
+            math.isfinite(self.view_distance) and self.view_distance > 0
+        ):
+            raise ValueError(f"view_distance must be > 0 (m) or None, got {self.view_distance}")
 
 
 class FrontierExplorer(MappingExplorer):
@@ -157,6 +179,9 @@ class FrontierExplorer(MappingExplorer):
         self.target: tuple[float, float] | None = None
         self.pose: np.ndarray | None = None
         self.blacklist: list[tuple[float, float]] = []
+        self.revisiting = False
+        self._blacklisted_at: list[int] = []
+        self._revisits: Revisits | None = None
         self._cells: list[tuple[int, int]] = []
         self._steps = 0
         self._since_plan = self.config.replan_interval  # plan at the first step
@@ -177,6 +202,9 @@ class FrontierExplorer(MappingExplorer):
         self.target = None
         self.pose = None
         self.blacklist = []
+        self.revisiting = False
+        self._blacklisted_at = []
+        self._revisits = None
         self._cells = []
         self._steps = 0
         self._since_plan = self.config.replan_interval
@@ -237,7 +265,7 @@ class FrontierExplorer(MappingExplorer):
             frontier &= (rr - br) ** 2 + (cc - bc) ** 2 > (cfg.blacklist_radius / res) ** 2
         labels, n = ndimage.label(frontier, structure=_EIGHT)
         if n == 0:
-            return None
+            return self._look_again(pose, box, explored, reachable, pred)
         sizes = np.bincount(labels.reshape(-1), minlength=n + 1).astype(np.float64)
         # Each group's nearest reachable cell: the reachable 4-neighbours of its cells.
         best_dist = np.full(n + 1, np.inf)
@@ -265,7 +293,7 @@ class FrontierExplorer(MappingExplorer):
             # Only small frontiers left: a door the map shows ajar can hide a whole room.
             keep = reachable_groups
         if not np.any(keep):
-            return None
+            return self._look_again(pose, box, explored, reachable, pred)
         cost = cfg.distance_weight * best_dist - cfg.size_weight * sizes * res
         cost[~keep] = np.inf
         k = int(np.argmin(cost))
@@ -275,7 +303,66 @@ class FrontierExplorer(MappingExplorer):
         self._cells = [(r + r0, c + c0) for r, c in cells]
         self.goal = self._cells[-1]
         self.path = [grid.cell_to_world(r, c) for r, c in self._cells]
+        self.revisiting = False
         return self.goal
+
+    def _look_again(
+        self,
+        pose: np.ndarray,
+        box: tuple[slice, slice],
+        explored: np.ndarray,
+        reachable: np.ndarray,
+        pred: np.ndarray,
+    ) -> tuple[int, int] | None:
+        """No frontier in reach: retry old blacklist entries, or go and look again.
+
+        The goal is the nearest (by path) viewpoint of :class:`agents.revisit.Revisits`.
+        """
+        self.revisiting = False
+        interval = self.config.revisit_interval
+        if interval is None or self._revisits is None:
+            return None
+        old = self._steps - int(round(interval / self.control_dt))
+        if any(step <= old for step in self._blacklisted_at):
+            # A goal given up on long ago may be in reach now (a door has opened).
+            keep = [i for i, step in enumerate(self._blacklisted_at) if step > old]
+            self.blacklist = [self.blacklist[i] for i in keep]
+            self._blacklisted_at = [self._blacklisted_at[i] for i in keep]
+            return self.plan(pose)
+        points = self._revisits.viewpoints(explored, reachable, self._steps, box)
+        if points is None or self.distances is None:
+            return None
+        dist = self.distances[box]
+        k = int(np.argmin(np.where(points, dist, np.inf)))
+        w = points.shape[1]
+        cells = extract_path(pred, divmod(k, w))
+        r0, c0 = box[0].start, box[1].start
+        self._cells = [(r + r0, c + c0) for r, c in cells]
+        self.goal = self._cells[-1]
+        self.path = [self.belief.cell_to_world(r, c) for r, c in self._cells]
+        self.revisiting = True
+        return self.goal
+
+    def _note_view(self, pose: np.ndarray) -> None:
+        """Note what the robot stands close enough to to re-sense (:mod:`agents.revisit`)."""
+        cfg = self.config
+        if cfg.revisit_interval is None:
+            return
+        grid = self.belief
+        if self._revisits is None or self._revisits.seen.shape != grid.shape:
+            view = cfg.view_distance
+            if view is None:
+                view = self.robot_radius + self.max_range
+            self._revisits = Revisits(
+                grid.shape,
+                grid.resolution,
+                view,
+                self.robot_radius,
+                cfg.revisit_interval,
+                self.control_dt,
+            )
+        row, col = grid.world_to_cell(float(pose[0]), float(pose[1]))
+        self._revisits.note(row, col, self._steps)
 
     def _path_array(self) -> np.ndarray:
         """:attr:`path` as an ``(n, 2)`` array, converted once per new path list."""
@@ -304,11 +391,18 @@ class FrontierExplorer(MappingExplorer):
         cfg = self.config
         pose = self.localized_pose(observation, cfg.localize)
         self.pose = pose
+        self._note_view(pose)
         grid = self.belief
         reached = False
         if self.goal is not None:
             gx, gy = grid.cell_to_world(*self.goal)
-            reached = math.hypot(gx - pose[0], gy - pose[1]) < cfg.goal_tolerance
+            gap = math.hypot(gx - pose[0], gy - pose[1])
+            reached = gap < cfg.goal_tolerance
+            if self.revisiting and self._revisits is not None and gap < self.robot_radius:
+                # Near enough: what the viewpoint was for counts as looked at (the sonar
+                # steering may keep the robot a little off a viewpoint near a wall).
+                self._revisits.note(*self.goal, self._steps)
+                reached = True
         if (self.goal is None and self._since_plan >= cfg.replan_interval) or (
             self.goal is not None and (reached or self._since_plan >= cfg.replan_interval)
         ):
@@ -366,7 +460,12 @@ class FrontierExplorer(MappingExplorer):
             self._best_distance = remaining
             self._last_progress = self._steps
         elif (self._steps - self._last_progress) * self.control_dt > self.config.progress_timeout:
-            self.blacklist.append((gx, gy))
+            if self.revisiting and self._revisits is not None:
+                # A viewpoint out of reach: give up on what it was for until the next round.
+                self._revisits.note(*self.goal, self._steps)
+            else:
+                self.blacklist.append((gx, gy))
+                self._blacklisted_at.append(self._steps)
             self.goal = None
             self.path = []
             self._best_distance = math.inf

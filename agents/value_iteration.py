@@ -122,7 +122,8 @@ from scipy import ndimage
 from agents.cost_map import SOLVERS, CostRule, solve
 from agents.kernels import descend, first_in_sight
 from agents.localization import MappingExplorer
-from agents.planning import bounding_box, obstacle_costs, small_patches
+from agents.planning import bounding_box, nearest_cell, obstacle_costs, small_patches
+from agents.revisit import Revisits
 from agents.steering import Wander, drive, free_travel, wrap_angle
 
 __all__ = ["PRESETS", "ValueIterationConfig", "ValueIterationExplorer"]
@@ -189,6 +190,13 @@ class ValueIterationConfig:
         localize: Plan on the explorer's own map, drawn at scan-matched poses
             (:mod:`agents.localization`), instead of the env's belief grid drawn at the raw
             odometry (the paper's way).
+        revisit_interval: With nothing reachable left unexplored, drive to look again at
+            what stands between the reachable space and unexplored space big enough for the
+            robot (a door shut when the robot passed), each such place once per round, a
+            round starting at most every this many seconds (:mod:`agents.revisit`);
+            ``None``: wander instead.
+        view_distance: How close the robot comes to such a place to look at it (m, robot
+            centre to cell); ``None``: its radius plus the sonar range.
     """
 
     delta: float = 0.2
@@ -219,6 +227,8 @@ class ValueIterationConfig:
     walls_from_echoes: bool = False
     footprint_free: bool = False
     localize: bool = False
+    revisit_interval: float | None = None
+    view_distance: float | None = None
 
     def __post_init__(self) -> None:
         CostRule(self.delta, self.eps, self.cap, self.occupied_value)  # validates those four
@@ -247,6 +257,16 @@ class ValueIterationConfig:
             )
         if self.safe_distance <= 0 or self.stuck_steps < 0 or self.no_go_radius <= 0:
             raise ValueError("safe_distance and no_go_radius must be > 0, stuck_steps >= 0")
+        if self.revisit_interval is not None and not (
+            math.isfinite(self.revisit_interval) and self.revisit_interval >= 0
+        ):
+            raise ValueError(
+                f"revisit_interval must be a time >= 0 (s) or None, got {self.revisit_interval}"
+            )
+        if self.view_distance is not None and not (
+            math.isfinite(self.view_distance) and self.view_distance > 0
+        ):
+            raise ValueError(f"view_distance must be > 0 (m) or None, got {self.view_distance}")
 
     def rule(self, resolution: float, robot_radius: float) -> CostRule:
         """The cost-matrix update rule these settings describe, on cells of ``resolution``."""
@@ -284,6 +304,7 @@ PRESETS: dict[str, ValueIterationConfig] = {
         stuck_steps=8,
         walls_from_echoes=True,
         localize=True,
+        revisit_interval=30.0,
     ),
 }
 
@@ -332,6 +353,9 @@ class ValueIterationExplorer(MappingExplorer):
         self._anchor = (0.0, 0.0, 0)
         self._wander = Wander(self.config.free_travel_min)
         self._had_target = False
+        self._revisits: Revisits | None = None
+        self._revisit_goals: np.ndarray | None = None
+        self._values_with_goals = False
 
     @staticmethod
     def env_kwargs(preset: str = "default", **_: Any) -> dict[str, Any]:
@@ -366,6 +390,9 @@ class ValueIterationExplorer(MappingExplorer):
         self._anchor = (0.0, 0.0, 0)
         self._wander.reset()
         self._had_target = False
+        self._revisits = None
+        self._revisit_goals = None
+        self._values_with_goals = False
 
     # ------------------------------------------------------------------ V
 
@@ -410,9 +437,10 @@ class ValueIterationExplorer(MappingExplorer):
                 # Small unexplored holes are neither goals nor ways through.
                 holes = small_patches(~explored, cfg.min_goal_area / grid.resolution**2)
                 blocked = holes if blocked is None else blocked | holes
+            goals = self._revisit_goals
             values[box] = solve(
                 p,
-                explored,
+                explored if goals is None else explored & ~goals[box],
                 cfg.rule(grid.resolution, self.robot_radius),
                 blocked,
                 cfg.solver,
@@ -432,6 +460,7 @@ class ValueIterationExplorer(MappingExplorer):
         self.blocked = blocked_full
         self._cost = cost
         self._since_update = 0
+        self._values_with_goals = self._revisit_goals is not None
         return self.values
 
     def _footprint(self, shape: tuple[int, ...]) -> np.ndarray:
@@ -625,13 +654,20 @@ class ValueIterationExplorer(MappingExplorer):
         cfg = self.config
         pose = self.localized_pose(observation, cfg.localize)
         self.pose = pose
+        if cfg.revisit_interval is not None:
+            self._note_view(pose)
         if self.values is None or self._since_update >= cfg.update_interval:
+            # Looking again only while nothing else is left: each total update first asks
+            # whether something is (a door found open makes the room behind it a goal).
+            self._revisit_goals = None
             self.update_values()
         self.target = self.choose_target(pose)
         if self.target is None and self._had_target and self._since_update > 0:
             # The plan ran out before the next total update (its goal got explored): redo it.
             self.update_values()
             self.target = self.choose_target(pose)
+        if self.target is None and self._revisits is not None:
+            self.target = self._look_again(pose)
         if self.target is None and np.any(self.no_go) and self._since_update == 0:
             # Nothing reachable: the spots marked as blocked may be what shuts the way.
             self.no_go[:] = False
@@ -654,6 +690,74 @@ class ValueIterationExplorer(MappingExplorer):
             error = wrap_angle(bearing - theta)
         self._note_stuck(pose, sonar, error)
         return self._steer(sonar, error)
+
+    def _note_view(self, pose: np.ndarray) -> None:
+        """Note what the robot stands close enough to to re-sense (:mod:`agents.revisit`)."""
+        grid = self.belief
+        if self._revisits is None or self._revisits.seen.shape != grid.shape:
+            cfg = self.config
+            assert cfg.revisit_interval is not None
+            view = cfg.view_distance
+            if view is None:
+                view = self.robot_radius + self.max_range
+            self._revisits = Revisits(
+                grid.shape,
+                grid.resolution,
+                view,
+                self.robot_radius,
+                cfg.revisit_interval,
+                self.control_dt,
+            )
+        row, col = grid.world_to_cell(float(pose[0]), float(pose[1]))
+        self._revisits.note(row, col, self._steps)
+
+    def _look_again(self, pose: np.ndarray) -> tuple[float, float] | None:
+        """With no goal left in reach, head for the nearest place to look at again.
+
+        Goals are the viewpoints of :class:`agents.revisit.Revisits`, solved for as V's
+        goals (V = 0) in place of unexplored cells; None when there are none this round.
+        """
+        if self._values_with_goals or self._since_update > 0:
+            # First the plain V on today's map: something may have come in reach.
+            self._revisit_goals = None
+            self.update_values()
+            target = self.choose_target(pose)
+            if target is not None:
+                return target
+        goals = self._viewpoints(pose)
+        if goals is None:
+            return None
+        self._revisit_goals = goals
+        self.update_values()
+        return self.choose_target(pose)
+
+    def _viewpoints(self, pose: np.ndarray) -> np.ndarray | None:
+        """The viewpoints reachable from ``pose`` through the cells V passes (full grid)."""
+        revisits = self._revisits
+        grid = self.belief
+        if revisits is None or self.blocked is None or self._occupied is None:
+            return None
+        reach = revisits.view_distance + revisits.body_radius
+        box = bounding_box(grid.explored, margin=int(math.ceil(reach / grid.resolution)) + 2)
+        if box is None:
+            return None
+        explored = grid.explored[box]
+        passable = explored & ~self.blocked[box] & ~self._occupied[box]
+        row, col = grid.world_to_cell(float(pose[0]), float(pose[1]))
+        r0, c0 = box[0].start, box[1].start
+        start = nearest_cell(
+            passable, (row - r0, col - c0), max_cells=int(0.05 / grid.resolution) + 1
+        )
+        if start is None:
+            return None
+        labels, _ = ndimage.label(passable, structure=np.ones((3, 3), dtype=bool))
+        reachable = labels == labels[start]
+        points = revisits.viewpoints(explored, reachable, self._steps, box)
+        if points is None:
+            return None
+        goals = np.zeros(grid.shape, dtype=bool)
+        goals[box] = points
+        return goals
 
     def _note_stuck(self, pose: np.ndarray, sonar: np.ndarray, error: float) -> None:
         """Mark the spot the plan keeps pushing into as an obstacle, and replan.

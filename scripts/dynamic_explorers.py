@@ -9,7 +9,7 @@ the dynamic world counts the static reachable free space without the movers' swe
 (see ``occgrid_env.movers``).
 
 Usage: python scripts/dynamic_explorers.py [--explorers value_iteration frontier]
-    [--seeds 3] [--gammas 1 0.999] [--max-sim-time 600] [--jobs 2]
+    [--seeds 3] [--first-seed 0] [--gammas 1 0.999] [--max-sim-time 600] [--jobs 2]
 """
 
 from __future__ import annotations
@@ -68,19 +68,25 @@ def run(job: tuple[str, str, float, int, float]) -> dict[str, Any]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--explorers", nargs="+", default=["value_iteration", "frontier"])
-    parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--seeds", type=int, default=3, help="how many seeds")
+    parser.add_argument("--first-seed", type=int, default=0, help="the first seed")
     parser.add_argument("--gammas", type=float, nargs="+", default=[1.0, 0.999])
     parser.add_argument("--max-sim-time", type=float, default=600.0)
     parser.add_argument("--jobs", type=int, default=2)
     args = parser.parse_args()
     jobs = [
         (e, w, g, s, args.max_sim_time)
-        for e, w, g, s in itertools.product(args.explorers, WORLDS, args.gammas, range(args.seeds))
+        for e, w, g, s in itertools.product(
+            args.explorers,
+            WORLDS,
+            args.gammas,
+            range(args.first_seed, args.first_seed + args.seeds),
+        )
     ]
     with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
         results = pool.map(run, jobs, chunksize=1)
     print(
-        f"{args.seeds} seeds, {args.max_sim_time:g} simulated s at most, coverage target "
+        f"{args.seeds} seeds from {args.first_seed}, {args.max_sim_time:g} simulated s at most, coverage target "
         f"{results[0]['target']:g}"
     )
     print(
