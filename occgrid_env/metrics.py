@@ -8,6 +8,17 @@ a good map, and a belief wall is drawn several cells thick (the sensor model's t
 the echo and its sideways broadening) where the true boundary is one cell. Cell-by-cell
 intersection over union (:func:`map_iou`) punishes both and reads 0.05-0.10 for maps that are
 right to a centimetre, so it is kept for comparison only.
+
+With moving obstacles (``world.movers``) the truth changes under the map: a box's echo is
+right while the box is there and stale once it has left, and a door is a wall half the time.
+A :class:`GroundTruth` built with the movers' swept areas (``excluded``: every cell a mover
+ever covers, :attr:`occgrid_env.movers.MoverSet.swept`) therefore scores a belief-occupied
+cell within the tolerance of a static obstacle *or of a swept cell* as on an obstacle (the
+occupied precision and the 95th percentile distance use the distance to either), and a
+belief-free cell in a swept area as rightly free (the cell is free whenever the mover is
+elsewhere). The recall keeps to the static boundary: a mover's outline is not a wall the
+map must hold. So a map is not marked down for what a mover left behind in it, nor given
+credit for it.
 """
 
 from __future__ import annotations
@@ -72,14 +83,18 @@ class GroundTruth:
         grid: The lattice to score on (the belief grid's shape, resolution and origin).
         robot_radius: Radius used to decide which free space the robot can reach (m).
         start_xy: Where the robot starts; reachability is measured from here.
-        excluded: Cells of the world's lattice left out of the reachable space (the swept
-            areas of moving obstacles, whose true state changes), or None.
+        excluded: Cells of the world's lattice whose true state changes (the swept areas
+            of moving obstacles), or None: they are left out of the reachable space, and
+            :func:`map_accuracy` counts belief walls on or near them, and belief-free cells
+            on them, as right (see the module notes).
 
     Attributes:
         occupied: True obstacles on the grid lattice (outside the world counts as occupied).
         reachable: Free cells the robot's body can cover from the start (the denominator of
             coverage).
         visible_occupied: Obstacle cells bordering the reachable space (what a sensor can see).
+        changing: Cells a moving obstacle covers at some time (``excluded`` on the grid
+            lattice; all False without it).
     """
 
     def __init__(
@@ -96,7 +111,16 @@ class GroundTruth:
         self.occupied, inside = lattice_occupancy(world, grid)
         reachable = world.reachable_free(start_xy, robot_radius)
         if excluded is not None:
-            reachable &= ~np.asarray(excluded, dtype=bool)
+            excluded = np.asarray(excluded, dtype=bool)
+            if excluded.shape != world.shape:
+                raise ValueError(
+                    f"excluded must be a bool mask of the world's lattice {world.shape}, got "
+                    f"{excluded.shape}"
+                )
+            reachable &= ~excluded
+            self.changing = _sample(world, grid, excluded, outside=False)
+        else:
+            self.changing = np.zeros(grid.shape, dtype=bool)
         world_reachable = _sample(world, grid, reachable, outside=False)
         self.reachable = inside & world_reachable & ~self.occupied
         near = ndimage.binary_dilation(self.reachable, structure=np.ones((3, 3), bool))
@@ -105,6 +129,7 @@ class GroundTruth:
         if self.n_reachable == 0:
             raise ValueError(f"world {world.name!r}: no free space is reachable from {start_xy}")
         self._obstacle_distance: np.ndarray | None = None
+        self._obstacle_or_changing_distance: np.ndarray | None = None
 
     @property
     def obstacle_distance(self) -> np.ndarray:
@@ -112,6 +137,17 @@ class GroundTruth:
         if self._obstacle_distance is None:
             self._obstacle_distance = _distance_to(self.occupied, self.resolution)
         return self._obstacle_distance
+
+    @property
+    def obstacle_or_changing_distance(self) -> np.ndarray:
+        """Distance (m) to the nearest true obstacle or :attr:`changing` cell's centre."""
+        if not np.any(self.changing):
+            return self.obstacle_distance
+        if self._obstacle_or_changing_distance is None:
+            self._obstacle_or_changing_distance = _distance_to(
+                self.occupied | self.changing, self.resolution
+            )
+        return self._obstacle_or_changing_distance
 
     def coverage(self, explored: np.ndarray) -> float:
         """Fraction of the reachable free space that is explored."""
@@ -173,13 +209,14 @@ class MapAccuracy:
 
     Attributes:
         occ_precision: Fraction of belief-occupied cells within ``tolerance_m`` of a true
-            obstacle.
+            obstacle (or of a cell a moving obstacle covers at some time, when the truth
+            knows the movers: see the module notes).
         occ_recall: Fraction of the sensed true boundary cells (obstacle cells bordering
             free space that the sonar covered) with a belief-occupied cell within
             ``tolerance_m``.
         occ_f1: Harmonic mean of the two.
         free_precision: Fraction of belief-free cells that are truly free (a cell outside the
-            world is not).
+            world is not; one a mover covers only at times is).
         wall_p95_m: 95th percentile of the distance from belief-occupied cells to the nearest
             true obstacle (m).
         n_occupied: Belief-occupied cells scored.
@@ -255,14 +292,17 @@ def map_accuracy(
                 f"origin={tuple(grid.origin)}: score a grid against a GroundTruth built on "
                 "its own lattice, or pass the World"
             )
-        occupied = truth.occupied
+        # Moving obstacles: a wall on or near a mover's swept area, or a free cell on it,
+        # is right at some time (see the module notes); the recall keeps the static walls.
         boundary = truth.visible_occupied
-        distance = truth.obstacle_distance
+        distance = truth.obstacle_or_changing_distance
+        may_be_free = ~truth.occupied | truth.changing
     elif isinstance(truth, World):
         occupied, _ = lattice_occupancy(truth, grid)
         free_near = ndimage.binary_dilation(~occupied, structure=np.ones((3, 3), bool))
         boundary = occupied & free_near
         distance = _distance_to(occupied, res)
+        may_be_free = ~occupied
     else:
         raise TypeError(f"truth must be a GroundTruth or a World, got {type(truth).__name__}")
     if sensed is not None:
@@ -295,7 +335,7 @@ def map_accuracy(
         f1 = 2 * precision * recall / (precision + recall) if precision + recall > 0 else 0.0
 
     n_free = int(np.count_nonzero(belief_free))
-    free_precision = float(np.count_nonzero(belief_free & ~occupied)) / n_free if n_free else None
+    free_precision = float(np.count_nonzero(belief_free & may_be_free)) / n_free if n_free else None
     return MapAccuracy(
         occ_precision=precision,
         occ_recall=recall,

@@ -194,3 +194,61 @@ def test_env_grid_with_ideal_odometry_is_accurate() -> None:
     assert acc.occ_recall is not None and acc.occ_recall >= 0.85
     assert acc.free_precision is not None and acc.free_precision >= 0.98
     assert acc.wall_p95_m is not None and acc.wall_p95_m <= 0.02
+
+
+def test_echoes_of_a_mover_are_not_wrong_walls() -> None:
+    # A box that slides back and forth in the left room sweeps rows 8..11, columns 8..19.
+    world = two_rooms()
+    swept = np.zeros(world.shape, dtype=bool)
+    swept[8:12, 8:20] = True
+    grid = empty_grid()
+    static = GroundTruth(world, grid, ROBOT_RADIUS, world.start_pose[:2])  # type: ignore[index]
+    moving = GroundTruth(world, grid, ROBOT_RADIUS, world.start_pose[:2], excluded=swept)  # type: ignore[index]
+    occupied, free = perfect(static)
+    # The map holds the box where it stood when seen, at one end of its path (one cell
+    # off its true outline is within the tolerance too), and saw the rest of the path free.
+    echo = np.zeros_like(occupied)
+    echo[7:13, 15:21] = True
+    painted = paint(empty_grid(), occupied | echo, free & ~echo)
+    wrong_walls = map_accuracy(painted, static)
+    right = map_accuracy(painted, moving)
+    assert wrong_walls.occ_precision is not None and wrong_walls.occ_precision < 0.9
+    assert right.occ_precision == 1.0
+    assert right.wall_p95_m is not None and right.wall_p95_m <= 0.01 + 1e-9
+    # The recall keeps to the static walls: the same with the movers known or not.
+    assert right.occ_recall == wrong_walls.occ_recall == 1.0
+    # A belief wall far from both the static walls and the swept area is still wrong.
+    stray = np.zeros_like(occupied)
+    stray[25:29, 40:44] = True
+    far = map_accuracy(paint(empty_grid(), occupied | stray, free & ~stray), moving)
+    assert far.occ_precision is not None and far.occ_precision < 1.0
+
+
+def test_free_cells_on_a_movers_path_are_right() -> None:
+    # A door panel spans the doorway (columns 30..31, rows 15..24) when shut.
+    world = two_rooms()
+    shut = world.occupied.copy()
+    shut[15:25, WALL : WALL + 2] = True
+    door_world = World("shut door", shut, RES, (0.0, 0.0), start_pose=(0.10, 0.20, 0.0))
+    swept = np.zeros(world.shape, dtype=bool)
+    swept[15:25, WALL : WALL + 2] = True
+    grid = empty_grid()
+    # Scored against the world with the door shut, the doorway read free is wrong; with the
+    # door known as a mover it is right, and only a free cell inside a wall is wrong.
+    args = (door_world, grid, ROBOT_RADIUS, (0.10, 0.20))
+    static, moving = GroundTruth(*args), GroundTruth(*args, excluded=swept)
+    free = ~world.occupied
+    painted = paint(empty_grid(), np.zeros_like(free), free)
+    door_shut = map_accuracy(painted, static).free_precision
+    assert door_shut is not None and door_shut < 1.0
+    assert map_accuracy(painted, moving).free_precision == 1.0
+    free_in_wall = free.copy()
+    free_in_wall[0, 10] = True  # the outer wall
+    in_wall = map_accuracy(paint(empty_grid(), np.zeros_like(free), free_in_wall), moving)
+    assert in_wall.free_precision is not None and in_wall.free_precision < 1.0
+
+
+def test_excluded_must_be_on_the_worlds_lattice() -> None:
+    world = two_rooms()
+    with pytest.raises(ValueError, match="excluded must be a bool mask of the world's lattice"):
+        GroundTruth(world, empty_grid(), ROBOT_RADIUS, (0.10, 0.20), excluded=np.zeros((3, 3)))
