@@ -18,6 +18,8 @@ from agents.bench.runs import (
     WALL_CLOCK_KEYS,
     BenchSpecError,
     RunSpec,
+    _make_env,
+    check_env_overrides,
     parse_explorer,
     parse_world,
     run_one,
@@ -209,7 +211,7 @@ def test_env_overrides_reach_every_run_and_bad_keys_fail_by_name(
     for bad, message in [
         ("sonar.nosie_std=0", "unknown config key sonar.nosie_std; valid keys in sonar: "),
         ("robot.physics_substeps=yes", "robot.physics_substeps=True is invalid"),
-        ("world.name=maze", "--env world: set by the sweep itself"),
+        ("world.name=maze", "--env world.name: set by the sweep itself"),
         ("sonar", "--env 'sonar' must look like KEY=VALUE"),
     ]:
         assert bench.main([*argv, "--env", bad]) == 2
@@ -235,6 +237,37 @@ def test_env_overrides_reach_every_run_and_bad_keys_fail_by_name(
     env = {"odometry": {key: int(value) for key, value in odometry.items()}}
     result = bench.run_sweep(["wall_follower"], ["tiny"], 1, 20.0, out, progress=False, env=env)
     assert result.skipped == ["wall_follower__tiny__0"] and not result.ran
+
+
+def test_movers_through_env_overrides_join_every_world(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    movers = {"world": {"movers": {"boxes": 2, "doors": 1}}}
+    # The env a run gets holds them, on a built-in and on a generated world alike, and the
+    # world is still the spec's.
+    for text in ("office", "gen:rooms:1"):
+        spec = parse_world(text)
+        env = _make_env(spec, 0, 0.99, 10, check_env_overrides(movers))
+        env.reset(seed=0)
+        inner: Any = env.unwrapped
+        assert inner.movers is not None and sorted(inner.movers.kinds) == ["box", "box", "door"]
+        assert inner.world.name == (text if spec.kind == "builtin" else inner.world.name)
+        env.close()
+    # End to end: the runs record the movers, the summary's command names them.
+    out = tmp_path / "movers"
+    argv = ["run", "--explorers", "value_iteration", "--worlds", "office", "--seeds", "1"]
+    argv += ["--max-sim-time", "5", "--out", str(out), "--quiet", "--no-plots"]
+    argv += ["--env", "world.movers.boxes=2", "--env", "world.movers.doors=1"]
+    assert bench.main(argv) == 0
+    record = json.loads((out / "results.json").read_text())[0]
+    assert record["env"] == movers and record["world"] == "office"
+    assert "--env world.movers.doors=1" in (out / "summary.md").read_text()
+    # Other world keys stay the sweep's; a world with no room for the movers fails by name.
+    assert bench.main([*argv, "--env", "world.size=2"]) == 2
+    assert "--env world.size: set by the sweep itself" in capsys.readouterr().err
+    crowded = [a if a != "world.movers.doors=1" else "world.movers.doors=40" for a in argv]
+    assert bench.main([*crowded, "--out", str(tmp_path / "crowded")]) == 2
+    assert "world 'office'" in capsys.readouterr().err
 
 
 def test_an_explorer_that_cannot_act_in_the_overridden_env_fails_before_any_run(

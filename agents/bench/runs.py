@@ -276,6 +276,9 @@ def validate_explorer(spec: ExplorerSpec, env_overrides: Mapping[str, Any] | Non
     env: gym.Env[Any, Any] | None = None
     try:
         env_kwargs = merge_mappings(explorer_env_kwargs(spec), dict(env_overrides or {}))
+        # Movers are the worlds' business (the tiny world has no room for doors); the
+        # explorer check is about what the robot senses and how it drives.
+        env_kwargs.pop("world", None)
         env = gym.make("OccGrid-Tiny-v0", disable_env_checker=True, **env_kwargs)
         explorer = make_explorer(spec.name, env, **spec.kwargs)
         obs, _ = env.reset(seed=0)
@@ -433,6 +436,10 @@ _SWEEP_OWNED = {
     "coverage_target": "use --coverage-target",
 }
 
+#: Keys of the ``world`` section ``--env`` may set: what is added to every world of the
+#: sweep (``--env world.movers.boxes=3 --env world.movers.doors=2``).
+ENV_WORLD_KEYS = ("movers",)
+
 
 def check_env_overrides(env: Mapping[str, Any]) -> dict[str, Any]:
     """Check env config overrides (``--env``, a spec file's ``env:``) with the env's loader.
@@ -451,6 +458,15 @@ def check_env_overrides(env: Mapping[str, Any]) -> dict[str, Any]:
     if not isinstance(env, Mapping):
         raise BenchSpecError(f"--env must be a mapping of env config keys, got {env!r}")
     for key, instead in _SWEEP_OWNED.items():
+        if key == "world" and isinstance(env.get(key), Mapping):
+            others = sorted(set(env[key]) - set(ENV_WORLD_KEYS))
+            if others:
+                raise BenchSpecError(
+                    f"--env world.{others[0]}: set by the sweep itself ({instead}); of the "
+                    f"world section only {', '.join('world.' + k for k in ENV_WORLD_KEYS)} "
+                    "may be set, for every world"
+                )
+            continue
         if key in env:
             raise BenchSpecError(f"--env {key}: set by the sweep itself ({instead})")
     try:
@@ -469,12 +485,18 @@ def _make_env(
     env_kwargs: Mapping[str, Any],
 ) -> gym.Env[Any, Any]:
     world = spec.resolve(seed, make_config(**env_kwargs).robot.radius)
+    env_kwargs = dict(env_kwargs)
+    # ``--env world.movers...``: added to whichever world the spec names (a default under
+    # the world given here, as OccGrid-Dynamic-v0 adds its movers to any world).
+    added = env_kwargs.pop("world", None)
+    defaults = {"world": dict(added)} if added else None
     return gym.make(
         "OccGrid-v0",
         world=spec.name if world is None else world,
         coverage_target=coverage_target,
         max_episode_steps=max_steps,
         disable_env_checker=True,
+        defaults=defaults,
         **env_kwargs,
     )
 
