@@ -86,8 +86,8 @@ def main() -> None:
     with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
         results = pool.map(run, jobs, chunksize=1)
     print(
-        f"{args.seeds} seeds from {args.first_seed}, {args.max_sim_time:g} simulated s at most, coverage target "
-        f"{results[0]['target']:g}"
+        f"{args.seeds} seeds from {args.first_seed}, {args.max_sim_time:g} simulated s at "
+        f"most, coverage target {results[0]['target']:g}"
     )
     print(
         "explorer | world | gamma | reached | time to target (min) | final coverage | "
