@@ -666,13 +666,20 @@ class ValueIterationExplorer(MappingExplorer):
             # The plan ran out before the next total update (its goal got explored): redo it.
             self.update_values()
             self.target = self.choose_target(pose)
-        if self.target is None and self._revisits is not None:
-            self.target = self._look_again(pose)
         if self.target is None and np.any(self.no_go) and self._since_update == 0:
             # Nothing reachable: the spots marked as blocked may be what shuts the way.
+            marked = self.no_go.copy()
             self.no_go[:] = False
+            self._revisit_goals = None
             self.update_values()
             self.target = self.choose_target(pose)
+            if self.target is None and self._revisits is not None:
+                # They were not: kept, they keep the robot off the spots it could not get
+                # to on its way to look again (below).
+                self.no_go = marked
+                self.update_values()
+        if self.target is None and self._revisits is not None:
+            self.target = self._look_again(pose)
         self._had_target = self.target is not None
         self._steps += 1
         self._since_update += 1
@@ -788,7 +795,13 @@ class ValueIterationExplorer(MappingExplorer):
             return
         self._stuck = 0
         self._anchor = (x, y, self._steps)
-        self.mark_no_go(x + reach * math.cos(direction), y + reach * math.sin(direction))
+        spot_x, spot_y = x + reach * math.cos(direction), y + reach * math.sin(direction)
+        self.mark_no_go(spot_x, spot_y)
+        if self._revisit_goals is not None and self._revisits is not None:
+            # A viewpoint the robot cannot get to (the sonars keep it off a wall nearby):
+            # what it was for counts as looked at until the next round. (The spot itself
+            # stops blocking once nothing else is left in reach, as every such spot does.)
+            self._revisits.note(*self.belief.world_to_cell(spot_x, spot_y), self._steps)
         self.update_values()
 
     def mark_no_go(self, x: float, y: float, radius: float | None = None) -> None:
