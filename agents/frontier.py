@@ -42,7 +42,7 @@ from agents.planning import (
     nearest_cell,
     small_patches,
 )
-from agents.revisit import Revisits
+from agents.revisit import Revisits, note_view
 from agents.steering import Wander, drive, wrap_angle
 
 __all__ = ["FrontierConfig", "FrontierExplorer"]
@@ -354,21 +354,17 @@ class FrontierExplorer(MappingExplorer):
         cfg = self.config
         if cfg.revisit_interval is None:
             return
-        grid = self.belief
-        if self._revisits is None or self._revisits.seen.shape != grid.shape:
-            view = cfg.view_distance
-            if view is None:
-                view = self.robot_radius + self.max_range
-            self._revisits = Revisits(
-                grid.shape,
-                grid.resolution,
-                view,
-                self.robot_radius,
-                cfg.revisit_interval,
-                self.control_dt,
-            )
-        row, col = grid.world_to_cell(float(pose[0]), float(pose[1]))
-        self._revisits.note(row, col, self._steps)
+        self._revisits = note_view(
+            self._revisits,
+            self.belief,
+            pose,
+            self._steps,
+            view_distance=cfg.view_distance,
+            body_radius=self.robot_radius,
+            max_range=self.max_range,
+            interval=cfg.revisit_interval,
+            control_dt=self.control_dt,
+        )
 
     def _path_array(self) -> np.ndarray:
         """:attr:`path` as an ``(n, 2)`` array, converted once per new path list."""

@@ -36,7 +36,9 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import ConvexHull, QhullError
 
-__all__ = ["Revisits", "convex_hull_mask", "roomy"]
+from occgrid_env.mapping import OccupancyGrid
+
+__all__ = ["Revisits", "convex_hull_mask", "note_view", "roomy"]
 
 
 def _disc(radius_cells: float) -> np.ndarray:
@@ -224,3 +226,29 @@ class Revisits:
             if np.any(points):
                 return points, wanted
         return None
+
+
+def note_view(
+    revisits: Revisits | None,
+    grid: OccupancyGrid,
+    pose: np.ndarray,
+    step: int,
+    *,
+    view_distance: float | None,
+    body_radius: float,
+    max_range: float,
+    interval: float,
+    control_dt: float,
+) -> Revisits:
+    """Note what the robot at ``pose`` stands close enough to to re-sense; returns the record.
+
+    The explorers' one way to keep a :class:`Revisits`: ``revisits`` is made anew when there
+    is none or the map changed shape. ``view_distance`` None: the robot's radius plus the
+    sonar range.
+    """
+    if revisits is None or revisits.seen.shape != grid.shape:
+        view = body_radius + max_range if view_distance is None else view_distance
+        revisits = Revisits(grid.shape, grid.resolution, view, body_radius, interval, control_dt)
+    row, col = grid.world_to_cell(float(pose[0]), float(pose[1]))
+    revisits.note(row, col, step)
+    return revisits

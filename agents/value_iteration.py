@@ -123,7 +123,7 @@ from agents.cost_map import SOLVERS, CostRule, RepairedValues, solve
 from agents.kernels import descend, first_in_sight
 from agents.localization import MappingExplorer
 from agents.planning import bounding_box, nearest_cell, small_patches
-from agents.revisit import Revisits
+from agents.revisit import Revisits, note_view
 from agents.steering import Wander, drive, free_travel, wrap_angle
 
 __all__ = ["PRESETS", "ValueIterationConfig", "ValueIterationExplorer"]
@@ -727,23 +727,19 @@ class ValueIterationExplorer(MappingExplorer):
 
     def _note_view(self, pose: np.ndarray) -> None:
         """Note what the robot stands close enough to to re-sense (:mod:`agents.revisit`)."""
-        grid = self.belief
-        if self._revisits is None or self._revisits.seen.shape != grid.shape:
-            cfg = self.config
-            assert cfg.revisit_interval is not None
-            view = cfg.view_distance
-            if view is None:
-                view = self.robot_radius + self.max_range
-            self._revisits = Revisits(
-                grid.shape,
-                grid.resolution,
-                view,
-                self.robot_radius,
-                cfg.revisit_interval,
-                self.control_dt,
-            )
-        row, col = grid.world_to_cell(float(pose[0]), float(pose[1]))
-        self._revisits.note(row, col, self._steps)
+        cfg = self.config
+        assert cfg.revisit_interval is not None
+        self._revisits = note_view(
+            self._revisits,
+            self.belief,
+            pose,
+            self._steps,
+            view_distance=cfg.view_distance,
+            body_radius=self.robot_radius,
+            max_range=self.max_range,
+            interval=cfg.revisit_interval,
+            control_dt=self.control_dt,
+        )
 
     def _look_again(self, pose: np.ndarray) -> tuple[float, float] | None:
         """With no goal left in reach, head for the nearest place to look at again.
