@@ -86,9 +86,16 @@ def stratified_bootstrap(
         raise ValueError(f"repetitions must be >= 1, got {repetitions}")
     rng = np.random.default_rng(seed)
     estimate = statistic(np.concatenate(arrays))
-    draws = np.empty(repetitions)
-    for k in range(repetitions):
-        draws[k] = statistic(np.concatenate([a[rng.integers(0, a.size, a.size)] for a in arrays]))
+    # Every resample at once: row k holds resample k of each group, side by side.
+    resamples = np.concatenate(
+        [a[rng.integers(0, a.size, (repetitions, a.size))] for a in arrays], axis=1
+    )
+    if statistic is iqm:
+        draws = np.asarray(stats.trim_mean(resamples, 0.25, axis=1), dtype=np.float64)
+    elif statistic is np.mean:
+        draws = resamples.mean(axis=1)
+    else:
+        draws = np.array([statistic(row) for row in resamples])
     tail = 50.0 * (1.0 - confidence)
     low, high = np.percentile(draws, [tail, 100.0 - tail])
     return Interval(float(estimate), float(low), float(high))
