@@ -42,7 +42,7 @@ from agents.planning import (
     nearest_cell,
     small_patches,
 )
-from agents.revisit import Revisits, note_view
+from agents.revisit import Revisits, check_revisit_settings, note_view
 from agents.steering import Wander, drive, wrap_angle
 
 __all__ = ["FrontierConfig", "FrontierExplorer"]
@@ -133,16 +133,7 @@ class FrontierConfig:
             raise ValueError(f"speed must be in (0, 1], got {self.speed}")
         if self.when_done not in ("wander", "stop"):
             raise ValueError(f"when_done must be 'wander' or 'stop', got {self.when_done!r}")
-        if self.revisit_interval is not None and not (
-            math.isfinite(self.revisit_interval) and self.revisit_interval >= 0
-        ):
-            raise ValueError(
-                f"revisit_interval must be a time >= 0 (s) or None, got {self.revisit_interval}"
-            )
-        if self.view_distance is not None and not (
-            math.isfinite(self.view_distance) and self.view_distance > 0
-        ):
-            raise ValueError(f"view_distance must be > 0 (m) or None, got {self.view_distance}")
+        check_revisit_settings(self.revisit_interval, self.view_distance)
 
 
 class FrontierExplorer(MappingExplorer):

@@ -38,7 +38,7 @@ from scipy.spatial import ConvexHull, QhullError
 
 from occgrid_env.mapping import OccupancyGrid
 
-__all__ = ["Revisits", "convex_hull_mask", "note_view", "roomy"]
+__all__ = ["Revisits", "check_revisit_settings", "convex_hull_mask", "note_view", "roomy"]
 
 
 def _disc(radius_cells: float) -> np.ndarray:
@@ -226,6 +226,23 @@ class Revisits:
             if np.any(points):
                 return points, wanted
         return None
+
+
+def check_revisit_settings(revisit_interval: float | None, view_distance: float | None) -> None:
+    """The explorers' configs' one check of their ``revisit_interval`` and ``view_distance``.
+
+    Raises:
+        ValueError: Naming the setting, unless the interval is None or a finite time >= 0
+            (s) and the distance None or finite and > 0 (m).
+    """
+    if revisit_interval is not None and not (
+        math.isfinite(revisit_interval) and revisit_interval >= 0
+    ):
+        raise ValueError(
+            f"revisit_interval must be a time >= 0 (s) or None, got {revisit_interval}"
+        )
+    if view_distance is not None and not (math.isfinite(view_distance) and view_distance > 0):
+        raise ValueError(f"view_distance must be > 0 (m) or None, got {view_distance}")
 
 
 def note_view(

@@ -123,7 +123,7 @@ from agents.cost_map import SOLVERS, CostRule, RepairedValues, solve
 from agents.kernels import descend, first_in_sight
 from agents.localization import MappingExplorer
 from agents.planning import bounding_box, nearest_cell, small_patches
-from agents.revisit import Revisits, note_view
+from agents.revisit import Revisits, check_revisit_settings, note_view
 from agents.steering import Wander, drive, free_travel, wrap_angle
 
 __all__ = ["PRESETS", "ValueIterationConfig", "ValueIterationExplorer"]
@@ -268,16 +268,7 @@ class ValueIterationConfig:
             )
         if self.safe_distance <= 0 or self.stuck_steps < 0 or self.no_go_radius <= 0:
             raise ValueError("safe_distance and no_go_radius must be > 0, stuck_steps >= 0")
-        if self.revisit_interval is not None and not (
-            math.isfinite(self.revisit_interval) and self.revisit_interval >= 0
-        ):
-            raise ValueError(
-                f"revisit_interval must be a time >= 0 (s) or None, got {self.revisit_interval}"
-            )
-        if self.view_distance is not None and not (
-            math.isfinite(self.view_distance) and self.view_distance > 0
-        ):
-            raise ValueError(f"view_distance must be > 0 (m) or None, got {self.view_distance}")
+        check_revisit_settings(self.revisit_interval, self.view_distance)
 
     def rule(self, resolution: float, robot_radius: float) -> CostRule:
         """The cost-matrix update rule these settings describe, on cells of ``resolution``."""
