@@ -4,12 +4,52 @@ from __future__ import annotations
 
 import csv
 import os
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
 
-__all__ = ["plot_training_curve"]
+__all__ = ["EpisodeLog", "plot_training_curve", "read_episodes"]
+
+
+@dataclass(frozen=True)
+class EpisodeLog:
+    """A run's ``episodes.csv`` with what reading it needs from the run's ``config.yaml``.
+
+    Attributes:
+        rows: The CSV's rows as written.
+        config: The run's config.
+        repeat: Its action repeat (the logged timesteps count decisions).
+        steps: Env steps at each episode's end.
+        coverage: Each episode's final coverage.
+        reward: Each episode's return.
+    """
+
+    rows: list[dict[str, str]]
+    config: dict[str, Any]
+    repeat: int
+    steps: np.ndarray
+    coverage: np.ndarray
+    reward: np.ndarray
+
+
+def read_episodes(out_dir: str | os.PathLike[str]) -> EpisodeLog:
+    """Read a run's ``episodes.csv`` and ``config.yaml`` (:class:`EpisodeLog`)."""
+    out = Path(out_dir)
+    with open(out / "episodes.csv", newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    config = yaml.safe_load((out / "config.yaml").read_text(encoding="utf-8"))
+    repeat = int(config.get("action_repeat", 1))
+    return EpisodeLog(
+        rows,
+        config,
+        repeat,
+        np.array([int(r["timesteps"]) for r in rows], dtype=np.int64) * repeat,
+        np.array([float(r["coverage"]) for r in rows]),
+        np.array([float(r["reward"]) for r in rows]),
+    )
 
 
 def plot_training_curve(out_dir: str | os.PathLike[str], path: str | os.PathLike[str]) -> Path:
@@ -25,13 +65,9 @@ def plot_training_curve(out_dir: str | os.PathLike[str], path: str | os.PathLike
     import matplotlib.pyplot as plt
 
     out = Path(out_dir)
-    with open(out / "episodes.csv", newline="", encoding="utf-8") as fh:
-        rows = list(csv.DictReader(fh))
-    config = yaml.safe_load((out / "config.yaml").read_text())
-    repeat = int(config.get("action_repeat", 1))  # num_timesteps counts decisions
-    steps = np.array([int(r["timesteps"]) for r in rows]) * repeat
-    coverage = np.array([float(r["coverage"]) for r in rows])
-    reward = np.array([float(r["reward"]) for r in rows])
+    log = read_episodes(out)
+    rows, config, repeat = log.rows, log.config, log.repeat
+    steps, coverage, reward = log.steps, log.coverage, log.reward
     window = max(1, min(50, len(rows) // 10))
     kernel = np.ones(window) / window
 

@@ -13,7 +13,6 @@ bootstrap interval, :mod:`agents.bench.stats`).
 
 from __future__ import annotations
 
-import csv
 import os
 import time
 from collections.abc import Mapping, Sequence
@@ -22,9 +21,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from agents.bench.stats import stratified_bootstrap
+from agents.training.plots import read_episodes
 
 __all__ = ["SeedJob", "curves", "learning_curves_png", "seeds_markdown", "train_seeds"]
 
@@ -124,14 +123,9 @@ def train_seeds(
 
 
 def _episodes(folder: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Env steps at each episode's end and its final coverage, from ``episodes.csv``."""
-    with open(folder / "episodes.csv", newline="", encoding="utf-8") as fh:
-        rows = list(csv.DictReader(fh))
-    config = yaml.safe_load((folder / "config.yaml").read_text(encoding="utf-8"))
-    repeat = int(config.get("action_repeat", 1))  # timesteps count decisions
-    steps = np.array([int(r["timesteps"]) for r in rows], dtype=np.int64) * repeat
-    coverage = np.array([float(r["coverage"]) for r in rows])
-    return steps, coverage
+    """Env steps at each episode's end and its final coverage."""
+    log = read_episodes(folder)
+    return log.steps, log.coverage
 
 
 def curves(folders: Sequence[Path], points: int = 50) -> tuple[np.ndarray, np.ndarray]:
