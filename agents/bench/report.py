@@ -147,13 +147,13 @@ def _overview(records: Sequence[dict[str, Any]]) -> list[str]:
     return lines
 
 
-#: The coverage level whose time the aggregate table reports.
+#: The coverage level whose time the aggregate table reports (one of COVERAGE_LEVELS).
 AGGREGATE_LEVEL = 95
 
 
 def _aggregate(records: Sequence[dict[str, Any]]) -> list[str]:
     """Explorer: IQM and mean over all runs, with stratified bootstrap intervals."""
-    level = AGGREGATE_LEVEL if AGGREGATE_LEVEL in COVERAGE_LEVELS else COVERAGE_LEVELS[0]
+    level = AGGREGATE_LEVEL
     coverage_iqm = aggregate(records, lambda r: float(r["coverage_final"]))
     coverage_mean = aggregate(records, lambda r: float(r["coverage_final"]), np.mean)
     time_iqm = aggregate(records, lambda r: time_to_level(r, level))
