@@ -64,6 +64,10 @@ __all__ = [
 @njit(cache=True, nogil=True)
 def _stamp(
     field: np.ndarray,
+    known_free: np.ndarray,
+    values: np.ndarray,
+    cap: float,
+    unknown: float,
     ax: np.ndarray,
     ay: np.ndarray,
     bx: np.ndarray,
@@ -73,7 +77,11 @@ def _stamp(
     res: float,
     reach: int,
 ) -> None:
-    """Lower each cell near a segment to its squared distance to that segment (m^2)."""
+    """Lower each cell near a segment to its squared distance to that segment (m^2).
+
+    The cell's cost in ``values`` follows: the new distance, at most the cell's ceiling
+    (``cap`` where ``known_free``, else ``unknown``).
+    """
     rows, cols = field.shape
     for k in range(ax.size):
         ex = bx[k] - ax[k]
@@ -101,6 +109,59 @@ def _stamp(
                 value = dx * dx + dy * dy
                 if value < field[r, c]:
                     field[r, c] = value
+                    ceiling = cap if known_free[r, c] else unknown
+                    values[r, c] = value if value < ceiling else ceiling
+
+
+@njit(cache=True, nogil=True)
+def _set_blocks(
+    rows: np.ndarray,
+    cols: np.ndarray,
+    flags: np.ndarray,
+    k: int,
+    known_free: np.ndarray,
+    hits: np.ndarray,
+    values: np.ndarray,
+    cap: float,
+    unknown: float,
+) -> None:
+    """Block ``(rows[i], cols[i])`` of ``k`` x ``k`` cells: flag ``flags[i]``, and its costs."""
+    for i in range(rows.size):
+        seen = flags[i]
+        ceiling = cap if seen else unknown
+        for a in range(k):
+            r = rows[i] * k + a
+            for b in range(k):
+                c = cols[i] * k + b
+                known_free[r, c] = seen
+                h = hits[r, c]
+                values[r, c] = h if h < ceiling else ceiling
+
+
+@njit(cache=True, nogil=True)
+def _erode_square(free: np.ndarray, m: int) -> np.ndarray:
+    """Cells whose ``(2 m + 1)``-square neighbourhood is all free (outside counts as not).
+
+    ``scipy.ndimage.binary_erosion(free, ones((2 m + 1,) * 2), border_value=0)``, as two
+    passes of a running count of free cells.
+    """
+    rows, cols = free.shape
+    across = np.zeros((rows, cols), dtype=np.bool_)
+    width = 2 * m + 1
+    for r in range(rows):
+        run = 0
+        for c in range(cols):
+            run = run + 1 if free[r, c] else 0
+            if run >= width:
+                across[r, c - m] = True
+    out = np.zeros((rows, cols), dtype=np.bool_)
+    for c in range(cols):
+        run = 0
+        for r in range(rows):
+            run = run + 1 if across[r, c] else 0
+            if run >= width:
+                out[r - m, c] = True
+    return out
 
 
 @njit(cache=True, nogil=True)
@@ -229,6 +290,62 @@ def _cost_stencil(
     return out
 
 
+@njit(cache=True, nogil=True)
+def _central_differences(f: np.ndarray, h: np.ndarray, grad: np.ndarray, hess: np.ndarray) -> None:
+    """Gradient and Hessian at the centre of a 3 x 3 x 3 stencil of spacings ``h``."""
+    center = f[1, 1, 1]
+    for a in range(3):
+        p = [1, 1, 1]
+        m = [1, 1, 1]
+        p[a] += 1
+        m[a] -= 1
+        fp = f[p[0], p[1], p[2]]
+        fm = f[m[0], m[1], m[2]]
+        grad[a] = (fp - fm) / (2.0 * h[a])
+        hess[a, a] = (fp - 2.0 * center + fm) / h[a] ** 2
+        for b in range(a + 1, 3):
+            pp = [1, 1, 1]
+            pm = [1, 1, 1]
+            mp = [1, 1, 1]
+            mm = [1, 1, 1]
+            pp[a] += 1
+            pp[b] += 1
+            pm[a] += 1
+            pm[b] -= 1
+            mp[a] -= 1
+            mp[b] += 1
+            mm[a] -= 1
+            mm[b] -= 1
+            value = (
+                f[pp[0], pp[1], pp[2]]
+                - f[pm[0], pm[1], pm[2]]
+                - f[mp[0], mp[1], mp[2]]
+                + f[mm[0], mm[1], mm[2]]
+            ) / (4.0 * h[a] * h[b])
+            hess[a, b] = value
+            hess[b, a] = value
+
+
+@njit(cache=True, nogil=True)
+def _neighbour_pairs(echo: np.ndarray, points: np.ndarray, n: int, max_gap: float) -> np.ndarray:
+    """Index pairs ``(k, k + 1)`` (cyclic) of echoes of neighbouring beams within ``max_gap``.
+
+    ``echo``: the beam of each point, ascending; ``n``: the number of beams.
+    """
+    m = echo.size
+    out = np.empty((m if m >= 2 else 0, 2), dtype=np.intp)
+    count = 0
+    for k in range(out.shape[0]):
+        j = (k + 1) % m
+        if (echo[j] - echo[k]) % n == 1:
+            gap = math.hypot(points[j, 0] - points[k, 0], points[j, 1] - points[k, 1])
+            if gap <= max_gap:
+                out[count, 0] = k
+                out[count, 1] = j
+                count += 1
+    return out[:count]
+
+
 # ------------------------------------------------------------------------ field
 
 
@@ -296,16 +413,24 @@ class LikelihoodField:
                 the segment between them, not to its ends, so a wall stays flat between
                 the samples of beams 15 degrees apart.
 
-        Call :meth:`refresh` (or :meth:`set_known_free`) where they fell.
+        The costs (:attr:`values`) follow at once, under the known-free mask as it is.
         """
         xs = np.asarray(xs, dtype=np.float64)
         ys = np.asarray(ys, dtype=np.float64)
-        pairs = np.stack([np.arange(xs.size)] * 2, axis=1)
+        lone = np.ones(xs.size, dtype=bool)
+        joined = np.zeros((0, 2), dtype=np.intp)
         if segments is not None and len(segments):
-            pairs = np.concatenate([pairs, np.asarray(segments, dtype=np.intp)])
+            joined = np.asarray(segments, dtype=np.intp)
+            lone[joined.ravel()] = False  # a segment is never farther than its ends
+        alone = np.flatnonzero(lone)
+        pairs = np.concatenate([np.stack([alone, alone], axis=1), joined])
         a, b = pairs[:, 0], pairs[:, 1]
         _stamp(
             self.hits,
+            self.known_free,
+            self.values,
+            self.cap,
+            self.unknown,
             np.ascontiguousarray(xs[a]),
             np.ascontiguousarray(ys[a]),
             np.ascontiguousarray(xs[b]),
@@ -320,6 +445,38 @@ class LikelihoodField:
         """Replace the known-free mask inside ``box`` and refresh the costs there."""
         self.known_free[box] = free
         self.refresh(box)
+
+    def set_known_free_blocks(
+        self, rows: np.ndarray, cols: np.ndarray, flags: np.ndarray, block: int
+    ) -> None:
+        """Set the known-free flag of whole blocks of ``block`` x ``block`` cells.
+
+        Args:
+            rows: Block rows: block ``(i, j)`` holds field cells ``i * block`` to
+                ``(i + 1) * block - 1`` (and the same in columns).
+            cols: Block columns.
+            flags: Each block's flag.
+            block: Field cells per block along each side (a map cell over a field cell).
+        """
+        rows = np.ascontiguousarray(rows, dtype=np.intp)
+        cols = np.ascontiguousarray(cols, dtype=np.intp)
+        if rows.size and (
+            min(rows.min(), cols.min()) < 0
+            or (rows.max() + 1) * block > self.shape[0]
+            or (cols.max() + 1) * block > self.shape[1]
+        ):
+            raise ValueError(f"blocks of {block} cells outside the {self.shape} field")
+        _set_blocks(
+            rows,
+            cols,
+            np.ascontiguousarray(flags, dtype=np.bool_),
+            int(block),
+            self.known_free,
+            self.hits,
+            self.values,
+            self.cap,
+            self.unknown,
+        )
 
     def refresh(self, box: tuple[slice, slice]) -> None:
         """Recompute :attr:`values` inside ``box`` from the hits and the free mask."""
@@ -404,43 +561,135 @@ def cost_terms(
     Returns:
         ``(hessian 3 x 3, gradient 3, value)`` in m^2 per (m, m, rad).
     """
-    px = np.ascontiguousarray(points[:, 0], dtype=np.float64)
-    py = np.ascontiguousarray(points[:, 1], dtype=np.float64)
-    hx, ht = float(steps[0]), float(steps[1])
-    f = _cost_stencil(
+    hess = np.empty((3, 3))
+    grad = np.empty(3)
+    value = _cost_terms(
         field.values,
         *field.origin,
         field.resolution,
         field.cap,
-        px,
-        py,
+        np.ascontiguousarray(points[:, 0], dtype=np.float64),
+        np.ascontiguousarray(points[:, 1], dtype=np.float64),
         float(pose[0]),
         float(pose[1]),
         float(pose[2]),
-        hx,
-        ht,
+        float(steps[0]),
+        float(steps[1]),
+        hess,
+        grad,
     )
-    h = np.array([hx, hx, ht])
-    center = f[1, 1, 1]
-    grad = np.empty(3)
-    hess = np.empty((3, 3))
-    unit = np.eye(3, dtype=np.intp)
-    for a in range(3):
-        plus, minus = tuple(1 + unit[a]), tuple(1 - unit[a])
-        grad[a] = (f[plus] - f[minus]) / (2.0 * h[a])
-        hess[a, a] = (f[plus] - 2.0 * center + f[minus]) / h[a] ** 2
-        for b in range(a + 1, 3):
-            pp = tuple(1 + unit[a] + unit[b])
-            pm = tuple(1 + unit[a] - unit[b])
-            mp = tuple(1 - unit[a] + unit[b])
-            mm = tuple(1 - unit[a] - unit[b])
-            hess[a, b] = hess[b, a] = (f[pp] - f[pm] - f[mp] + f[mm]) / (4.0 * h[a] * h[b])
-    values, vectors = np.linalg.eigh(hess)
-    hess = (vectors * np.clip(values, 0.0, None)) @ vectors.T
-    return hess, grad, float(center)
+    return hess, grad, value
+
+
+@njit(cache=True, nogil=True)
+def _cost_terms(
+    field: np.ndarray,
+    x0: float,
+    y0: float,
+    res: float,
+    outside: float,
+    px: np.ndarray,
+    py: np.ndarray,
+    x: float,
+    y: float,
+    t: float,
+    hx: float,
+    ht: float,
+    hess: np.ndarray,
+    grad: np.ndarray,
+) -> float:
+    """:func:`cost_terms` into ``hess`` and ``grad``; returns the value."""
+    f = _cost_stencil(field, x0, y0, res, outside, px, py, x, y, t, hx, ht)
+    raw = np.empty((3, 3))
+    _central_differences(f, np.array([hx, hx, ht]), grad, raw)
+    values, vectors = np.linalg.eigh(raw)
+    hess[:, :] = (vectors * np.maximum(values, 0.0)) @ vectors.T
+    return f[1, 1, 1]
 
 
 # ------------------------------------------------------------------------ filter
+
+
+@njit(cache=True, nogil=True)
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@njit(cache=True, nogil=True)
+def _filter_predict(
+    state: np.ndarray,
+    cov: np.ndarray,
+    distance: float,
+    turn: float,
+    noise: np.ndarray,
+) -> None:
+    """:meth:`CalibratingFilter.predict` in place.
+
+    ``noise``: distance, lateral, turn, drift noise, scale walk and curve walk (FilterConfig).
+    """
+    x, y, theta, kd, kt, curve = state[0], state[1], state[2], state[3], state[4], state[5]
+    d = kd * distance
+    dtheta = kt * turn + curve * distance
+    mid = theta + 0.5 * dtheta
+    c, s = math.cos(mid), math.sin(mid)
+    state[0] = x + d * c
+    state[1] = y + d * s
+    state[2] = _wrap(theta + dtheta)
+    f = np.eye(6)
+    f[0, 2] = -d * s
+    f[1, 2] = d * c
+    f[0, 3] = distance * c
+    f[1, 3] = distance * s
+    f[0, 4] = -d * s * 0.5 * turn
+    f[1, 4] = d * c * 0.5 * turn
+    f[0, 5] = -d * s * 0.5 * distance
+    f[1, 5] = d * c * 0.5 * distance
+    f[2, 4] = turn
+    f[2, 5] = distance
+    dist, rot = abs(distance), abs(turn)
+    # Non-systematic noise in the robot frame (along, across, heading), then rotated.
+    along = noise[0] * dist
+    across = noise[1] * dist
+    fc = f @ cov
+    new = fc @ f.T
+    new[0, 0] += c * c * along + s * s * across
+    new[0, 1] += c * s * (along - across)
+    new[1, 0] += c * s * (along - across)
+    new[1, 1] += s * s * along + c * c * across
+    new[2, 2] += noise[2] * rot + noise[3] * dist
+    new[3, 3] += noise[4] * (dist + rot * 0.03)
+    new[4, 4] += noise[4] * (dist + rot * 0.03)
+    new[5, 5] += noise[5] * dist
+    cov[:, :] = new
+
+
+@njit(cache=True, nogil=True)
+def _filter_update(
+    state: np.ndarray,
+    cov: np.ndarray,
+    linearised_at: np.ndarray,
+    hessian: np.ndarray,
+    gradient: np.ndarray,
+    low: float,
+    high: float,
+) -> None:
+    """:meth:`CalibratingFilter.update` in place."""
+    offset = linearised_at - state[:3]
+    offset[2] = _wrap(offset[2])
+    p_ht = np.ascontiguousarray(cov[:, :3])
+    s_mat = np.eye(3) + hessian @ np.ascontiguousarray(cov[:3, :3])
+    v = hessian @ offset - gradient
+    rhs = np.empty((3, 4))
+    rhs[:, 0] = v
+    rhs[:, 1:] = hessian
+    solved = np.linalg.solve(s_mat, rhs)
+    state += p_ht @ np.ascontiguousarray(solved[:, 0])
+    state[2] = _wrap(state[2])
+    gain = p_ht @ np.ascontiguousarray(solved[:, 1:])
+    new = cov - gain @ np.ascontiguousarray(cov[:3, :])
+    cov[:, :] = 0.5 * (new + new.T)
+    state[3] = min(max(state[3], low), high)
+    state[4] = min(max(state[4], low), high)
 
 
 @dataclass(frozen=True)
@@ -516,6 +765,16 @@ class CalibratingFilter:
         self.cov = np.diag(
             [1e-10, 1e-10, 1e-10, cfg.scale_sigma**2, cfg.scale_sigma**2, cfg.curve_sigma**2]
         )
+        self._noise = np.array(
+            [
+                cfg.distance_noise,
+                cfg.lateral_noise,
+                cfg.turn_noise,
+                cfg.drift_noise,
+                cfg.scale_walk,
+                cfg.curve_walk,
+            ]
+        )
 
     @property
     def pose(self) -> np.ndarray:
@@ -529,38 +788,7 @@ class CalibratingFilter:
 
     def predict(self, distance: float, turn: float) -> None:
         """Move by an odometry increment: ``distance`` along the heading (m), ``turn`` (rad)."""
-        cfg = self.config
-        x, y, theta, kd, kt, curve = self.state
-        d = kd * distance
-        dtheta = kt * turn + curve * distance
-        mid = theta + 0.5 * dtheta
-        c, s = math.cos(mid), math.sin(mid)
-        self.state[0] = x + d * c
-        self.state[1] = y + d * s
-        self.state[2] = wrap_angle(theta + dtheta)
-        f = np.eye(6)
-        f[0, 2] = -d * s
-        f[1, 2] = d * c
-        f[0, 3] = distance * c
-        f[1, 3] = distance * s
-        f[0, 4] = -d * s * 0.5 * turn
-        f[1, 4] = d * c * 0.5 * turn
-        f[0, 5] = -d * s * 0.5 * distance
-        f[1, 5] = d * c * 0.5 * distance
-        f[2, 4] = turn
-        f[2, 5] = distance
-        dist, rot = abs(distance), abs(turn)
-        # Non-systematic noise in the robot frame (along, across, heading), then rotated.
-        along = cfg.distance_noise * dist
-        across = cfg.lateral_noise * dist
-        q_body = np.diag([along, across])
-        rot2 = np.array([[c, -s], [s, c]])
-        q = np.zeros((6, 6))
-        q[:2, :2] = rot2 @ q_body @ rot2.T
-        q[2, 2] = cfg.turn_noise * rot + cfg.drift_noise * dist
-        q[3, 3] = q[4, 4] = cfg.scale_walk * (dist + rot * 0.03)
-        q[5, 5] = cfg.curve_walk * dist
-        self.cov = f @ self.cov @ f.T + q
+        _filter_predict(self.state, self.cov, float(distance), float(turn), self._noise)
 
     def update(self, linearised_at: np.ndarray, hessian: np.ndarray, gradient: np.ndarray) -> None:
         """Fuse a scan whose cost near ``linearised_at`` is quadratic in the pose.
@@ -572,19 +800,16 @@ class CalibratingFilter:
         ``K = P H^T (I + A P_xx)^-1 A`` and the correction ``P H^T (I + A P_xx)^-1 v`` with
         ``v = A (linearised_at - mean) - g``.
         """
-        offset = np.asarray(linearised_at, dtype=np.float64) - self.state[:3]
-        offset[2] = wrap_angle(float(offset[2]))
-        p_ht = self.cov[:, :3]
-        s_mat = np.eye(3) + hessian @ self.cov[:3, :3]
-        v = hessian @ offset - gradient
-        self.state += p_ht @ np.linalg.solve(s_mat, v)
-        self.state[2] = wrap_angle(float(self.state[2]))
-        gain = p_ht @ np.linalg.solve(s_mat, hessian)
-        self.cov = self.cov - gain @ self.cov[:3, :]
-        self.cov = 0.5 * (self.cov + self.cov.T)
         low, high = self.config.scale_bounds
-        self.state[3] = min(max(self.state[3], low), high)
-        self.state[4] = min(max(self.state[4], low), high)
+        _filter_update(
+            self.state,
+            self.cov,
+            np.asarray(linearised_at, dtype=np.float64)[:3].copy(),
+            np.ascontiguousarray(hessian, dtype=np.float64),
+            np.ascontiguousarray(gradient, dtype=np.float64),
+            float(low),
+            float(high),
+        )
 
 
 # ------------------------------------------------------------------------ mapper
@@ -773,8 +998,9 @@ class CorrelativeMapper(EchoMapper):
             )
             + 1
         )
-        m = int(math.ceil(cfg.free_margin / like.resolution))
-        self._erode = np.ones((2 * m + 1, 2 * m + 1), dtype=bool)
+        self._margin = int(math.ceil(cfg.free_margin / like.resolution))
+        # The field's known-free flags, one per map cell (the field's are set in blocks).
+        self._free_seen = np.zeros(like.shape, dtype=bool)
         self.filter: CalibratingFilter | None = None
         self.pose: np.ndarray | None = None
         self.correction = np.zeros(3)
@@ -786,6 +1012,7 @@ class CorrelativeMapper(EchoMapper):
         self.grid.reset()
         self.hits.fill(0.0)
         self.field.reset()
+        self._free_seen.fill(False)
         self.filter = None
         self.pose = None
         self.correction = np.zeros(3)
@@ -807,6 +1034,7 @@ class CorrelativeMapper(EchoMapper):
         """Move by the odometry increment, match the scan, draw it; returns the pose."""
         odometry_pose = np.asarray(odometry_pose, dtype=np.float64)[:3]
         ranges = np.asarray(ranges, dtype=np.float64)
+        points = self._echo_points(ranges)
         self.matched = False
         if self.filter is None or self._odometry is None:
             self.filter = CalibratingFilter(odometry_pose, self.config.filter)  # a known start
@@ -815,20 +1043,20 @@ class CorrelativeMapper(EchoMapper):
             # Dead reckoning moves along the chord of the arc: its length is the distance.
             distance = math.copysign(math.hypot(raw[0], raw[1]), raw[0])
             self.filter.predict(distance, float(raw[2]))
-            self._match(ranges)
+            self._match(points)
         self._odometry = odometry_pose
         pose = self.filter.pose
         self.pose = pose
         self.correction = pose - odometry_pose
         self.correction[2] = wrap_angle(float(self.correction[2]))
         self.beams.update(self.grid, pose, ranges)
-        self._add_echoes(pose, ranges)
+        self._add_echoes(pose, ranges, points)
         return pose.copy()
 
-    def _match(self, ranges: np.ndarray) -> None:
+    def _match(self, points: np.ndarray) -> None:
+        """Correct the filter's pose with the scan's robot-frame echo points."""
         cfg = self.config
         assert self.filter is not None
-        points = self._echo_points(ranges)
         if len(points) < cfg.min_echoes or self.field.n_points < cfg.min_support:
             return
         predicted = self.filter.pose
@@ -866,19 +1094,19 @@ class CorrelativeMapper(EchoMapper):
     def _segments(self, ranges: np.ndarray, points: np.ndarray) -> np.ndarray:
         """Pairs of echo points of neighbouring beams close enough to lie on one wall."""
         echo = np.flatnonzero(ranges < self.max_range)
-        if echo.size < 2:
-            return np.zeros((0, 2), dtype=np.intp)
-        n = self.angles.size
-        index = np.arange(echo.size)
-        nxt = np.roll(index, -1)
-        neighbours = (echo[nxt] - echo) % n == 1
-        gap = np.hypot(*(points[nxt] - points).T)
-        keep = neighbours & (gap <= self.config.max_gap)
-        return np.stack([index[keep], nxt[keep]], axis=1)
+        return _neighbour_pairs(echo, points, self.angles.size, self.config.max_gap)
 
-    def _add_echoes(self, pose: np.ndarray, ranges: np.ndarray) -> None:
-        """Echo points into the hit counts and the field; the seen free space too."""
-        points = self._echo_points(ranges)
+    def _known_free(self, box: tuple[slice, slice]) -> np.ndarray:
+        """The map's free cells in ``box`` at least ``free_margin`` inside the box's free space.
+
+        A wall's surface lies inside a cell the beams' cones may have marked free: only
+        free space that far from anything else contradicts an echo.
+        """
+        free = self.grid.explored[box] & (self.grid.log_odds[box] < 0)
+        return _erode_square(free, self._margin) if self._margin > 0 else free
+
+    def _add_echoes(self, pose: np.ndarray, ranges: np.ndarray, points: np.ndarray) -> None:
+        """Echo points (robot frame) into the hit counts and the field; the seen free space too."""
         c, s = math.cos(pose[2]), math.sin(pose[2])
         if points.size:
             x = pose[0] + c * points[:, 0] - s * points[:, 1]
@@ -893,11 +1121,10 @@ class CorrelativeMapper(EchoMapper):
         if r0 >= r1 or c0 >= c1:
             return
         box = (slice(r0, r1), slice(c0, c1))
-        free = self.grid.explored[box] & (self.grid.log_odds[box] < 0)
-        if self.config.free_margin > 0:
-            # A wall's surface lies inside a cell the beams' cones may have marked free:
-            # only free space that far from anything else contradicts an echo.
-            free = ndimage.binary_erosion(free, self._erode, border_value=0)
-        k = self._sub
-        fine = (slice(r0 * k, r1 * k), slice(c0 * k, c1 * k))
-        self.field.set_known_free(np.repeat(np.repeat(free, k, axis=0), k, axis=1), fine)
+        free = self._known_free(box)
+        # The field's flags change only where the grid changed: pass those blocks alone.
+        changed = free != self._free_seen[box]
+        if changed.any():
+            rr, cc = np.nonzero(changed)
+            self.field.set_known_free_blocks(rr + r0, cc + c0, free[changed], self._sub)
+            self._free_seen[box] = free

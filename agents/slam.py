@@ -38,7 +38,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.linalg import spsolve
 
@@ -527,10 +526,7 @@ class LoopClosingMapper(CorrelativeMapper):
             flat, inside = self.grid.flat_cells(x, y)
             np.add.at(self.hits.reshape(-1), flat[inside], 1.0)
             self.field.insert(x, y, np.concatenate(pairs))
-        free = self.grid.explored & (self.grid.log_odds < 0)
-        if self.config.free_margin > 0:
-            free = ndimage.binary_erosion(free, self._erode, border_value=0)
-        k = self._sub
-        self.field.set_known_free(
-            np.repeat(np.repeat(free, k, axis=0), k, axis=1), (slice(None), slice(None))
-        )
+        free = self._known_free((slice(None), slice(None)))
+        rows, cols = np.indices(free.shape).reshape(2, -1)
+        self.field.set_known_free_blocks(rows, cols, free.ravel(), self._sub)
+        self._free_seen[:] = free

@@ -202,3 +202,37 @@ def test_explorers_take_the_correlative_mapper_by_mapper_kind() -> None:
     explorer.mapper_kind = "kalman"
     with pytest.raises(ValueError, match="unknown mapper_kind 'kalman'; valid: scan_matching"):
         explorer.reset(0)
+
+
+def test_erode_square_is_scipys_binary_erosion() -> None:
+    from scipy import ndimage
+
+    from agents.scan_matching import _erode_square
+
+    rng = np.random.default_rng(3)
+    for shape, m, p in [
+        ((51, 51), 2, 0.9),
+        ((7, 30), 1, 0.7),
+        ((3, 3), 2, 1.0),
+        ((20, 9), 3, 0.95),
+    ]:
+        free = rng.random(shape) < p
+        want = ndimage.binary_erosion(free, np.ones((2 * m + 1,) * 2, bool), border_value=0)
+        np.testing.assert_array_equal(_erode_square(free, m), want)
+
+
+def test_field_costs_follow_inserts_and_block_flags() -> None:
+    # The costs are kept up to date as echoes arrive and free flags change, without a
+    # refresh: they always equal a refresh of the whole field.
+    rng = np.random.default_rng(0)
+    field = LikelihoodField((80, 80), 0.0025, (0.0, 0.0), reach=0.03, unknown_distance=0.003)
+    for _ in range(5):
+        xs, ys = rng.uniform(0.02, 0.18, 6), rng.uniform(0.02, 0.18, 6)
+        field.insert(xs, ys, np.array([[0, 1], [1, 2], [3, 4]]))
+        rows, cols = np.nonzero(rng.random((20, 20)) < 0.3)
+        field.set_known_free_blocks(rows, cols, rng.random(rows.size) < 0.5, 4)
+        kept = field.values.copy()
+        field.refresh((slice(None), slice(None)))
+        np.testing.assert_array_equal(kept, field.values)
+    with pytest.raises(ValueError, match="outside"):
+        field.set_known_free_blocks(np.array([20]), np.array([0]), np.array([True]), 4)
