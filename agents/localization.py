@@ -572,13 +572,15 @@ class MappingExplorer(Explorer):
     of ``act``; :attr:`belief` is the grid to plan on.
 
     Attributes:
-        mapper_kind: Which own mapper :meth:`reset_mapper` builds: ``"scan_matching"``
-            (:class:`ScanMatchingMapper`, the default) or ``"correlative"``
-            (:class:`~agents.scan_matching.CorrelativeMapper`). Set it before ``reset``.
+        mapper_kind: Which own mapper :meth:`reset_mapper` builds: ``"correlative"``
+            (:class:`~agents.scan_matching.CorrelativeMapper`, the default),
+            ``"scan_matching"`` (:class:`ScanMatchingMapper`, the default before: cheaper,
+            but it loses the robot more) or ``"graph"`` (experimental,
+            :class:`~agents.slam.LoopClosingMapper`). Set it before ``reset``.
     """
 
     mapper: OwnMapper | None = None
-    mapper_kind: str = "scan_matching"
+    mapper_kind: str = "correlative"
     _obstacle_costs: ObstacleCosts | None = None
 
     @property
