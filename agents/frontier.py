@@ -33,7 +33,7 @@ import gymnasium as gym
 import numpy as np
 from scipy import ndimage
 
-from agents.localization import MappingExplorer
+from agents.localization import MappingExplorer, check_mapper_kind
 from agents.planning import (
     bounding_box,
     distance_map,
@@ -84,6 +84,10 @@ class FrontierConfig:
         when_done: With no frontier in reach, ``"wander"`` (random directions, replanning as
             the map changes) or ``"stop"`` (explore_lite's way).
         localize: Plan on the explorer's own scan-matched map instead of the env's grid.
+        mapper_kind: With ``localize``, which own mapper: ``"correlative"`` (scan-to-map
+            matching with odometry calibration, :mod:`agents.scan_matching`),
+            ``"scan_matching"`` (the older, cheaper matcher of :mod:`agents.localization`)
+            or ``"graph"`` (the correlative one with loop closure; experimental).
         revisit_interval: With no frontier in reach, look again at the obstacles in front of
             unexplored space, each once per round, a round starting at most every this many
             seconds, and forget blacklist entries this old (``None``: wander instead).
@@ -112,6 +116,7 @@ class FrontierConfig:
     walls_from_echoes: bool = True
     when_done: str = "wander"
     localize: bool = True
+    mapper_kind: str = "correlative"
     revisit_interval: float | None = 30.0
     view_distance: float | None = None
 
@@ -134,6 +139,7 @@ class FrontierConfig:
         if self.when_done not in ("wander", "stop"):
             raise ValueError(f"when_done must be 'wander' or 'stop', got {self.when_done!r}")
         check_revisit_settings(self.revisit_interval, self.view_distance)
+        check_mapper_kind(self.mapper_kind)
 
 
 class FrontierExplorer(MappingExplorer):

@@ -17,9 +17,10 @@ The grid has the env grid's lattice and settings, so planners use it exactly lik
 from __future__ import annotations
 
 import collections
+import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from scipy import ndimage
@@ -565,23 +566,40 @@ class OwnMapper(Protocol):
 MAPPER_KINDS = ("scan_matching", "correlative", "graph")
 
 
+def check_mapper_kind(kind: object) -> None:
+    """Raise a ValueError naming ``kind`` and the valid ones unless it is in MAPPER_KINDS."""
+    if kind not in MAPPER_KINDS:
+        raise ValueError(f"unknown mapper_kind {kind!r}; valid: {', '.join(MAPPER_KINDS)}")
+
+
 class MappingExplorer(Explorer):
     """An explorer that may plan on its own scan-matched map instead of the env's grid.
 
     Subclasses call :meth:`reset_mapper` in ``reset`` and :meth:`localized_pose` at the top
     of ``act``; :attr:`belief` is the grid to plan on.
 
-    Attributes:
-        mapper_kind: Which own mapper :meth:`reset_mapper` builds: ``"correlative"``
-            (:class:`~agents.scan_matching.CorrelativeMapper`, the default),
-            ``"scan_matching"`` (:class:`ScanMatchingMapper`, the default before: cheaper,
-            but it loses the robot more) or ``"graph"`` (experimental,
-            :class:`~agents.slam.LoopClosingMapper`). Set it before ``reset``.
+    A subclass's ``config`` (a dataclass) has the field ``mapper_kind``: which own mapper
+    :meth:`reset_mapper` builds (see :attr:`mapper_kind`).
     """
 
     mapper: OwnMapper | None = None
-    mapper_kind: str = "correlative"
+    config: Any
     _obstacle_costs: ObstacleCosts | None = None
+
+    @property
+    def mapper_kind(self) -> str:
+        """The own mapper :meth:`reset_mapper` builds (``config.mapper_kind``).
+
+        ``"correlative"`` (:class:`~agents.scan_matching.CorrelativeMapper`, the default),
+        ``"scan_matching"`` (:class:`ScanMatchingMapper`: cheaper, but it loses the robot
+        more) or ``"graph"`` (experimental, :class:`~agents.slam.LoopClosingMapper`).
+        Setting it replaces the config (a bad kind raises at once); set it before ``reset``.
+        """
+        return str(self.config.mapper_kind)
+
+    @mapper_kind.setter
+    def mapper_kind(self, kind: str) -> None:
+        self.config = dataclasses.replace(self.config, mapper_kind=kind)
 
     @property
     def belief(self) -> OccupancyGrid:
@@ -609,13 +627,10 @@ class MappingExplorer(Explorer):
             self.mapper = LoopClosingMapper(
                 self.grid, self.sonar_angles, self.robot_radius, self.max_range
             )
-        elif self.mapper_kind == "scan_matching":
+        else:
+            check_mapper_kind(self.mapper_kind)
             self.mapper = ScanMatchingMapper(
                 self.grid, self.sonar_angles, self.robot_radius, self.max_range
-            )
-        else:
-            raise ValueError(
-                f"unknown mapper_kind {self.mapper_kind!r}; valid: {', '.join(MAPPER_KINDS)}"
             )
 
     def obstacle_costs(

@@ -121,7 +121,7 @@ from scipy import ndimage
 
 from agents.cost_map import SOLVERS, CostRule, RepairedValues, solve
 from agents.kernels import descend, first_in_sight
-from agents.localization import MappingExplorer
+from agents.localization import MappingExplorer, check_mapper_kind
 from agents.planning import bounding_box, nearest_cell, small_patches
 from agents.revisit import Revisits, check_revisit_settings, note_view
 from agents.steering import Wander, drive, free_travel, wrap_angle
@@ -201,6 +201,10 @@ class ValueIterationConfig:
         localize: Plan on the explorer's own map, drawn at scan-matched poses
             (:mod:`agents.localization`), instead of the env's belief grid drawn at the raw
             odometry (the paper's way).
+        mapper_kind: With ``localize``, which own mapper: ``"correlative"`` (scan-to-map
+            matching with odometry calibration, :mod:`agents.scan_matching`),
+            ``"scan_matching"`` (the older, cheaper matcher of :mod:`agents.localization`)
+            or ``"graph"`` (the correlative one with loop closure; experimental).
         revisit_interval: With nothing reachable left unexplored, drive to look again at
             what stands between the reachable space and unexplored space big enough for the
             robot (a door shut when the robot passed), each such place once per round, a
@@ -238,6 +242,7 @@ class ValueIterationConfig:
     walls_from_echoes: bool = False
     footprint_free: bool = False
     localize: bool = False
+    mapper_kind: str = "correlative"
     revisit_interval: float | None = None
     view_distance: float | None = None
 
@@ -269,6 +274,7 @@ class ValueIterationConfig:
         if self.safe_distance <= 0 or self.stuck_steps < 0 or self.no_go_radius <= 0:
             raise ValueError("safe_distance and no_go_radius must be > 0, stuck_steps >= 0")
         check_revisit_settings(self.revisit_interval, self.view_distance)
+        check_mapper_kind(self.mapper_kind)
 
     def rule(self, resolution: float, robot_radius: float) -> CostRule:
         """The cost-matrix update rule these settings describe, on cells of ``resolution``."""

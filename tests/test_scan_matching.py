@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from agents import make_explorer
+from agents.localization import ScanMatchingMapper
 from agents.scan_matching import (
     CalibratingFilter,
     CorrelativeConfig,
@@ -199,9 +200,16 @@ def test_explorers_take_the_correlative_mapper_by_mapper_kind() -> None:
     for _ in range(20):
         obs, *_ = env.step(explorer.act(obs))
     assert explorer.mapper.pose is not None and explorer.belief is explorer.mapper.grid
-    explorer.mapper_kind = "kalman"
+    # A bad kind fails when it is set, by either way in, and leaves the explorer as it was.
     with pytest.raises(ValueError, match="unknown mapper_kind 'kalman'; valid: scan_matching"):
-        explorer.reset(0)
+        explorer.mapper_kind = "kalman"
+    assert explorer.mapper_kind == "correlative"
+    with pytest.raises(ValueError, match="unknown mapper_kind 'kalman'"):
+        make_explorer("frontier", env, mapper_kind="kalman")
+    # The config field is what the benchmark's explorer options set.
+    older = make_explorer("frontier", env, mapper_kind="scan_matching")
+    older.reset(0)
+    assert isinstance(older.mapper, ScanMatchingMapper)
 
 
 def test_erode_square_is_scipys_binary_erosion() -> None:
