@@ -31,9 +31,14 @@ __all__ = [
     "NormalizeConfig",
     "PPOConfig",
     "TrainConfig",
+    "VEC_ENVS",
     "load_train_config",
     "parse_set",
 ]
+
+
+#: The values of ``TrainConfig.vec_env``.
+VEC_ENVS = ("auto", "vector", "subproc_vector", "subproc", "dummy")
 
 
 @dataclass(frozen=True)
@@ -126,8 +131,16 @@ class TrainConfig:
         n_envs: Parallel envs.
         vec_env: ``"vector"`` (all envs in one :class:`occgrid_env.OccGridVectorEnv`, their
             rays cast by one kernel, through :class:`agents.training.vector.OccGridVecEnv`),
+            ``"subproc_vector"`` (``vec_workers`` worker processes, each stepping one vector
+            env of its share of the robots: :class:`agents.training.vector.SubprocOccGridVecEnv`),
             ``"subproc"`` or ``"dummy"`` (one single env per robot in SB3's VecEnvs), or
-            ``"auto"`` (``"vector"``).
+            ``"auto"``: ``"vector"`` where this process may use at most 2 cores or
+            ``n_envs`` is 1 (the workers would share the cores with the policy's process),
+            else ``"subproc_vector"`` (see :func:`agents.training.envs.vec_env_plan`).
+        vec_workers: Worker processes of ``"subproc_vector"`` (and of ``"auto"`` when it
+            picks that), in ``[1, n_envs]``; null (the default): one per usable core, at most
+            ``n_envs``. Worker ``w`` holds a contiguous share of the robots, the first
+            ``n_envs % vec_workers`` workers one robot more.
         ppo: PPO hyperparameters.
         normalize: VecNormalize options.
         curriculum: Stages applied in order (the last stage lasts to the end); empty for none.
@@ -151,6 +164,7 @@ class TrainConfig:
     observation_keys: tuple[str, ...] = ("sonar", "local_map")
     n_envs: int = 2
     vec_env: str = "auto"
+    vec_workers: int | None = None
     ppo: PPOConfig = field(default_factory=PPOConfig)
     normalize: NormalizeConfig = field(default_factory=NormalizeConfig)
     curriculum: tuple[CurriculumStage, ...] = ()
@@ -198,11 +212,24 @@ class TrainConfig:
                 raise ConfigError(f"wheel_actions: {exc}") from None
             object.__setattr__(self, "wheel_actions", table)
         check_value(
-            self.vec_env in ("auto", "vector", "subproc", "dummy"),
+            self.vec_env in VEC_ENVS,
             "vec_env",
             self.vec_env,
-            "'auto', 'vector', 'subproc' or 'dummy'",
+            ", ".join(f"'{kind}'" for kind in VEC_ENVS[:-1]) + f" or '{VEC_ENVS[-1]}'",
         )
+        if self.vec_workers is not None:
+            check_value(
+                self.vec_env in ("auto", "subproc_vector"),
+                "vec_workers",
+                self.vec_workers,
+                f"null with vec_env={self.vec_env!r} (workers are for 'subproc_vector' or 'auto')",
+            )
+            check_value(
+                is_integer(self.vec_workers) and 1 <= self.vec_workers <= self.n_envs,  # type: ignore[operator]
+                "vec_workers",
+                self.vec_workers,
+                f"an integer in [1, n_envs={self.n_envs}] or null (one per core)",
+            )
         positive_int("total_timesteps", self.total_timesteps)
         check_value(is_integer(self.seed), "seed", self.seed, "an integer")
         for key in ("eval_freq", "checkpoint_freq"):

@@ -1,14 +1,16 @@
 """The training envs: one env per robot (:class:`EnvFactory`), their vector env, VecNormalize.
 
 :func:`make_vec_env` builds ``n_envs`` copies of the env, each filtered to the observation
-keys and wrapped in a Monitor, in one :class:`~agents.training.vector.OccGridVecEnv`, a
-SubprocVecEnv or a DummyVecEnv; :func:`normalize_vec_env` puts VecNormalize over the vector
+keys and wrapped in a Monitor, in one :class:`~agents.training.vector.OccGridVecEnv`, in
+worker processes (:class:`~agents.training.vector.SubprocOccGridVecEnv`), a SubprocVecEnv or
+a DummyVecEnv; :func:`normalize_vec_env` puts VecNormalize over the vector
 keys only (the map images go raw to the CNN); :func:`validate` builds one env per curriculum
 stage so bad env kwargs fail before training starts.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -24,10 +26,18 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv,
 import occgrid_env  # noqa: F401  (registers the env ids)
 from agents.ppo import ActionRepeat, DiscreteWheels
 from agents.training.config import TrainConfig
-from agents.training.vector import OccGridVecEnv, check_observation_keys
+from agents.training.vector import OccGridVecEnv, SubprocOccGridVecEnv, check_observation_keys
 from occgrid_env.config import ConfigError
 
-__all__ = ["EnvFactory", "image_keys", "make_vec_env", "normalize_vec_env", "validate"]
+__all__ = [
+    "EnvFactory",
+    "image_keys",
+    "make_vec_env",
+    "normalize_vec_env",
+    "usable_cores",
+    "validate",
+    "vec_env_plan",
+]
 
 
 @dataclass(frozen=True)
@@ -77,17 +87,55 @@ def image_keys(space: spaces.Dict) -> list[str]:
     return [k for k, s in space.spaces.items() if is_image_space(s)]
 
 
+def usable_cores() -> int:
+    """The CPU cores this process may run on (its affinity mask where the OS has one)."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
+
+
+def vec_env_plan(
+    vec_env: str, n_envs: int, vec_workers: int | None = None, cores: int | None = None
+) -> tuple[str, int]:
+    """The vec env kind ``"auto"`` stands for, and the worker count of ``"subproc_vector"``.
+
+    ``"auto"`` is ``"vector"`` (one process) where at most 2 cores are usable or there is one
+    env: the policy's process and the workers would take turns on the same cores, and the
+    in-process vector env has no messages to pass. Otherwise it is ``"subproc_vector"`` with
+    ``vec_workers`` workers, or one per usable core, at most ``n_envs``.
+
+    Args:
+        vec_env: ``TrainConfig.vec_env``.
+        n_envs: Number of envs.
+        vec_workers: ``TrainConfig.vec_workers`` (None: one per core).
+        cores: Usable cores (None: :func:`usable_cores`).
+
+    Returns:
+        ``(kind, workers)``: kind is never ``"auto"``; workers is 1 unless kind is
+        ``"subproc_vector"``.
+    """
+    cores = usable_cores() if cores is None else cores
+    if vec_env == "auto":
+        vec_env = "vector" if cores <= 2 or n_envs == 1 else "subproc_vector"
+    if vec_env != "subproc_vector":
+        return vec_env, 1
+    return vec_env, min(vec_workers or cores, n_envs)
+
+
 def make_vec_env(
     config: TrainConfig,
     env_kwargs: Mapping[str, Any],
     n_envs: int | None = None,
     vec_env: str | None = None,
 ) -> VecEnv:
-    """``n_envs`` envs in one vector env, a SubprocVecEnv or a DummyVecEnv (no VecNormalize)."""
+    """``n_envs`` envs as :func:`vec_env_plan` says (no VecNormalize).
+
+    One vector env, vector envs in worker processes, a SubprocVecEnv or a DummyVecEnv.
+    """
     n = config.n_envs if n_envs is None else n_envs
-    kind = config.vec_env if vec_env is None else vec_env
-    if kind == "auto":
-        kind = "vector"
+    kind, workers = vec_env_plan(
+        config.vec_env if vec_env is None else vec_env, n, config.vec_workers
+    )
     wrappers = (
         config.observation_keys,
         config.max_episode_steps,
@@ -96,6 +144,8 @@ def make_vec_env(
     )
     if kind == "vector":
         return OccGridVecEnv(config.env_id, n, env_kwargs, *wrappers)
+    if kind == "subproc_vector":
+        return SubprocOccGridVecEnv(config.env_id, n, env_kwargs, *wrappers, n_workers=workers)
     factory = EnvFactory(config.env_id, env_kwargs, *wrappers)
     fns: list[Callable[[], gym.Env[Any, Any]]] = [factory] * n
     return SubprocVecEnv(fns) if kind == "subproc" else DummyVecEnv(fns)
