@@ -1,6 +1,9 @@
 # rl-zoo3 hyperparameters (keyed by env id), the same as configs/ppo_random.yaml / ppo_tiny.yaml:
-#   python -m rl_zoo3.train --algo ppo --env OccGrid-Random-v0 --gym-packages occgrid_env \
-#       --conf-file configs/rl_zoo3_ppo.yml --vec-env dummy
+#   python -m agents.training.zoo --algo ppo --env OccGrid-Random-v0 --gym-packages occgrid_env \
+#       --conf-file configs/rl_zoo3_ppo.yml     # the vector env; rl_zoo3.train: --vec-env dummy
+# max_episode_steps goes in env_kwargs (gymnasium.make's own TimeLimit, under SB3's Monitor):
+# a TimeLimit in env_wrapper sits over the Monitor, which then logs none of the episodes it
+# truncates, and cannot lengthen the registered limit under it (Random: 3,000 steps).
 # Each map image (local_map, ego_map) goes to its own SB3 NatureCNN (MultiInputPolicy's
 # CombinedExtractor, 64 features); VecNormalize normalises the vector keys only.
 # tests/test_ppo.py checks that these entries match the occgrid-train configs. A result loads with
@@ -18,11 +21,10 @@ OccGrid-Random-v0:
     observe_ego_map: true
     world: {kind: mixed, size: 1.5, corridor_width: 0.15, clutter: 0.3}
     reward: {explore: 1.0, collision: -0.01, time: 0.0}
+    max_episode_steps: 6000
   env_wrapper:
     - gymnasium.wrappers.FilterObservation:
         filter_keys: [sonar, odometry, local_map, ego_map]
-    - gymnasium.wrappers.TimeLimit:
-        max_episode_steps: 6000
     - agents.ppo.DiscreteWheels:
         actions: [[1.0, 1.0], [0.5, 1.0], [1.0, 0.5], [-0.5, 0.5], [0.5, -0.5]]
     - agents.ppo.ActionRepeat:
@@ -47,11 +49,10 @@ OccGrid-Tiny-v0:
   env_kwargs:
     observe_local_map: true
     reward: {explore: 1.0, collision: -0.01, time: 0.0}
+    max_episode_steps: 200
   env_wrapper:
     - gymnasium.wrappers.FilterObservation:
         filter_keys: [sonar, odometry, local_map]
-    - gymnasium.wrappers.TimeLimit:
-        max_episode_steps: 200
   normalize: "dict(norm_obs=True, norm_reward=True, norm_obs_keys=['sonar', 'odometry'])"
   learning_rate: !!float 3e-4
   n_steps: 128

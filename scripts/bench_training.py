@@ -10,18 +10,23 @@ kind, PPO hyperparameters and the CNN policy):
 
 The vec env and learn rows are measured for each ``--paths`` entry in turn in the same run
 (``dummy``: SB3's DummyVecEnv of wrapped single envs, the path before the vector env;
-``vector``: :class:`agents.training.vector.OccGridVecEnv` over one vector env), and the
-ratio of the end-to-end rates is printed.
+``vector``: :class:`agents.training.vector.OccGridVecEnv` over one vector env;
+``subproc_vector``: :class:`agents.training.vector.SubprocOccGridVecEnv`, vector envs in
+worker processes, ``vec_workers`` of the config or one per core), and the ratio of the
+end-to-end rates is printed.
 
 With ``action_repeat`` k each decision is k env steps: rates are in env steps (decisions x k).
 Rates are per second of this process's CPU time (``time.process_time``; torch runs one
 thread), so other load on a shared machine disturbs the comparison less than wall-clock
-rates would; a ``subproc`` path is timed by the wall clock (its envs run in children).
+rates would; a ``subproc`` or ``subproc_vector`` path is timed by the wall clock (its envs
+run in children, whose CPU time this process does not see). ``--wall`` times every path by
+the wall clock, so in-process and worker paths compare on the same clock.
 
 Usage::
 
     python scripts/bench_training.py                                  # configs/ppo_random.yaml
     python scripts/bench_training.py configs/ppo_random.yaml --steps 8192 --paths dummy vector
+    python scripts/bench_training.py --wall --paths vector subproc_vector   # worker processes
 """
 
 from __future__ import annotations
@@ -46,6 +51,7 @@ from agents.training.train import (
     parse_set,
     validate,
 )
+from agents.training.vector import SubprocOccGridVecEnv
 
 
 class PhaseTimer(BaseCallback):
@@ -107,6 +113,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--paths", nargs="+", default=["dummy", "vector"], help="vec_env kinds to compare"
     )
+    parser.add_argument(
+        "--wall", action="store_true", help="time every path by the wall clock, not CPU time"
+    )
     args = parser.parse_args(argv)
 
     end_to_end: dict[str, float] = {}
@@ -129,11 +138,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"keys {list(config.observation_keys)}, torch threads {th.get_num_threads()}, "
             f"action repeat {k}, device {config.device}"
         )
-        print("| path | measure | env steps/s |")
-        print("|---|---|---|")
-        print(f"| - | raw env (1 env, random actions) | {raw:,.0f} |")
+        print("| path | measure | env steps/s | clock |")
+        print("|---|---|---|---|")
+        print(f"| - | raw env (1 env, random actions) | {raw:,.0f} | CPU |")
         for path in args.paths:
-            clock = time.perf_counter if path == "subproc" else time.process_time
+            in_children = path in ("subproc", "subproc_vector")
+            wall = args.wall or in_children
+            clock = time.perf_counter if wall else time.process_time
             venv = normalize_vec_env(make_vec_env(config, env_kwargs, vec_env=path), config)
             vec = vec_env_rate(venv, args.env_steps // k, clock) * k
             model = build_model(config, venv)
@@ -144,23 +155,26 @@ def main(argv: Sequence[str] | None = None) -> int:
             venv.close()
             trained = model.num_timesteps * k  # env steps
             kind = type(venv.venv).__name__
+            if isinstance(venv.venv, SubprocOccGridVecEnv):
+                kind += f" of {len(venv.venv.workers)} workers"
+            unit = "wall" if wall else "CPU"
             end_to_end[path] = trained / seconds
             gradient = seconds - timer.rollout_seconds
             print(
                 f"| {path} | vec env ({config.n_envs} envs in {kind} + VecNormalize, "
-                f"random actions) | {vec:,.0f} |"
+                f"random actions) | {vec:,.0f} | {unit} |"
             )
             print(
                 f"| {path} | PPO learn, end to end ({trained} env steps in {seconds:.1f} s) | "
-                f"{trained / seconds:,.0f} |"
+                f"{trained / seconds:,.0f} | {unit} |"
             )
             print(
                 f"| {path} | - rollout collection ({timer.rollout_seconds:.1f} s) | "
-                f"{trained / timer.rollout_seconds:,.0f} |"
+                f"{trained / timer.rollout_seconds:,.0f} | {unit} |"
             )
             print(
                 f"| {path} | - gradient phase ({gradient:.1f} s, {config.ppo.n_epochs} epochs) | "
-                f"{trained / gradient:,.0f} |"
+                f"{trained / gradient:,.0f} | {unit} |"
             )
     first = args.paths[0]
     for path in args.paths[1:]:

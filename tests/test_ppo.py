@@ -371,6 +371,32 @@ def test_env_and_agents_packages_stay_torch_free() -> None:
 # ----------------------------------------------------------------------------- rl-zoo3
 
 
+def _zoo_stack(env_id: str, zoo: dict[str, Any]) -> Any:
+    """The wrapper stack rl-zoo3 2.9's create_envs builds from a conf entry, as read by
+    agents.training.zoo (SB3's make_vec_env of spec.make, the env_wrapper list over the
+    Monitor; without importing rl_zoo3, which patches gymnasium's TimeLimit on import)."""
+    import importlib
+
+    from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
+
+    from agents.training.zoo import read_stack
+
+    def wrap(env: Any) -> Any:
+        for entry in zoo["env_wrapper"]:
+            name, kwargs = next(iter(entry.items())) if isinstance(entry, dict) else (entry, {})
+            module, cls = name.rsplit(".", 1)
+            env = getattr(importlib.import_module(module), cls)(env, **kwargs)
+        return env
+
+    spec = gym.spec(env_id)
+    venv = sb3_make_vec_env(
+        lambda **kw: spec.make(**kw), n_envs=1, env_kwargs=zoo["env_kwargs"], wrapper_class=wrap
+    )
+    stack = read_stack(venv.envs[0])
+    venv.close()
+    return stack
+
+
 @pytest.mark.parametrize(
     ("env_id", "name"),
     [("OccGrid-Random-v0", "ppo_random.yaml"), ("OccGrid-Tiny-v0", "ppo_tiny.yaml")],
@@ -381,7 +407,17 @@ def test_rl_zoo3_file_matches_the_train_configs(env_id: str, name: str) -> None:
     p = config.ppo
     assert zoo["policy"] == "MultiInputPolicy" and zoo["n_envs"] == config.n_envs
     assert zoo["n_timesteps"] == config.total_timesteps
-    assert zoo["env_kwargs"] == dict(config.env_kwargs)
+    # What rl-zoo3 builds from the entry, read as the vector env reads it (the effective
+    # episode length is the shortest TimeLimit in the stack, not the one named in the file).
+    stack = _zoo_stack(env_id, zoo)
+    assert stack.max_episode_steps == config.max_episode_steps
+    assert stack.observation_keys == config.observation_keys
+    assert stack.action_repeat == config.action_repeat
+    assert stack.wheel_actions == config.wheel_actions
+    kwargs = {
+        k: v for k, v in stack.env_kwargs.items() if k not in ("default_world", "render_mode")
+    }
+    assert kwargs == dict(config.env_kwargs)
     wrappers = {
         k: v for w in zoo["env_wrapper"] for k, v in (w if isinstance(w, dict) else {w: {}}).items()
     }
@@ -389,7 +425,7 @@ def test_rl_zoo3_file_matches_the_train_configs(env_id: str, name: str) -> None:
     assert tuple(wrappers["gymnasium.wrappers.FilterObservation"]["filter_keys"]) == (
         config.observation_keys
     )
-    assert wrappers["gymnasium.wrappers.TimeLimit"]["max_episode_steps"] == config.max_episode_steps
+    assert "gymnasium.wrappers.TimeLimit" not in wrappers  # over the Monitor: see the file
     repeat = wrappers.get("agents.ppo.ActionRepeat", {"repeat": 1})["repeat"]
     assert repeat == config.action_repeat
     wheels = wrappers.get("agents.ppo.DiscreteWheels", {"actions": None})["actions"]
@@ -430,14 +466,21 @@ def test_readme_rl_zoo3_command_trains_evaluates_and_benchmarks(tmp_path: Path) 
     """The README's rl-zoo3 command as written (with its evaluation env), then its model in
     occgrid-bench as the README says; only the budget and the output folder are added."""
     (cmd,) = _readme_commands("With rl-zoo3")
-    assert cmd[:3] == ["python", "-m", "rl_zoo3.train"] and "--eval-freq" not in cmd
+    assert cmd[:3] == ["python", "-m", "agents.training.zoo"] and "--eval-freq" not in cmd
     cmd = [sys.executable, *cmd[1:]]
     cmd += ["-n", "256", "--log-folder", str(tmp_path / "logs"), "--seed", "0"]
-    cmd += ["--eval-episodes", "1", "--save-freq", "-1", "-params", "n_envs:1", "n_steps:128"]
+    cmd += ["--eval-episodes", "1", "--save-freq", "-1", "-params", "n_envs:2", "n_steps:64"]
     cmd += ["batch_size:64"]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    subprocess.run(cmd, check=True, cwd=ROOT, env=env, timeout=600)
+    run = subprocess.run(
+        cmd, check=True, cwd=ROOT, env=env, timeout=600, capture_output=True, text=True
+    )
+    # Its rollouts came from the vector env (the training env's 2 robots, the evaluation's 1).
+    assert "2 OccGrid-Random-v0 robots in OccGridVecEnv" in run.stdout, run.stdout
+    assert "1 OccGrid-Random-v0 robots in OccGridVecEnv" in run.stdout
+    assert "6000 steps per episode" in run.stdout
     (model,) = (tmp_path / "logs").rglob("OccGrid-Random-v0.zip")
+    assert len(list(model.parent.glob("*.monitor.csv"))) == 2  # one per robot, as rl-zoo3's
     pickled = model.parent / "OccGrid-Random-v0" / "vecnormalize.pkl"
     assert pickled.is_file()
     wheels = [[1.0, 1.0], [0.5, 1.0], [1.0, 0.5], [-0.5, 0.5], [0.5, -0.5]]

@@ -13,6 +13,7 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 from stable_baselines3.common.monitor import Monitor  # noqa: E402
+from stable_baselines3.common.vec_env import DummyVecEnv  # noqa: E402
 
 from agents.training.envs import vec_env_plan  # noqa: E402
 from agents.training.rollouts import split_envs  # noqa: E402
@@ -195,3 +196,107 @@ def test_workers_import_no_torch() -> None:
         "assert not {'torch', 'stable_baselines3'} & set(sys.modules)"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+# --------------------------------------------------------------------------- rl-zoo3
+
+
+def zoo_vec_env(
+    cls: Any, n_envs: int, wrappers: list[Any], monitor_dir: Path | None, steps: int = 1500
+) -> Any:
+    """The envs as rl-zoo3 2.9's ``create_envs`` builds them (without importing rl-zoo3,
+    which patches gymnasium's TimeLimit on import): SB3's ``make_vec_env`` of ``spec.make``
+    with the conf file's ``env_wrapper`` list applied in order over the Monitor."""
+    import gymnasium as gym
+    from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
+
+    spec = gym.spec("OccGrid-Tiny-v0")
+
+    def make_env(**kwargs: Any) -> Any:
+        return spec.make(**kwargs)
+
+    def wrap(env: Any) -> Any:
+        for wrapper, kwargs in wrappers:
+            env = wrapper(env, **kwargs)
+        return env
+
+    return sb3_make_vec_env(
+        make_env,
+        n_envs=n_envs,
+        seed=3,
+        env_kwargs={"observe_local_map": True, "max_episode_steps": steps},
+        monitor_dir=None if monitor_dir is None else str(monitor_dir),
+        wrapper_class=wrap,
+        vec_env_cls=cls,
+    )
+
+
+def test_zoo_vec_env_replays_rl_zoo3s_dummy_vec_env(tmp_path: Path) -> None:
+    """rl-zoo3's stack (Monitor innermost, the conf file's wrappers over it) on the vector env
+    gives the DummyVecEnv's rollouts, episode lengths in env steps and Monitor files alike."""
+    import csv
+
+    from gymnasium.wrappers import FilterObservation
+
+    from agents.ppo import ActionRepeat, DiscreteWheels
+    from agents.training.zoo import ZooVecEnv
+
+    wrappers = [
+        (FilterObservation, {"filter_keys": ["sonar", "local_map"]}),
+        (DiscreteWheels, {"actions": [[1.0, 1.0], [0.5, -0.5], [-0.5, 0.5]]}),
+        (ActionRepeat, {"repeat": 4}),
+    ]
+    dummy = zoo_vec_env(DummyVecEnv, 2, wrappers, tmp_path / "dummy", steps=30)
+    zoo = zoo_vec_env(ZooVecEnv, 2, wrappers, tmp_path / "zoo", steps=30)
+    assert isinstance(zoo.venv, OccGridVecEnv)
+    assert zoo.stack.max_episode_steps == 30 and zoo.stack.episode_lengths == "env_steps"
+    assert zoo.observation_space == dummy.observation_space
+    assert zoo.action_space == dummy.action_space
+    assert zoo.get_attr("render_mode") == dummy.get_attr("render_mode")
+    obs_z, obs_d = zoo.reset(), dummy.reset()
+    for key in obs_d:
+        np.testing.assert_array_equal(obs_z[key], obs_d[key])
+    rng = np.random.default_rng(0)
+    lengths = []
+    for _ in range(20):
+        actions = rng.integers(0, 3, size=2)
+        obs_z, rew_z, done_z, info_z = zoo.step(actions)
+        obs_d, rew_d, done_d, info_d = dummy.step(actions)
+        for key in obs_d:
+            np.testing.assert_array_equal(obs_z[key], obs_d[key])
+        np.testing.assert_array_equal(rew_z, rew_d)
+        np.testing.assert_array_equal(done_z, done_d)
+        for iz, id_ in zip(info_z, info_d, strict=True):
+            assert iz["env_steps"] == id_["env_steps"]
+            if "episode" in id_:
+                assert (iz["episode"]["r"], iz["episode"]["l"]) == (
+                    pytest.approx(id_["episode"]["r"], abs=1e-6),
+                    id_["episode"]["l"],
+                )
+                lengths.append(iz["episode"]["l"])
+                assert iz["TimeLimit.truncated"] == id_["TimeLimit.truncated"]
+    assert lengths == [30] * 4  # env steps, as the Monitor under the repeat counts them
+    zoo.close()
+    dummy.close()
+
+    def rows(folder: Path, rank: int) -> list[tuple[str, str]]:
+        with open(folder / f"{rank}.monitor.csv") as f:
+            next(f)  # the JSON header (its start time differs)
+            return [(row["r"], row["l"]) for row in csv.DictReader(f)]
+
+    for rank in (0, 1):
+        assert rows(tmp_path / "zoo", rank) == rows(tmp_path / "dummy", rank)
+        assert len(rows(tmp_path / "zoo", rank)) == 2
+
+
+def test_zoo_vec_env_rejects_stacks_it_does_not_do() -> None:
+    from gymnasium.wrappers import ClipReward, TimeLimit
+
+    from agents.ppo import ActionRepeat
+    from agents.training.zoo import ZooVecEnv
+
+    with pytest.raises(ConfigError, match=r"ClipReward is not one the vector env does"):
+        zoo_vec_env(ZooVecEnv, 1, [(ClipReward, {"min_reward": 0.0})], None)
+    over = [(ActionRepeat, {"repeat": 2}), (TimeLimit, {"max_episode_steps": 10})]
+    with pytest.raises(ConfigError, match="set max_episode_steps in the conf file's env_kwargs"):
+        zoo_vec_env(ZooVecEnv, 1, over, None)

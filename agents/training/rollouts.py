@@ -77,9 +77,11 @@ class BatchedRollouts:
       ``env_steps`` counted; a sub-env whose episode ends inside the repeat sits out its
       remaining steps (``ActionRepeat``), and observations of the discarded steps are never
       built;
-    * ``info["episode"]`` with the return, length (decisions) and time of each finished
-      episode (``Monitor``), ``terminal_observation`` and ``TimeLimit.truncated`` as SB3's own
-      VecEnvs give them.
+    * ``info["episode"]`` with the return, length and time of each finished episode
+      (``Monitor``), ``terminal_observation`` and ``TimeLimit.truncated`` as SB3's own
+      VecEnvs give them. The length counts decisions, as a Monitor over the ``ActionRepeat``
+      does (``occgrid-train``'s stack), or env steps with ``episode_lengths="env_steps"``,
+      as a Monitor under it does (rl-zoo3's stack: its Monitor is innermost).
 
     Args:
         env_id: Registered env id.
@@ -89,6 +91,8 @@ class BatchedRollouts:
         max_episode_steps: Episode length in env steps, or None for the registered one.
         action_repeat: Env steps per action.
         wheel_actions: Discrete wheel commands, or None for continuous wheel speeds.
+        episode_lengths: ``"decisions"`` or ``"env_steps"``: what ``info["episode"]["l"]``
+            counts.
 
     Attributes:
         venv: The vector env (its ``envs`` are the sub-envs).
@@ -105,9 +109,15 @@ class BatchedRollouts:
         max_episode_steps: int | None = None,
         action_repeat: int = 1,
         wheel_actions: Iterable[tuple[float, float]] | None = None,
+        episode_lengths: str = "decisions",
     ) -> None:
         if not (isinstance(action_repeat, int) and action_repeat >= 1):
             raise ValueError(f"action repeat must be an integer >= 1, got {action_repeat!r}")
+        if episode_lengths not in ("decisions", "env_steps"):
+            raise ValueError(
+                f"episode_lengths must be 'decisions' or 'env_steps', got {episode_lengths!r}"
+            )
+        self._count_env_steps = episode_lengths == "env_steps"
         kwargs = dict(env_kwargs)
         if max_episode_steps is not None:
             kwargs["max_episode_steps"] = max_episode_steps
@@ -203,7 +213,7 @@ class BatchedRollouts:
             if not active.any():
                 break
         self._returns += rewards
-        self._lengths += 1
+        self._lengths += env_steps if self._count_env_steps else 1
         infos: list[dict[str, Any]] = []
         for k in range(n):
             row = last[k]

@@ -52,6 +52,8 @@ class OccGridVecEnv(VecEnv):
         max_episode_steps: Episode length in env steps, or None for the registered one.
         action_repeat: Env steps per action.
         wheel_actions: Discrete wheel commands, or None for continuous wheel speeds.
+        episode_lengths: What ``info["episode"]["l"]`` counts: ``"decisions"`` or
+            ``"env_steps"`` (see :class:`~agents.training.rollouts.BatchedRollouts`).
 
     Attributes:
         rollouts: What steps the robots (its ``venv`` is the vector env).
@@ -66,6 +68,7 @@ class OccGridVecEnv(VecEnv):
         max_episode_steps: int | None = None,
         action_repeat: int = 1,
         wheel_actions: Iterable[tuple[float, float]] | None = None,
+        episode_lengths: str = "decisions",
     ) -> None:
         self.rollouts = BatchedRollouts(
             env_id,
@@ -75,6 +78,7 @@ class OccGridVecEnv(VecEnv):
             max_episode_steps,
             action_repeat,
             wheel_actions,
+            episode_lengths,
         )
         super().__init__(n_envs, self.rollouts.observation_space, self.rollouts.action_space)
         self._actions: np.ndarray | None = None
@@ -165,6 +169,8 @@ class SubprocOccGridVecEnv(VecEnv):
         action_repeat: Env steps per action.
         wheel_actions: Discrete wheel commands, or None for continuous wheel speeds.
         n_workers: Worker processes, in ``[1, n_envs]``.
+        episode_lengths: What ``info["episode"]["l"]`` counts: ``"decisions"`` or
+            ``"env_steps"`` (see :class:`~agents.training.rollouts.BatchedRollouts`).
 
     Raises:
         ValueError: for ``n_workers`` out of range; whatever the env raises for bad
@@ -181,6 +187,7 @@ class SubprocOccGridVecEnv(VecEnv):
         action_repeat: int = 1,
         wheel_actions: Iterable[tuple[float, float]] | None = None,
         n_workers: int = 2,
+        episode_lengths: str = "decisions",
     ) -> None:
         self.groups = split_envs(n_envs, n_workers)
         table = None if wheel_actions is None else [tuple(pair) for pair in wheel_actions]
@@ -197,6 +204,7 @@ class SubprocOccGridVecEnv(VecEnv):
                     "max_episode_steps": max_episode_steps,
                     "action_repeat": action_repeat,
                     "wheel_actions": table,
+                    "episode_lengths": episode_lengths,
                 }
                 name = f"worker {w} (sub-envs {group.start}..{group.stop - 1})"
                 self.workers.append(WorkerProcess(name, init))
