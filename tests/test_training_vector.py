@@ -246,38 +246,47 @@ def test_zoo_vec_env_replays_rl_zoo3s_dummy_vec_env(tmp_path: Path) -> None:
         (DiscreteWheels, {"actions": [[1.0, 1.0], [0.5, -0.5], [-0.5, 0.5]]}),
         (ActionRepeat, {"repeat": 4}),
     ]
+    workers = type("ZooWorkers", (ZooVecEnv,), {"vec_env": "subproc_vector", "vec_workers": 2})
     dummy = zoo_vec_env(DummyVecEnv, 2, wrappers, tmp_path / "dummy", steps=30)
     zoo = zoo_vec_env(ZooVecEnv, 2, wrappers, tmp_path / "zoo", steps=30)
+    zoo_workers = zoo_vec_env(workers, 2, wrappers, tmp_path / "workers", steps=30)
     assert isinstance(zoo.venv, OccGridVecEnv)
+    assert isinstance(zoo_workers.venv, SubprocOccGridVecEnv)
     assert zoo.stack.max_episode_steps == 30 and zoo.stack.episode_lengths == "env_steps"
-    assert zoo.observation_space == dummy.observation_space
-    assert zoo.action_space == dummy.action_space
-    assert zoo.get_attr("render_mode") == dummy.get_attr("render_mode")
-    obs_z, obs_d = zoo.reset(), dummy.reset()
-    for key in obs_d:
-        np.testing.assert_array_equal(obs_z[key], obs_d[key])
+    venvs = [zoo, zoo_workers]
+    obs_d = dummy.reset()
+    for venv in venvs:
+        assert venv.observation_space == dummy.observation_space
+        assert venv.action_space == dummy.action_space
+        assert venv.get_attr("render_mode") == dummy.get_attr("render_mode")
+        obs_z = venv.reset()
+        for key in obs_d:
+            np.testing.assert_array_equal(obs_z[key], obs_d[key])
     rng = np.random.default_rng(0)
     lengths = []
     for _ in range(20):
         actions = rng.integers(0, 3, size=2)
-        obs_z, rew_z, done_z, info_z = zoo.step(actions)
         obs_d, rew_d, done_d, info_d = dummy.step(actions)
-        for key in obs_d:
-            np.testing.assert_array_equal(obs_z[key], obs_d[key])
-        np.testing.assert_array_equal(rew_z, rew_d)
-        np.testing.assert_array_equal(done_z, done_d)
-        for iz, id_ in zip(info_z, info_d, strict=True):
-            assert iz["env_steps"] == id_["env_steps"]
-            if "episode" in id_:
-                assert (iz["episode"]["r"], iz["episode"]["l"]) == (
-                    pytest.approx(id_["episode"]["r"], abs=1e-6),
-                    id_["episode"]["l"],
-                )
-                lengths.append(iz["episode"]["l"])
-                assert iz["TimeLimit.truncated"] == id_["TimeLimit.truncated"]
-    assert lengths == [30] * 4  # env steps, as the Monitor under the repeat counts them
-    zoo.close()
-    dummy.close()
+        for venv in venvs:
+            obs_z, rew_z, done_z, info_z = venv.step(actions)
+            for key in obs_d:
+                np.testing.assert_array_equal(obs_z[key], obs_d[key])
+            np.testing.assert_array_equal(rew_z, rew_d)
+            np.testing.assert_array_equal(done_z, done_d)
+            for iz, id_ in zip(info_z, info_d, strict=True):
+                assert iz["env_steps"] == id_["env_steps"]
+                if "episode" in id_:
+                    # The Monitor sums env steps' rewards, the vector env decisions' sums:
+                    # the same terms added in another order.
+                    assert (iz["episode"]["r"], iz["episode"]["l"]) == (
+                        pytest.approx(id_["episode"]["r"], abs=1e-6),
+                        id_["episode"]["l"],
+                    )
+                    lengths.append(iz["episode"]["l"])
+                    assert iz["TimeLimit.truncated"] == id_["TimeLimit.truncated"]
+    assert lengths == [30] * 8  # env steps, as the Monitor under the repeat counts them
+    for venv in [dummy, *venvs]:
+        venv.close()
 
     def rows(folder: Path, rank: int) -> list[tuple[str, str]]:
         with open(folder / f"{rank}.monitor.csv") as f:
@@ -285,8 +294,9 @@ def test_zoo_vec_env_replays_rl_zoo3s_dummy_vec_env(tmp_path: Path) -> None:
             return [(row["r"], row["l"]) for row in csv.DictReader(f)]
 
     for rank in (0, 1):
-        assert rows(tmp_path / "zoo", rank) == rows(tmp_path / "dummy", rank)
-        assert len(rows(tmp_path / "zoo", rank)) == 2
+        assert len(rows(tmp_path / "dummy", rank)) == 2
+        for folder in ("zoo", "workers"):
+            assert rows(tmp_path / folder, rank) == rows(tmp_path / "dummy", rank)
 
 
 def test_zoo_vec_env_rejects_stacks_it_does_not_do() -> None:
