@@ -441,6 +441,25 @@ class LikelihoodField:
         )
         self.n_points += int(xs.size)
 
+    def insert_segments(
+        self, ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray
+    ) -> None:
+        """Add wall segments from ``(ax, ay)`` to ``(bx, by)`` between points already in."""
+        _stamp(
+            self.hits,
+            self.known_free,
+            self.values,
+            self.cap,
+            self.unknown,
+            np.ascontiguousarray(ax, dtype=np.float64),
+            np.ascontiguousarray(ay, dtype=np.float64),
+            np.ascontiguousarray(bx, dtype=np.float64),
+            np.ascontiguousarray(by, dtype=np.float64),
+            *self.origin,
+            self.resolution,
+            self._reach_cells,
+        )
+
     def set_known_free(self, free: np.ndarray, box: tuple[slice, slice]) -> None:
         """Replace the known-free mask inside ``box`` and refresh the costs there."""
         self.known_free[box] = free
@@ -855,6 +874,11 @@ class CorrelativeConfig:
         iterations: Gauss-Newton relinearisations after the search.
         max_gap: Echo points of neighbouring beams at most this far apart are joined by
             a wall segment in the field (m); farther apart, they may lie on two walls.
+        track_segments: Also join each beam's echo to the same beam's echo of the scan
+            before, when within ``max_gap`` (experimental). Along a wall beside the track
+            those two lie one step apart on the wall; as lone points, the nearest older
+            echo of a new one is the same beam's last, and matching to it pulls the pose
+            back by the step. Joined, the field holds the wall between them.
         min_echoes: Scans with fewer echoes are not matched (the prediction is kept).
         min_support: Matching starts once the field holds this many echo points.
         filter: The odometry calibration filter's noise and priors.
@@ -872,6 +896,7 @@ class CorrelativeConfig:
     levels: int = 3
     iterations: int = 2
     max_gap: float = 0.04
+    track_segments: bool = False
     min_echoes: int = 3
     min_support: int = 10
     filter: FilterConfig = dataclass_field(default_factory=FilterConfig)
@@ -1006,6 +1031,7 @@ class CorrelativeMapper(EchoMapper):
         self.correction = np.zeros(3)
         self.matched = False
         self._odometry: np.ndarray | None = None
+        self._last_echo: np.ndarray | None = None
 
     def reset(self) -> None:
         """Forget the map and the pose."""
@@ -1018,6 +1044,7 @@ class CorrelativeMapper(EchoMapper):
         self.correction = np.zeros(3)
         self.matched = False
         self._odometry = None
+        self._last_echo = None
 
     @property
     def scale(self) -> tuple[float, float, float]:
@@ -1096,6 +1123,21 @@ class CorrelativeMapper(EchoMapper):
         echo = np.flatnonzero(ranges < self.max_range)
         return _neighbour_pairs(echo, points, self.angles.size, self.config.max_gap)
 
+    def _insert_tracks(self, ranges: np.ndarray, x: np.ndarray, y: np.ndarray) -> None:
+        """Join each beam's echo to the same beam's echo of the scan before (a wall's trace)."""
+        n = self.angles.size
+        if self._last_echo is None:
+            self._last_echo = np.full((n, 2), np.nan)
+        echo = np.flatnonzero(ranges < self.max_range)
+        prev = self._last_echo[echo]
+        gap = np.hypot(prev[:, 0] - x, prev[:, 1] - y)
+        keep = np.isfinite(gap) & (gap <= self.config.max_gap) & (gap > 0)
+        if keep.any():
+            self.field.insert_segments(prev[keep, 0], prev[keep, 1], x[keep], y[keep])
+        self._last_echo.fill(np.nan)
+        self._last_echo[echo, 0] = x
+        self._last_echo[echo, 1] = y
+
     def _known_free(self, box: tuple[slice, slice]) -> np.ndarray:
         """The map's free cells in ``box`` at least ``free_margin`` inside the box's free space.
 
@@ -1114,6 +1156,9 @@ class CorrelativeMapper(EchoMapper):
             flat, inside = self.grid.flat_cells(x, y)
             np.add.at(self.hits.reshape(-1), flat[inside], 1.0)
             self.field.insert(x, y, self._segments(ranges, points))
+        if self.config.track_segments:
+            empty = np.zeros(0)
+            self._insert_tracks(ranges, x if points.size else empty, y if points.size else empty)
         row, col = self.grid.world_to_cell(float(pose[0]), float(pose[1]))
         rows, cols = self.grid.shape
         r0, r1 = max(0, row - self._half), min(rows, row + self._half + 1)

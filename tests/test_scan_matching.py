@@ -244,3 +244,38 @@ def test_field_costs_follow_inserts_and_block_flags() -> None:
         np.testing.assert_array_equal(kept, field.values)
     with pytest.raises(ValueError, match="outside"):
         field.set_known_free_blocks(np.array([20]), np.array([0]), np.array([True]), 4)
+
+
+def test_track_segments_join_a_beams_echoes_of_consecutive_scans() -> None:
+    env = gym.make("OccGrid-Tiny-v0")
+    explorer: Any = make_explorer("value_iteration", env)
+    env.reset(seed=0)
+    explorer.reset(0)
+    grid = env.unwrapped.grid  # type: ignore[attr-defined]
+    n = explorer.sonar_angles.size
+    left = n // 4  # the beam at 90 degrees
+    ranges = np.full(n, 0.15)
+    ranges[left] = 0.05
+    side = explorer.robot_radius + 0.05
+    fields = {}
+    for track in (False, True):
+        mapper = CorrelativeMapper(
+            grid,
+            explorer.sonar_angles,
+            explorer.robot_radius,
+            0.15,
+            CorrelativeConfig(track_segments=track),
+        )
+        mapper.update(np.array([0.2, 0.2, 0.0]), ranges)
+        mapper.update(np.array([0.21, 0.2, 0.0]), ranges)  # 1 cm along the wall y = 0.2 + side
+        fields[track] = mapper.field
+    # Halfway between the two echoes, on the wall: 5 mm from either echo, on the track.
+    f = fields[False]
+    row = int((0.2 + side - f.origin[1]) / f.resolution)
+    col = int((0.205 - f.origin[0]) / f.resolution)
+    assert fields[False].hits[row, col] > 0.0035**2
+    assert fields[True].hits[row, col] < 0.0015**2
+    # Beyond the pair the two fields agree: the track adds the segment between them only.
+    np.testing.assert_array_equal(
+        fields[True].hits[:, : col - 10], fields[False].hits[:, : col - 10]
+    )
