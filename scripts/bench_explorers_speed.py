@@ -11,6 +11,9 @@ commit) in the same turns, so a change of load hits both sides alike. Beside the
 script prints each episode's length, final coverage and a digest of its actions: equal
 digests mean the two checkouts took the same decisions at every step.
 
+An explorer may carry the benchmark's ``@KEY=VALUE`` options
+(``frontier@mapper_kind=scan_matching``); a ``--baseline`` checkout must know them too.
+
 Usage: python scripts/bench_explorers_speed.py [--explorers value_iteration frontier]
        [--worlds maze office] [--seeds 0] [--sim-time 300] [--chunk 100] [--baseline DIR]
 """
@@ -31,6 +34,7 @@ from baseline_worker import start_worker
 
 import occgrid_env  # noqa: F401  (registers the ids)
 from agents import make_explorer
+from agents.bench.runs import parse_explorer
 
 
 @dataclass
@@ -58,7 +62,8 @@ class Episode:
             max_episode_steps=self.max_steps,
             disable_env_checker=True,
         )
-        explorer = make_explorer(self.explorer, env)
+        spec = parse_explorer(self.explorer)
+        explorer = make_explorer(spec.name, env, **spec.kwargs)
         obs, info = env.reset(seed=self.seed)
         env.action_space.seed(self.seed)
         explorer.reset(seed=self.seed)
