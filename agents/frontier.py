@@ -42,7 +42,7 @@ from agents.planning import (
     nearest_cell,
     small_patches,
 )
-from agents.revisit import Revisits, check_revisit_settings, note_view
+from agents.revisit import check_revisit_settings
 from agents.steering import Wander, drive, wrap_angle
 
 __all__ = ["FrontierConfig", "FrontierExplorer"]
@@ -177,7 +177,7 @@ class FrontierExplorer(MappingExplorer):
         self.blacklist: list[tuple[float, float]] = []
         self.revisiting = False
         self._blacklisted_at: list[int] = []
-        self._revisits: Revisits | None = None
+        self._revisits = None
         self._cells: list[tuple[int, int]] = []
         self._steps = 0
         self._since_plan = self.config.replan_interval  # plan at the first step
@@ -345,23 +345,6 @@ class FrontierExplorer(MappingExplorer):
         self.path = [self.belief.cell_to_world(r, c) for r, c in self._cells]
         self.revisiting = True
         return self.goal
-
-    def _note_view(self, pose: np.ndarray) -> None:
-        """Note what the robot stands close enough to to re-sense (:mod:`agents.revisit`)."""
-        cfg = self.config
-        if cfg.revisit_interval is None:
-            return
-        self._revisits = note_view(
-            self._revisits,
-            self.belief,
-            pose,
-            self._steps,
-            view_distance=cfg.view_distance,
-            body_radius=self.robot_radius,
-            max_range=self.max_range,
-            interval=cfg.revisit_interval,
-            control_dt=self.control_dt,
-        )
 
     def _path_array(self) -> np.ndarray:
         """:attr:`path` as an ``(n, 2)`` array, converted once per new path list."""

@@ -37,6 +37,7 @@ from agents.kernels import (
     stamp_near,
 )
 from agents.planning import ObstacleCosts
+from agents.revisit import Revisits, note_view
 from agents.scan_matching import CorrelativeMapper, EchoMapper, compose, relative
 from occgrid_env.mapping import BeamModel, OccupancyGrid
 from occgrid_env.robot import wrap_angle
@@ -585,6 +586,8 @@ class MappingExplorer(Explorer):
     mapper: OwnMapper | None = None
     config: Any
     _obstacle_costs: ObstacleCosts | None = None
+    _revisits: Revisits | None = None
+    _steps: int = 0
 
     @property
     def mapper_kind(self) -> str:
@@ -610,6 +613,27 @@ class MappingExplorer(Explorer):
     def own_map(self) -> OccupancyGrid | None:
         """The scan-matched map when the explorer keeps one, else None."""
         return self.mapper.grid if self.mapper is not None else None
+
+    def _note_view(self, pose: np.ndarray) -> None:
+        """Note what the robot stands close enough to to re-sense (:mod:`agents.revisit`).
+
+        Both explorers' configs have ``revisit_interval`` (None: never look again, nothing
+        to note) and ``view_distance``; ``_steps`` counts the explorer's steps.
+        """
+        cfg = self.config
+        if cfg.revisit_interval is None:
+            return
+        self._revisits = note_view(
+            self._revisits,
+            self.belief,
+            pose,
+            self._steps,
+            view_distance=cfg.view_distance,
+            body_radius=self.robot_radius,
+            max_range=self.max_range,
+            interval=cfg.revisit_interval,
+            control_dt=self.control_dt,
+        )
 
     def reset_mapper(self, localize: bool) -> None:
         """Forget the own map and the obstacle costs kept for it; a new map if ``localize``."""

@@ -123,7 +123,7 @@ from agents.cost_map import SOLVERS, CostRule, RepairedValues, solve
 from agents.kernels import descend, first_in_sight
 from agents.localization import MappingExplorer, check_mapper_kind
 from agents.planning import bounding_box, nearest_cell, small_patches
-from agents.revisit import Revisits, check_revisit_settings, note_view
+from agents.revisit import check_revisit_settings
 from agents.steering import Wander, drive, free_travel, wrap_angle
 
 __all__ = ["PRESETS", "ValueIterationConfig", "ValueIterationExplorer"]
@@ -365,7 +365,7 @@ class ValueIterationExplorer(MappingExplorer):
         self._anchor = (0.0, 0.0, 0)
         self._wander = Wander(self.config.free_travel_min)
         self._had_target = False
-        self._revisits: Revisits | None = None
+        self._revisits = None
         self._revisit_goals: np.ndarray | None = None
         self._values_with_goals = False
 
@@ -721,22 +721,6 @@ class ValueIterationExplorer(MappingExplorer):
             error = wrap_angle(bearing - theta)
         self._note_stuck(pose, sonar, error)
         return self._steer(sonar, error)
-
-    def _note_view(self, pose: np.ndarray) -> None:
-        """Note what the robot stands close enough to to re-sense (:mod:`agents.revisit`)."""
-        cfg = self.config
-        assert cfg.revisit_interval is not None
-        self._revisits = note_view(
-            self._revisits,
-            self.belief,
-            pose,
-            self._steps,
-            view_distance=cfg.view_distance,
-            body_radius=self.robot_radius,
-            max_range=self.max_range,
-            interval=cfg.revisit_interval,
-            control_dt=self.control_dt,
-        )
 
     def _look_again(self, pose: np.ndarray) -> tuple[float, float] | None:
         """With no goal left in reach, head for the nearest place to look at again.
