@@ -425,26 +425,16 @@ class LikelihoodField:
         alone = np.flatnonzero(lone)
         pairs = np.concatenate([np.stack([alone, alone], axis=1), joined])
         a, b = pairs[:, 0], pairs[:, 1]
-        _stamp(
-            self.hits,
-            self.known_free,
-            self.values,
-            self.cap,
-            self.unknown,
-            np.ascontiguousarray(xs[a]),
-            np.ascontiguousarray(ys[a]),
-            np.ascontiguousarray(xs[b]),
-            np.ascontiguousarray(ys[b]),
-            *self.origin,
-            self.resolution,
-            self._reach_cells,
-        )
+        self.insert_segments(xs[a], ys[a], xs[b], ys[b])
         self.n_points += int(xs.size)
 
     def insert_segments(
         self, ax: np.ndarray, ay: np.ndarray, bx: np.ndarray, by: np.ndarray
     ) -> None:
-        """Add wall segments from ``(ax, ay)`` to ``(bx, by)`` between points already in."""
+        """Add wall segments from ``(ax, ay)`` to ``(bx, by)`` (a point: both ends equal).
+
+        Unlike :meth:`insert`, the segments' ends do not count as echo points.
+        """
         _stamp(
             self.hits,
             self.known_free,
