@@ -573,6 +573,26 @@ def check_mapper_kind(kind: object) -> None:
         raise ValueError(f"unknown mapper_kind {kind!r}; valid: {', '.join(MAPPER_KINDS)}")
 
 
+def build_own_mapper(kind: str, explorer: Explorer) -> OwnMapper:
+    """A new own mapper of ``kind`` (see :data:`MAPPER_KINDS`) for ``explorer``'s robot.
+
+    The mapper's grid has the shape, resolution and sensor model of the env's grid; it is
+    built only from what the robot knows (its sonar geometry, its own size).
+
+    Raises:
+        ValueError: for an unknown kind, naming the valid ones.
+    """
+    check_mapper_kind(kind)
+    args = (explorer.grid, explorer.sonar_angles, explorer.robot_radius, explorer.max_range)
+    if kind == "correlative":
+        return CorrelativeMapper(*args)
+    if kind == "graph":
+        from agents.slam import LoopClosingMapper
+
+        return LoopClosingMapper(*args)
+    return ScanMatchingMapper(*args)
+
+
 class MappingExplorer(Explorer):
     """An explorer that may plan on its own scan-matched map instead of the env's grid.
 
@@ -639,23 +659,8 @@ class MappingExplorer(Explorer):
         """Forget the own map and the obstacle costs kept for it; a new map if ``localize``."""
         self.mapper = None
         self._obstacle_costs = None
-        if not localize:
-            return
-        if self.mapper_kind == "correlative":
-            self.mapper = CorrelativeMapper(
-                self.grid, self.sonar_angles, self.robot_radius, self.max_range
-            )
-        elif self.mapper_kind == "graph":
-            from agents.slam import LoopClosingMapper
-
-            self.mapper = LoopClosingMapper(
-                self.grid, self.sonar_angles, self.robot_radius, self.max_range
-            )
-        else:
-            check_mapper_kind(self.mapper_kind)
-            self.mapper = ScanMatchingMapper(
-                self.grid, self.sonar_angles, self.robot_radius, self.max_range
-            )
+        if localize:
+            self.mapper = build_own_mapper(self.mapper_kind, self)
 
     def obstacle_costs(
         self,

@@ -41,7 +41,10 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.base import Explorer
+from agents.localization import OwnMapper, build_own_mapper, check_mapper_kind
 from occgrid_env.env import MAP_OBSERVATION_FLAGS
+from occgrid_env.mapping import OccupancyGrid
+from occgrid_env.observations import map_observers
 
 __all__ = [
     "DEFAULT_POLICY",
@@ -455,10 +458,19 @@ class PPOExplorer(Explorer):
             ``[left, right]`` wheel speeds of each; None takes those saved in the model
             (``occgrid-train`` saves them; pass them for an rl-zoo3 model).
         device: Torch device for inference.
+        mapper_kind: None (the default): the policy sees the env's observations, as in
+            training: map images of the env's grid, which is drawn at the dead-reckoned
+            pose, and that pose. ``"correlative"``, ``"scan_matching"`` or ``"graph"``: the
+            explorer keeps its own map from the sonar and the odometry, as the planning
+            explorers do (:func:`agents.localization.build_own_mapper`), and the policy
+            sees the same images of that map around the corrected pose, and that pose in
+            its ``odometry`` key (the last odometry increment stays the wheels'). The map
+            is updated on every env step, the held ones included.
 
     Raises:
         FileNotFoundError: if the model or its statistics are missing, naming the path.
-        ValueError: if a file is malformed or the env lacks an observation key the policy needs.
+        ValueError: if a file is malformed, the env lacks an observation key the policy
+            needs, or ``mapper_kind`` is unknown.
     """
 
     name = "ppo"
@@ -473,8 +485,13 @@ class PPOExplorer(Explorer):
         wheel_actions: Any = None,
         stall_recovery: bool = True,
         device: str = "cpu",
+        mapper_kind: str | None = None,
     ) -> None:
         super().__init__(env)
+        if mapper_kind is not None:
+            check_mapper_kind(mapper_kind)
+        self.mapper_kind = mapper_kind
+        self.mapper: OwnMapper | None = None
         self.path = Path(path) if path is not None else DEFAULT_POLICY
         self.model = load_policy(self.path, device=device)
         self.deterministic = deterministic
@@ -549,6 +566,25 @@ class PPOExplorer(Explorer):
                     f"PPO model {str(self.path)!r} needs observation {key!r} of shape "
                     f"{space.shape}, the env gives {env_space.spaces[key].shape}"
                 )
+        observers = map_observers(env.unwrapped.config)  # type: ignore[attr-defined]
+        self._own_views = {k: v for k, v in observers.items() if k in self.observation_keys}
+
+    @property
+    def own_map(self) -> OccupancyGrid | None:
+        """The map the explorer keeps with ``mapper_kind``, else None."""
+        return self.mapper.grid if self.mapper is not None else None
+
+    def own_observation(self, observation: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """``observation`` with the map images and pose of the own map (``mapper_kind``)."""
+        assert self.mapper is not None and self.mapper.pose is not None
+        pose = self.mapper.pose
+        obs = dict(observation)
+        odometry = np.asarray(observation["odometry"], dtype=np.float32).copy()
+        odometry[:3] = pose
+        obs["odometry"] = odometry
+        for key, view in self._own_views.items():
+            obs[key] = view.observe(self.mapper.grid, pose)
+        return obs
 
     @staticmethod
     def env_kwargs(path: str | os.PathLike[str] | None = None, **_: Any) -> dict[str, Any]:
@@ -570,6 +606,7 @@ class PPOExplorer(Explorer):
         self._recent.clear()
         self._recovering = 0
         self.recoveries = 0
+        self.mapper = None if self.mapper_kind is None else build_own_mapper(self.mapper_kind, self)
         if seed is not None and (self.stall_recovery or not self.deterministic):
             th.manual_seed(seed)
 
@@ -605,9 +642,17 @@ class PPOExplorer(Explorer):
         With ``action_repeat`` k the policy decides on every k-th call and the calls between
         return the held action, as in training.
         """
+        if self.mapper is not None:
+            self.mapper.update(
+                np.asarray(observation["odometry"][:3], dtype=np.float64), observation["sonar"]
+            )
+        elif self.mapper_kind is not None:
+            raise RuntimeError("call reset(seed) after env.reset() before act()")
         if self._held is not None and self._held_for < self.action_repeat:
             self._held_for += 1
             return self._held.copy()
+        if self.mapper is not None:
+            observation = self.own_observation(observation)
         action, _ = self.model.predict(
             self.policy_observation(observation),  # type: ignore[arg-type]
             deterministic=self.deterministic and not self._stalled(observation),

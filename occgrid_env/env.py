@@ -16,7 +16,7 @@ from occgrid_env.config import ConfigError, EnvConfig, make_config
 from occgrid_env.mapping import MAX_GRID_CELLS, BeamModel, OccupancyGrid
 from occgrid_env.metrics import MAP_TOLERANCE, GroundTruth, MapAccuracy, map_accuracy
 from occgrid_env.movers import MoverSet, robot_margin
-from occgrid_env.observations import GlobalMapObservation, LocalMapObservation
+from occgrid_env.observations import map_observers
 from occgrid_env.odometry import DeadReckoning
 from occgrid_env.physics import PhysicsWorld
 from occgrid_env.robot import DifferentialDrive
@@ -209,11 +209,10 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.beam_model = BeamModel(
             self.sonar.angles, cfg.robot.radius, cfg.sonar.max_range, cfg.grid
         )
-        self._local_map = LocalMapObservation(cfg.local_map_size)
-        self._global_map = GlobalMapObservation(cfg.map_obs_size)
-        self._ego_map = LocalMapObservation(
-            cfg.ego_map_size, max(1, round(cfg.ego_map_pitch / cfg.grid.resolution))
-        )
+        observers = map_observers(cfg)
+        self._local_map = observers["local_map"]
+        self._global_map = observers["map"]
+        self._ego_map = observers["ego_map"]
 
         self.action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
         obs_spaces: dict[str, spaces.Space[Any]] = {

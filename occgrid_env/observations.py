@@ -15,9 +15,10 @@ import numpy as np
 from gymnasium import spaces
 
 from occgrid_env import kernels
+from occgrid_env.config import EnvConfig
 from occgrid_env.mapping import ChangeLog, OccupancyGrid, decay_toward
 
-__all__ = ["BlockMaxView", "GlobalMapObservation", "LocalMapObservation"]
+__all__ = ["BlockMaxView", "GlobalMapObservation", "LocalMapObservation", "map_observers"]
 
 #: Above this many decays since the last update a whole new max-pool is cheaper (and equal).
 _MAX_PENDING_DECAYS = 8
@@ -225,3 +226,17 @@ class GlobalMapObservation:
         if 0 <= row < self.size and 0 <= col < self.size:
             robot[max(row - 1, 0) : row + 2, max(col - 1, 0) : col + 2] = 255
         return np.stack([occupancy, explored, robot])
+
+
+def map_observers(config: EnvConfig) -> dict[str, LocalMapObservation | GlobalMapObservation]:
+    """New observers of the map observation keys (``map``, ``local_map``, ``ego_map``).
+
+    They are the env's own (sizes and pitch from ``config``); an explorer that keeps its own
+    map draws the same images of it with a set of its own.
+    """
+    pitch = max(1, round(config.ego_map_pitch / config.grid.resolution))
+    return {
+        "map": GlobalMapObservation(config.map_obs_size),
+        "local_map": LocalMapObservation(config.local_map_size),
+        "ego_map": LocalMapObservation(config.ego_map_size, pitch),
+    }

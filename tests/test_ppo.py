@@ -152,6 +152,54 @@ def test_resume_refuses_a_changed_run_and_resume_flag_needs_checkpoints(tmp_path
     assert digest(out / "checkpoints") == before
 
 
+def test_init_from_starts_a_fresh_run_from_a_models_weights_and_statistics(
+    tmp_path: Path, trained: tuple[Path, Any]
+) -> None:
+    source, _ = trained
+    init = source / "final_model.zip"
+    initial = ppo_module.load_policy(init)
+    init_stats = ppo_module.load_vecnormalize(source / f"final_model{ppo_module.STATS_SUFFIX}")
+    # A learning rate of 1e-12 leaves the weights where the run started them.
+    run = dict(total_timesteps=256, eval_freq=0, checkpoint_freq=0)
+    tuned = train(
+        tiny_config(tmp_path / "tuned", init_from=str(init), ppo={"learning_rate": 1e-12}, **run)
+    )
+    fresh = train(tiny_config(tmp_path / "fresh", ppo={"learning_rate": 1e-12}, **run))
+    assert tuned.num_timesteps == 256  # the step count and schedules are the new run's
+    start = initial.policy.state_dict()
+    for name, value in tuned.policy.state_dict().items():
+        np.testing.assert_allclose(value.numpy(), start[name].numpy(), atol=1e-6, err_msg=name)
+    assert not all(
+        np.allclose(v.numpy(), start[k].numpy()) for k, v in fresh.policy.state_dict().items()
+    )
+    # The statistics carry on from the model's: 256 steps (both envs) and 2 reset observations.
+    stats_path = tmp_path / "tuned" / f"final_model{ppo_module.STATS_SUFFIX}"
+    stats = ppo_module.load_vecnormalize(stats_path)
+    for key in init_stats.keys:
+        assert stats.count[key] == pytest.approx(init_stats.count[key] + 258)
+
+
+def test_init_from_refuses_a_model_that_does_not_fit_before_writing_anything(
+    tmp_path: Path, trained: tuple[Path, Any]
+) -> None:
+    init = str(trained[0] / "final_model.zip")
+    out = tmp_path / "run"
+    cases = [
+        ({"init_from": str(tmp_path / "missing.zip")}, "no such model file"),
+        ({"init_from": init, "action_repeat": 2}, "trained with action_repeat=1"),
+        ({"init_from": init, "observation_keys": ["sonar", "local_map"]}, "observation_keys"),
+    ]
+    for overrides, message in cases:
+        with pytest.raises(ConfigError, match=message):
+            train(tiny_config(out, **overrides))
+        assert not out.exists()
+    with pytest.raises(ConfigError, match="init_from"):
+        tiny_config(out, init_from=str(tmp_path / "model.pkl"))
+    with pytest.raises(ConfigError, match="net_arch"):
+        train(tiny_config(out, init_from=init, ppo={"net_arch": [16]}, eval_freq=0))
+    assert not (out / "checkpoints").exists()
+
+
 def test_sigterm_saves_a_checkpoint_and_the_run_resumes(tmp_path: Path) -> None:
     out = tmp_path / "run"
     cmd = [
@@ -301,7 +349,7 @@ def test_reward_and_world_parameters_come_from_the_yaml(tmp_path: Path) -> None:
         venv.close()
 
 
-@pytest.mark.parametrize("name", ["ppo_tiny.yaml", "ppo_random.yaml"])
+@pytest.mark.parametrize("name", ["ppo_tiny.yaml", "ppo_random.yaml", "ppo_finetune_maze.yaml"])
 def test_shipped_configs_load(name: str) -> None:
     from agents.training.train import validate
 
@@ -349,6 +397,42 @@ def test_ppo_explorer_runs_an_episode_through_make_explorer(trained: tuple[Path,
 
 
 @pytest.mark.skipif(not ppo_module.DEFAULT_POLICY.exists(), reason="no shipped policy yet")
+def test_ppo_explorer_with_its_own_mapper_shows_the_policy_that_map_and_pose(
+    trained: tuple[Path, Any],
+) -> None:
+    from occgrid_env.observations import map_observers
+
+    model = trained[0] / "final_model.zip"
+    env = tiny_env(max_episode_steps=60)
+    with pytest.raises(ValueError, match="valid: scan_matching, correlative"):
+        agents.make_explorer("ppo", env, path=model, mapper_kind="slam")
+    explorer = agents.make_explorer("ppo", env, path=model, mapper_kind="correlative")
+    plain = agents.make_explorer("ppo", env, path=model)
+    assert plain.own_map is None
+    with pytest.raises(RuntimeError, match="reset"):
+        explorer.act(env.reset(seed=3)[0])
+    obs, _ = env.reset(seed=3)
+    explorer.reset(seed=3)
+    seen: list[dict[str, np.ndarray]] = []
+    original = explorer.policy_observation
+    explorer.policy_observation = lambda o: (seen.append(o), original(o))[1]  # type: ignore[method-assign]
+    for _ in range(40):
+        given = obs
+        obs, *_ = env.step(explorer.act(given))
+    mapper = explorer.mapper
+    assert mapper is not None and explorer.own_map is mapper.grid
+    assert mapper.grid is not env.unwrapped.grid  # type: ignore[attr-defined]
+    assert np.abs(mapper.grid.log_odds).sum() > 0  # it mapped what the sonar saw
+    # The last decision saw the own map's crop around the corrected pose, and that pose.
+    last = seen[-1]
+    np.testing.assert_allclose(last["odometry"][:3], mapper.pose, atol=1e-6)
+    np.testing.assert_array_equal(last["odometry"][3:], given["odometry"][3:])
+    view = map_observers(env.unwrapped.config)["local_map"]  # type: ignore[attr-defined]
+    np.testing.assert_array_equal(last["local_map"], view.observe(mapper.grid, mapper.pose))
+    assert not np.array_equal(last["local_map"], given["local_map"])  # not the env's own
+    assert len(seen) == 40  # tiny model: a decision per step, the map updated at each
+
+
 def test_make_explorer_without_path_loads_the_shipped_policy() -> None:
     needs = ppo_module.PPOExplorer.env_kwargs()
     assert needs["observe_local_map"]

@@ -4,7 +4,8 @@ Each model ``.zip`` is saved with its VecNormalize statistics beside it as plain
 (``*_vecnormalize.npz``, :func:`agents.ppo.save_vecnormalize`, never a pickle), atomically.
 :func:`load_checkpoint` takes the newest checkpoint that loads, skipping (with a warning) one
 cut short by a kill; :func:`check_resume_config` refuses a resume whose options changed
-anything but the schedule.
+anything but the schedule. :func:`load_initial_model` and :func:`start_from` begin a fresh
+run from another run's model (``init_from``: fine-tuning).
 """
 
 from __future__ import annotations
@@ -13,11 +14,19 @@ import os
 import re
 import warnings
 from pathlib import Path
+from typing import Any
 
+import gymnasium as gym
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 
-from agents.ppo import STATS_SUFFIX, NormalizeStats, load_vecnormalize, save_vecnormalize
+from agents.ppo import (
+    STATS_SUFFIX,
+    NormalizeStats,
+    load_policy,
+    load_vecnormalize,
+    save_vecnormalize,
+)
 from agents.training.config import TrainConfig
 from occgrid_env.config import ConfigError, load_yaml
 
@@ -29,8 +38,10 @@ __all__ = [
     "checkpoints",
     "latest_checkpoint",
     "load_checkpoint",
+    "load_initial_model",
     "save_checkpoint",
     "save_model",
+    "start_from",
 ]
 
 
@@ -94,6 +105,79 @@ def load_checkpoint(out_dir: Path, device: str) -> tuple[PPO, NormalizeStats | N
             f"no checkpoint in {out_dir / 'checkpoints'} can be loaded: {'; '.join(failures)}"
         )
     return None
+
+
+def load_initial_model(
+    config: TrainConfig, observation_space: gym.spaces.Space[Any]
+) -> tuple[PPO, NormalizeStats | None]:
+    """The model of ``config.init_from`` (and its statistics), checked against the run.
+
+    Args:
+        config: The run; ``config.init_from`` is the model to start from.
+        observation_space: The observation space of the run's envs (filtered to its keys).
+
+    Raises:
+        ConfigError: naming ``init_from`` if the file is missing or does not load, or naming
+            what differs if its observation space, ``action_repeat`` or ``wheel_actions``
+            are not the run's.
+    """
+    assert config.init_from is not None
+    path = Path(config.init_from)
+    if not path.is_file():
+        raise ConfigError(f"init_from={config.init_from!r}: no such model file")
+    try:  # only the weights, spaces and saved attributes are used: no schedules unpickled
+        model = load_policy(path, device=config.device)
+    except Exception as exc:  # zipfile's, torch's or pickle's errors for a damaged file
+        raise ConfigError(
+            f"init_from={config.init_from!r} cannot be loaded as a PPO model "
+            f"({type(exc).__name__}: {exc})"
+        ) from exc
+    repeat = int(getattr(model, "action_repeat", 1))
+    wheels = getattr(model, "wheel_actions", None)
+    wheels = None if wheels is None else tuple(tuple(float(v) for v in row) for row in wheels)
+    for key, theirs, ours in (
+        ("action_repeat", repeat, config.action_repeat),
+        ("wheel_actions", wheels, config.wheel_actions),
+    ):
+        if theirs != ours:
+            raise ConfigError(
+                f"init_from={config.init_from!r} was trained with {key}={theirs!r}; "
+                f"this config has {key}={ours!r} (set it to the model's)"
+            )
+    if model.observation_space != observation_space:
+        raise ConfigError(
+            f"init_from={config.init_from!r} observes {model.observation_space}; this "
+            f"config's envs give {observation_space} (observation_keys and env_kwargs "
+            "observe_* must be the model's)"
+        )
+    stats_path = path.with_name(f"{path.stem}{STATS_SUFFIX}")
+    try:
+        stats = load_vecnormalize(stats_path) if stats_path.exists() else None
+    except ValueError as exc:
+        raise ConfigError(f"init_from={config.init_from!r}: {exc}") from exc
+    if stats is None and config.normalize.norm_obs:
+        warnings.warn(
+            f"init_from={config.init_from!r} has no {stats_path.name} beside it: the "
+            "normalisation statistics start afresh",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+    return model, stats
+
+
+def start_from(model: PPO, initial: PPO, init_from: str) -> None:
+    """Copy ``initial``'s policy (and value) weights into the fresh ``model``.
+
+    Raises:
+        ConfigError: if the networks differ in shape (``ppo.net_arch``, ``cnn_output_dim``).
+    """
+    try:
+        model.policy.load_state_dict(initial.policy.state_dict())
+    except RuntimeError as exc:
+        raise ConfigError(
+            f"init_from={init_from!r}: its network does not match this config's "
+            f"(ppo.net_arch, ppo.cnn_output_dim must be the model's): {exc}"
+        ) from exc
 
 
 def save_checkpoint(model: PPO, folder: Path) -> Path:

@@ -144,6 +144,13 @@ class TrainConfig:
         ppo: PPO hyperparameters.
         normalize: VecNormalize options.
         curriculum: Stages applied in order (the last stage lasts to the end); empty for none.
+        init_from: A model ``.zip`` saved by a run (``final_model.zip``, a checkpoint, the
+            shipped ``agents/policies/ppo_random.zip``) whose policy weights and VecNormalize
+            statistics (``<stem>_vecnormalize.npz`` beside it) a fresh run starts from:
+            fine-tuning. The hyperparameters, schedules and step count are this config's; the
+            model's observation and action spaces, ``action_repeat`` and ``wheel_actions``
+            must equal this config's. A resume continues from its own checkpoints and does
+            not read it. None (the default): a fresh policy.
         total_timesteps: Env steps to train in all (counting steps before a resume).
         seed: Seed of the policy and the envs (env ``i`` gets ``seed + i``).
         eval_freq: Evaluate every this many env steps (0: never; no best model then).
@@ -168,6 +175,7 @@ class TrainConfig:
     ppo: PPOConfig = field(default_factory=PPOConfig)
     normalize: NormalizeConfig = field(default_factory=NormalizeConfig)
     curriculum: tuple[CurriculumStage, ...] = ()
+    init_from: str | None = None
     total_timesteps: int = 1_000_000
     seed: int = 0
     eval_freq: int = 50_000
@@ -229,6 +237,15 @@ class TrainConfig:
                 "vec_workers",
                 self.vec_workers,
                 f"an integer in [1, n_envs={self.n_envs}] or null (one per core)",
+            )
+        if isinstance(self.init_from, os.PathLike):
+            object.__setattr__(self, "init_from", os.fspath(self.init_from))
+        if self.init_from is not None:
+            check_value(
+                isinstance(self.init_from, str) and self.init_from.endswith(".zip"),
+                "init_from",
+                self.init_from,
+                "the path of a model .zip saved by a training run, or null",
             )
         positive_int("total_timesteps", self.total_timesteps)
         check_value(is_integer(self.seed), "seed", self.seed, "an integer")

@@ -175,8 +175,11 @@ def normalize_vec_env(venv: VecEnv, config: TrainConfig, training: bool = True) 
     )
 
 
-def validate(config: TrainConfig) -> None:
+def validate(config: TrainConfig) -> spaces.Dict:
     """Build one env per curriculum stage: bad env kwargs or keys fail here, before training.
+
+    Returns:
+        The first stage's observation space, filtered to ``observation_keys``.
 
     Raises:
         ConfigError: for an unknown env id, bad env kwargs or observation keys, or no map key.
@@ -186,6 +189,7 @@ def validate(config: TrainConfig) -> None:
     stages = [config.stage_env_kwargs(0)[1]] + [
         config.stage_env_kwargs(s.until_timesteps)[1] for s in config.curriculum
     ]
+    first: spaces.Dict | None = None
     for kwargs in stages:
         try:
             env = EnvFactory(config.env_id, kwargs, config.observation_keys, None)()
@@ -201,3 +205,6 @@ def validate(config: TrainConfig) -> None:
                 f"observation_keys {list(config.observation_keys)} hold no map image for the "
                 "CNN: add 'local_map' (env_kwargs observe_local_map: true), 'ego_map' or 'map'"
             )
+        first = space if first is None else first
+    assert first is not None
+    return first

@@ -15,7 +15,8 @@ it, one concern each:
    for the best model, curriculum stage ends;
 4. :mod:`agents.training.checkpoints`: model + VecNormalize statistics (plain arrays) every
    ``checkpoint_freq`` steps, and the resume from the newest one that loads;
-5. :func:`train` (here): a fresh ``MultiInputPolicy`` PPO (:func:`build_model`), or the last
+5. :func:`train` (here): a fresh ``MultiInputPolicy`` PPO (:func:`build_model`; with
+   ``init_from`` it starts from another run's policy weights and statistics), or the last
    checkpoint in ``out_dir`` (with ``--resume``, or automatically when checkpoints exist)
    continued with ``reset_num_timesteps=False`` so the step count and schedules carry on, then
    ``learn``; :mod:`agents.training.plots` draws the training curve at the end.
@@ -63,8 +64,10 @@ from agents.training.checkpoints import (
     check_resume_config,
     latest_checkpoint,
     load_checkpoint,
+    load_initial_model,
     save_checkpoint,
     save_model,
+    start_from,
 )
 from agents.training.config import (
     CurriculumStage,
@@ -166,7 +169,7 @@ def train(config: TrainConfig, resume: bool | None = None) -> PPO:
         ConfigError: on a bad config or env kwargs (before anything is written), or a resume
             whose config changed anything but the schedule options.
     """
-    validate(config)
+    space = validate(config)
     out = Path(config.out_dir)
     found = latest_checkpoint(out)
     if resume is True and found is None:
@@ -178,6 +181,10 @@ def train(config: TrainConfig, resume: bool | None = None) -> PPO:
     resuming = found is not None
     if resuming:
         check_resume_config(config, out / "config.yaml")
+    initial: PPO | None = None
+    stats: NormalizeStats | None = None
+    if not resuming and config.init_from is not None:  # checked before anything is written
+        initial, stats = load_initial_model(config, space)
 
     th.set_num_threads(config.torch_threads)
     out.mkdir(parents=True, exist_ok=True)
@@ -187,7 +194,6 @@ def train(config: TrainConfig, resume: bool | None = None) -> PPO:
 
     episodes_csv = out / "episodes.csv"
     model: PPO | None = None
-    stats: NormalizeStats | None = None
     loaded = load_checkpoint(out, config.device) if found is not None else None
     if loaded is not None:
         model, stats, path = loaded
@@ -209,6 +215,10 @@ def train(config: TrainConfig, resume: bool | None = None) -> PPO:
                 stats.apply_to(venv)
             if model is None:
                 model = build_model(config, venv)
+                if initial is not None:
+                    start_from(model, initial, str(config.init_from))
+                    print(f"starting from the policy of {config.init_from}", flush=True)
+                    initial = None
             else:
                 model.set_env(venv)
                 model.set_random_seed(config.seed + done)  # fresh worlds, not a replay
