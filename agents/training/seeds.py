@@ -9,11 +9,18 @@ writes ``OUT/learning_curves.png`` (per seed, and their mean with the band from 
 to the highest seed) and ``OUT/seeds.md`` (per seed: steps trained, the final coverage of the
 last episodes, wall time; across seeds: mean, sample standard deviation and the IQM with a
 bootstrap interval, :mod:`agents.bench.stats`).
+
+With ``--variant "NAME KEY=VALUE ..."`` (repeatable) every variant, an override set on top of
+the config, trains every seed, all runs side by side on the same backends, into
+``OUT/<NAME>/seed_<k>/``; each variant gets its own ``seeds.md`` and ``learning_curves.png``,
+and ``OUT/variants.md`` sets the variants side by side (final training coverage across seeds,
+mean, standard deviation and IQM with a bootstrap interval).
 """
 
 from __future__ import annotations
 
 import os
+import re
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -24,8 +31,20 @@ import numpy as np
 
 from agents.bench.stats import stratified_bootstrap
 from agents.training.plots import read_episodes
+from occgrid_env.config import ConfigError
 
-__all__ = ["SeedJob", "curves", "learning_curves_png", "seeds_markdown", "train_seeds"]
+__all__ = [
+    "SeedJob",
+    "curves",
+    "learning_curves_png",
+    "parse_variant",
+    "seeds_markdown",
+    "train_seeds",
+    "variants_markdown",
+]
+
+#: What a variant's name may be (it names a folder).
+_VARIANT_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 #: Episodes at the end of a run whose coverage is its final score.
 LAST_EPISODES = 20
@@ -39,6 +58,7 @@ class SeedJob:
     overrides: Mapping[str, Any]
     seed: int
     out_dir: str
+    variant: str | None = None
 
 
 def _train_job(job: SeedJob) -> dict[str, Any]:
@@ -57,6 +77,7 @@ def _train_job(job: SeedJob) -> dict[str, Any]:
     model = train(config)
     return {
         "seed": job.seed,
+        "variant": job.variant,
         "timesteps": int(model.num_timesteps),
         "wall_s": time.perf_counter() - start,
     }
@@ -70,6 +91,7 @@ def train_seeds(
     backend: str = "local",
     jobs: int = 1,
     ray_address: str | None = None,
+    variants: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> list[dict[str, Any]]:
     """Train ``config`` once per seed into ``out/seed_<k>``, then write the seeds' report.
 
@@ -82,9 +104,13 @@ def train_seeds(
         backend: ``"local"`` or ``"ray"`` (:func:`agents.bench.sweep.execute`).
         jobs: Seeds trained at once.
         ray_address: A running Ray cluster's address, else a local instance.
+        variants: Named override sets (merged over ``overrides``, see :func:`parse_variant`):
+            each trains every seed into ``out/<name>/seed_<k>`` (its own report there), all
+            runs side by side, and ``out/variants.md`` compares them. None: one set.
 
     Returns:
-        Per seed that finished: its seed, steps trained and wall seconds.
+        Per run that finished: its seed, variant (None without variants), steps trained and
+        wall seconds.
 
     Raises:
         ConfigError: For a bad config, before any seed runs.
@@ -98,28 +124,83 @@ def train_seeds(
     if not seeds or len(set(seeds)) != len(seeds):
         raise ValueError(f"seeds must be distinct integers, at least one, got {seeds}")
     check_backend(backend, jobs)
-    load_train_config(config, dict(overrides or {}))  # a bad config fails here, not in a worker
+    base = dict(overrides or {})
+    sets: dict[str | None, dict[str, Any]] = {None: base}
+    if variants is not None:
+        if not variants:
+            raise ValueError("variants must name at least one variant")
+        for given in variants:
+            if not _VARIANT_NAME.match(given):
+                raise ValueError(
+                    f"variant name {given!r} must be letters, digits, '_', '.' or '-' (a folder)"
+                )
+        sets = {name: _merged(base, extra) for name, extra in variants.items()}
+    for label, values in sets.items():  # a bad config fails here, not in a worker
+        try:
+            load_train_config(config, values)
+        except ConfigError as exc:
+            raise ConfigError(f"variant {label}: {exc}" if label else str(exc)) from None
     root = Path(out)
     root.mkdir(parents=True, exist_ok=True)
     jobs_list = [
-        SeedJob(os.fspath(config), dict(overrides or {}), s, os.fspath(root / f"seed_{s}"))
+        SeedJob(
+            os.fspath(config),
+            values,
+            s,
+            os.fspath((root / name if name else root) / f"seed_{s}"),
+            name,
+        )
+        for name, values in sets.items()
         for s in seeds
     ]
     finished: list[dict[str, Any]] = []
     failures: list[str] = []
     for job, outcome in execute(_train_job, jobs_list, backend, jobs, ray_address):
         if isinstance(outcome, BaseException):
-            failures.append(f"seed {job.seed}: {type(outcome).__name__}: {outcome}")
+            where = f"variant {job.variant} seed {job.seed}" if job.variant else f"seed {job.seed}"
+            failures.append(f"{where}: {type(outcome).__name__}: {outcome}")
         else:
             finished.append(outcome)
-    finished.sort(key=lambda r: r["seed"])
-    folders = [root / f"seed_{r['seed']}" for r in finished]
-    if folders:
-        (root / "seeds.md").write_text(seeds_markdown(folders, finished), encoding="utf-8")
-        learning_curves_png(folders, root / "learning_curves.png")
+    finished.sort(key=lambda r: (list(sets).index(r["variant"]), r["seed"]))
+    rows = []
+    for name in sets:
+        mine = [r for r in finished if r["variant"] == name]
+        folder = root / name if name else root
+        folders = [folder / f"seed_{r['seed']}" for r in mine]
+        if folders:
+            (folder / "seeds.md").write_text(seeds_markdown(folders, mine), encoding="utf-8")
+            learning_curves_png(folders, folder / "learning_curves.png")
+        if name is not None:
+            extra = dict(variants[name]) if variants else {}
+            rows.append((name, extra, folders, mine))
+    if rows:
+        (root / "variants.md").write_text(variants_markdown(rows), encoding="utf-8")
     if failures:
         raise RuntimeError("training failed for " + "; ".join(failures))
     return finished
+
+
+def _merged(base: Mapping[str, Any], extra: Mapping[str, Any]) -> dict[str, Any]:
+    from occgrid_env.config import merge_mappings
+
+    return dict(merge_mappings(base, extra))
+
+
+def parse_variant(text: str) -> tuple[str, dict[str, Any]]:
+    """``"NAME KEY=VALUE ..."`` -> ``(NAME, nested overrides)``, as ``--set`` reads them.
+
+    Raises:
+        ConfigError: for a missing name or a malformed assignment.
+    """
+    from agents.training.config import parse_set
+
+    name, *assignments = text.split()
+    if not name or "=" in name:
+        raise ConfigError(
+            f"--variant {text!r}: give a name first, then KEY=VALUE overrides, e.g. "
+            "--variant 'ent0 ppo.ent_coef=0'"
+        )
+    return name, parse_set(assignments)
 
 
 def _episodes(folder: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -178,6 +259,24 @@ def learning_curves_png(folders: Sequence[Path], path: Path) -> Path:
     return path
 
 
+def final_coverages(folders: Sequence[Path]) -> list[float]:
+    """Each run's final coverage: the mean of its last LAST_EPISODES training episodes."""
+    finals = []
+    for folder in folders:
+        _, coverage = _episodes(Path(folder))
+        finals.append(float(coverage[-LAST_EPISODES:].mean()) if coverage.size else float("nan"))
+    return finals
+
+
+def _spread(finals: Sequence[float]) -> tuple[str, str]:
+    """(mean ± standard deviation, IQM [95 % interval]) of final coverages, in %."""
+    values = np.array([f for f in finals if np.isfinite(f)])
+    if not values.size:
+        return "-", "-"
+    spread = f" ± {100 * values.std(ddof=1):.1f}" if values.size > 1 else ""
+    return f"{100 * values.mean():.1f}{spread}", stratified_bootstrap([values]).text(100.0, 1)
+
+
 def seeds_markdown(folders: Sequence[Path], finished: Sequence[dict[str, Any]]) -> str:
     """The seeds' table and their spread."""
     lines = [
@@ -188,24 +287,53 @@ def seeds_markdown(folders: Sequence[Path], finished: Sequence[dict[str, Any]]) 
         "| seed | env steps | final coverage % | wall (min) |",
         "|---:|---:|---:|---:|",
     ]
-    finals = []
-    for folder, result in zip(folders, finished, strict=True):
-        steps, coverage = _episodes(Path(folder))
-        final = float(coverage[-LAST_EPISODES:].mean()) if coverage.size else float("nan")
-        finals.append(final)
+    finals = final_coverages(folders)
+    for folder, result, final in zip(folders, finished, finals, strict=True):
+        steps, _ = _episodes(Path(folder))
         env_steps = int(steps[-1]) if steps.size else 0
         lines.append(
             f"| {result['seed']} | {env_steps:,} | {100 * final:.1f} | "
             f"{result['wall_s'] / 60:.1f} |"
         )
-    values = np.array([f for f in finals if np.isfinite(f)])
+    n = int(np.isfinite(finals).sum())
     lines.append("")
-    if values.size:
-        spread = f" ± {100 * values.std(ddof=1):.1f}" if values.size > 1 else ""
-        interval = stratified_bootstrap([values])
+    if n:
+        mean, iqm = _spread(finals)
         lines.append(
-            f"Across {values.size} seeds: mean {100 * values.mean():.1f}{spread} %, IQM "
-            f"{interval.text(100.0, 1)} % (95 % bootstrap interval over seeds)."
+            f"Across {n} seeds: mean {mean} %, IQM {iqm} % (95 % bootstrap interval over seeds)."
         )
         lines.append("")
     return "\n".join(lines)
+
+
+def variants_markdown(
+    rows: Sequence[tuple[str, Mapping[str, Any], Sequence[Path], Sequence[dict[str, Any]]]],
+) -> str:
+    """The variants side by side: (name, overrides, seed folders, finished runs) each."""
+    lines = [
+        "# Training variants",
+        "",
+        f"Final coverage: mean of the last {LAST_EPISODES} training episodes of each seed; "
+        "across seeds the mean ± sample standard deviation and the IQM [95 % bootstrap "
+        "interval]. Each variant's seeds: NAME/seeds.md, NAME/learning_curves.png.",
+        "",
+        "| variant | overrides | seeds | final coverage % | IQM % | wall (min, mean) |",
+        "|---|---|---:|---:|---:|---:|",
+    ]
+    for name, extra, folders, finished in rows:
+        mean, iqm = _spread(final_coverages(folders))
+        wall = np.mean([r["wall_s"] for r in finished]) / 60 if finished else float("nan")
+        text = ", ".join(f"`{k}={v}`" for k, v in _flat(extra)) or "(none)"
+        lines.append(f"| {name} | {text} | {len(finished)} | {mean} | {iqm} | {wall:.1f} |")
+    lines.append("")
+    return "\n".join(lines)
+
+
+def _flat(values: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
+    out: list[tuple[str, Any]] = []
+    for key, value in values.items():
+        if isinstance(value, Mapping):
+            out.extend(_flat(value, f"{prefix}{key}."))
+        else:
+            out.append((f"{prefix}{key}", value))
+    return out

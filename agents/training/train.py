@@ -310,7 +310,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="train one run per seed into OUT/seed_<k> side by side, then write "
         "OUT/seeds.md and OUT/learning_curves.png (agents.training.seeds)",
     )
-    parser.add_argument("--jobs", type=int, default=1, help="with --seeds: seeds trained at once")
+    parser.add_argument(
+        "--variant",
+        action="append",
+        default=[],
+        metavar="'NAME KEY=VALUE ...'",
+        help="with --seeds: a hyperparameter variant, trained on every seed into OUT/NAME/ "
+        "(repeatable); OUT/variants.md compares them, e.g. --variant 'ent0 ppo.ent_coef=0'",
+    )
+    parser.add_argument("--jobs", type=int, default=1, help="with --seeds: runs trained at once")
     parser.add_argument(
         "--backend", choices=("local", "ray"), default="local", help="with --seeds: where they run"
     )
@@ -335,11 +343,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.no_progress_bar:
             overrides["progress_bar"] = False
         start = time.perf_counter()
+        if args.variant and not args.seeds:
+            raise ConfigError("--variant needs --seeds (each variant trains every seed)")
         if args.seeds:
             if args.seed is not None or args.resume:
                 raise ConfigError("--seeds cannot be combined with --seed or --resume")
-            from agents.training.seeds import train_seeds
+            from agents.training.seeds import parse_variant, train_seeds
 
+            variants = dict(parse_variant(text) for text in args.variant) or None
+            if variants is not None and len(variants) != len(args.variant):
+                raise ConfigError(f"--variant names must be distinct, got {args.variant}")
             out = overrides.pop("out_dir", None) or load_train_config(args.config).out_dir
             try:
                 finished = train_seeds(
@@ -350,6 +363,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                     args.backend,
                     args.jobs,
                     args.ray_address,
+                    variants,
                 )
             except RuntimeError as exc:  # a seed failed; the others' report is written
                 print(f"occgrid-train: error: {exc}", file=sys.stderr)
@@ -357,7 +371,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             except ValueError as exc:  # bad seeds, jobs or backend
                 raise ConfigError(str(exc)) from exc
             minutes = (time.perf_counter() - start) / 60
-            print(f"done in {minutes:.1f} min: {len(finished)} seeds; report {out}/seeds.md")
+            report = "variants.md" if variants else "seeds.md"
+            print(f"done in {minutes:.1f} min: {len(finished)} runs; report {out}/{report}")
             return 0
         config = load_train_config(args.config, overrides)
         model = train(config, resume=True if args.resume else None)
