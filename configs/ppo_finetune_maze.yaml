@@ -1,9 +1,17 @@
 # Fine-tuning the shipped policy on procedural mazes (issue 13: it stalls in the built-in maze).
 #   occgrid-train configs/ppo_finetune_maze.yaml --seeds 0 1 2 --jobs 2 --out runs/ppo_finetune_maze
-# Starts from agents/policies/ppo_random.zip (init_from: its weights and VecNormalize statistics)
-# and trains on 1.5 m procedural mazes (never the built-in maze) with today's odometry, with a
-# smaller step and entropy bonus than the first run, so that the argmax actions the explorer
-# takes are closer to the sampled ones training scores. Everything else is the shipped config's.
+# Starts from agents/policies/ppo_random.zip (init_from: its weights and VecNormalize statistics;
+# the path is relative to where the command runs) and trains on 1.5 m procedural mazes (never
+# the built-in maze) with today's odometry, with a smaller step and entropy bonus than the first
+# run, so that the argmax actions the explorer takes come closer to the sampled ones training
+# scores. Everything else is the shipped config's.
+# Measured (at 50ae1b0, 3 seeds side by side, 16-18 min each on the 2 shared cores): training
+# coverage 95.2 +- 2.1 % over the last 20 episodes, but acting deterministically without the
+# stall recovery every seed did worse than the shipped policy on the validation layouts
+# (configs/bench/ppo_validation.yaml on gen:maze:size=1.5 and gen:mixed:size=1.5, seeds
+# 9000000-9000004: mean coverage 83.8, 81.4 and 94.4 % against 95.2 %; reached 95 % in 4, 5
+# and 8 of 10 runs against 8). Sampled actions explore well; the argmax of the same policy
+# still cycles, and fewer samples with less entropy did not teach it otherwise.
 env_id: OccGrid-Random-v0
 env_kwargs:
   observe_local_map: true
