@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import json
 import math
 import os
 import pickle
@@ -38,6 +39,7 @@ import torch as th
 from gymnasium import spaces
 from gymnasium.wrappers import FilterObservation, OrderEnforcing, PassiveEnvChecker, TimeLimit
 from stable_baselines3 import PPO
+from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.base import Explorer
@@ -52,6 +54,7 @@ __all__ = [
     "DiscreteWheels",
     "NormalizeStats",
     "PPOExplorer",
+    "algorithm_of",
     "convert_vecnormalize",
     "load_policy",
     "load_vecnormalize",
@@ -413,8 +416,27 @@ def _zero(_: float) -> float:
     return 0.0
 
 
-def load_policy(path: str | os.PathLike[str], device: str = "cpu") -> PPO:
-    """Load a PPO model for inference (no env attached, no training schedules).
+def algorithm_of(path: str | os.PathLike[str]) -> type[OnPolicyAlgorithm]:
+    """The class that saved a model ``.zip``: PPO, or sb3-contrib's RecurrentPPO (LSTM policy).
+
+    Read from the policy class's module named in the zip's ``data`` (JSON; nothing is
+    unpickled). A file that is not such a zip is left to the loader to refuse.
+    """
+    try:
+        with zipfile.ZipFile(path) as archive:
+            data = json.loads(archive.read("data"))
+        module = str(data.get("policy_class", {}).get("__module__", ""))
+    except (OSError, KeyError, ValueError, AttributeError, zipfile.BadZipFile):
+        return PPO
+    if module.startswith("sb3_contrib.common.recurrent"):
+        from sb3_contrib import RecurrentPPO
+
+        return RecurrentPPO  # type: ignore[no-any-return]
+    return PPO
+
+
+def load_policy(path: str | os.PathLike[str], device: str = "cpu") -> OnPolicyAlgorithm:
+    """Load a PPO (or RecurrentPPO) model for inference (no env attached, no schedules).
 
     Raises:
         FileNotFoundError: if ``path`` does not exist.
@@ -426,7 +448,7 @@ def load_policy(path: str | os.PathLike[str], device: str = "cpu") -> PPO:
     # The schedules are pickled functions (rl-zoo3's live in rl_zoo3.utils); acting needs none.
     inference_only = {"learning_rate": 0.0, "lr_schedule": _zero, "clip_range": _zero}
     try:
-        return PPO.load(path, device=device, custom_objects=inference_only)
+        return algorithm_of(path).load(path, device=device, custom_objects=inference_only)
     except (zipfile.BadZipFile, KeyError, EOFError, pickle.UnpicklingError, RuntimeError) as exc:
         raise ValueError(
             f"PPO model file {str(path)!r} is not a stable-baselines3 PPO .zip: {exc}"
@@ -440,7 +462,9 @@ class PPOExplorer(Explorer):
         env: The env the explorer acts in; it must expose every observation key the policy
             was trained on (e.g. build it with ``observe_local_map=True``).
         path: The model ``.zip``; None loads the shipped policy
-            (``agents/policies/ppo_random.zip``).
+            (``agents/policies/ppo_random.zip``). A RecurrentPPO model (sb3-contrib,
+            ``algo: recurrent_ppo``) works too: its LSTM state is carried from one decision
+            to the next and starts afresh at :meth:`reset`.
         vecnormalize_path: The VecNormalize statistics; None looks beside the model (see
             :func:`vecnormalize_path_for`); False means the model was trained without
             VecNormalize.
@@ -520,6 +544,10 @@ class PPOExplorer(Explorer):
                 )
         self._held: np.ndarray | None = None
         self._held_for = 0
+        # A recurrent policy's (LSTM) state, carried from one decision to the next.
+        self.recurrent = not isinstance(self.model, PPO)
+        self._state: Any = None
+        self._episode_start = True
         self.stall_recovery = bool(stall_recovery)
         decision_s = self.action_repeat * float(env.unwrapped.config.robot.control_dt)  # type: ignore[attr-defined]
         self._stall_decisions = max(2, math.ceil(STALL_TIME_S / decision_s))
@@ -603,6 +631,8 @@ class PPOExplorer(Explorer):
         super().reset(seed)
         self._held = None
         self._held_for = 0
+        self._state = None
+        self._episode_start = True
         self._recent.clear()
         self._recovering = 0
         self.recoveries = 0
@@ -653,10 +683,16 @@ class PPOExplorer(Explorer):
             return self._held.copy()
         if self.mapper is not None:
             observation = self.own_observation(observation)
-        action, _ = self.model.predict(
+        memory: dict[str, Any] = {}
+        if self.recurrent:
+            memory = {"state": self._state, "episode_start": np.array([self._episode_start])}
+        action, state = self.model.predict(
             self.policy_observation(observation),  # type: ignore[arg-type]
             deterministic=self.deterministic and not self._stalled(observation),
+            **memory,
         )
+        if self.recurrent:
+            self._state, self._episode_start = state, False
         if self.wheel_actions is not None:
             self._held = self.wheel_actions[int(np.asarray(action).reshape(()))].copy()
         else:

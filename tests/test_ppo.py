@@ -21,6 +21,7 @@ from gymnasium.wrappers import FilterObservation
 
 pytest.importorskip("stable_baselines3")
 import torch as th  # noqa: E402
+from stable_baselines3 import PPO  # noqa: E402
 
 import agents  # noqa: E402
 from agents import ppo as ppo_module  # noqa: E402
@@ -150,6 +151,42 @@ def test_resume_refuses_a_changed_run_and_resume_flag_needs_checkpoints(tmp_path
     with pytest.raises(ConfigError, match="already holds checkpoints"):
         train(tiny_config(out, total_timesteps=1024, eval_freq=0), resume=False)
     assert digest(out / "checkpoints") == before
+
+
+def test_recurrent_ppo_trains_resumes_and_drives_with_its_memory(tmp_path: Path) -> None:
+    pytest.importorskip("sb3_contrib")
+    from sb3_contrib import RecurrentPPO
+
+    out = tmp_path / "lstm"
+    run = dict(eval_freq=0, checkpoint_freq=256, algo="recurrent_ppo", ppo={"lstm_hidden_size": 16})
+    first = train(tiny_config(out, total_timesteps=256, **run))
+    assert isinstance(first, RecurrentPPO) and first.policy.lstm_actor.hidden_size == 16
+    resumed = train(tiny_config(out, total_timesteps=512, **run))
+    assert isinstance(resumed, RecurrentPPO) and resumed.num_timesteps == 512
+    model = out / "final_model.zip"
+    assert ppo_module.algorithm_of(model) is RecurrentPPO
+    assert ppo_module.algorithm_of(ppo_module.DEFAULT_POLICY) is PPO
+
+    def drive(seed: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        env = tiny_env(max_episode_steps=30)
+        explorer = agents.make_explorer("ppo", env, path=model, stall_recovery=False)
+        assert explorer.recurrent
+        obs, _ = env.reset(seed=seed)
+        explorer.reset(seed=seed)
+        actions, states = [], []
+        for _ in range(20):
+            actions.append(explorer.act(obs))
+            states.append(np.array(explorer._state[0]))
+            obs, *_ = env.step(actions[-1])
+        return actions, states
+
+    actions, states = drive(5)
+    again, _ = drive(5)
+    np.testing.assert_array_equal(np.array(actions), np.array(again))  # same seed, same run
+    # The memory moves from one decision to the next (it is carried, not reset each step).
+    assert not np.allclose(states[0], states[-1])
+    with pytest.raises(ConfigError, match="'ppo' or 'recurrent_ppo'"):
+        tiny_config(out, algo="lstm")
 
 
 def test_init_from_starts_a_fresh_run_from_a_models_weights_and_statistics(
@@ -349,7 +386,9 @@ def test_reward_and_world_parameters_come_from_the_yaml(tmp_path: Path) -> None:
         venv.close()
 
 
-@pytest.mark.parametrize("name", ["ppo_tiny.yaml", "ppo_random.yaml", "ppo_finetune_maze.yaml"])
+@pytest.mark.parametrize(
+    "name", ["ppo_tiny.yaml", "ppo_random.yaml", "ppo_finetune_maze.yaml", "ppo_recurrent.yaml"]
+)
 def test_shipped_configs_load(name: str) -> None:
     from agents.training.train import validate
 

@@ -17,12 +17,13 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
-from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
 from agents.ppo import (
     STATS_SUFFIX,
     NormalizeStats,
+    algorithm_of,
     load_policy,
     load_vecnormalize,
     save_vecnormalize,
@@ -48,7 +49,7 @@ __all__ = [
 CHECKPOINT_RE = re.compile(r"^ppo_(\d+)_steps\.zip$")
 
 
-def save_model(model: PPO, path: Path) -> None:
+def save_model(model: OnPolicyAlgorithm, path: Path) -> None:
     """Save ``path`` (.zip) and ``<stem>_vecnormalize.npz`` atomically (stats first)."""
     vecnormalize = model.get_vec_normalize_env()
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -74,7 +75,9 @@ def latest_checkpoint(out_dir: str | os.PathLike[str]) -> tuple[Path, int] | Non
     return found[0] if found else None
 
 
-def load_checkpoint(out_dir: Path, device: str) -> tuple[PPO, NormalizeStats | None, Path] | None:
+def load_checkpoint(
+    out_dir: Path, device: str
+) -> tuple[OnPolicyAlgorithm, NormalizeStats | None, Path] | None:
     """The newest checkpoint that loads (model and statistics), or None if there are none.
 
     A checkpoint cut short (a kill or a full disk while saving) is skipped with a warning
@@ -88,7 +91,7 @@ def load_checkpoint(out_dir: Path, device: str) -> tuple[PPO, NormalizeStats | N
     for path, _ in found:
         stats_path = path.with_name(f"{path.stem}{STATS_SUFFIX}")
         try:
-            model = PPO.load(path, device=device)
+            model = algorithm_of(path).load(path, device=device)
             stats = load_vecnormalize(stats_path) if stats_path.exists() else None
         except Exception as exc:  # a damaged file: any of zipfile's, torch's, pickle's errors
             failures.append(f"{path.name}: {type(exc).__name__}: {exc}")
@@ -109,7 +112,7 @@ def load_checkpoint(out_dir: Path, device: str) -> tuple[PPO, NormalizeStats | N
 
 def load_initial_model(
     config: TrainConfig, observation_space: gym.spaces.Space[Any]
-) -> tuple[PPO, NormalizeStats | None]:
+) -> tuple[OnPolicyAlgorithm, NormalizeStats | None]:
     """The model of ``config.init_from`` (and its statistics), checked against the run.
 
     Args:
@@ -165,7 +168,7 @@ def load_initial_model(
     return model, stats
 
 
-def start_from(model: PPO, initial: PPO, init_from: str) -> None:
+def start_from(model: OnPolicyAlgorithm, initial: OnPolicyAlgorithm, init_from: str) -> None:
     """Copy ``initial``'s policy (and value) weights into the fresh ``model``.
 
     Raises:
@@ -180,7 +183,7 @@ def start_from(model: PPO, initial: PPO, init_from: str) -> None:
         ) from exc
 
 
-def save_checkpoint(model: PPO, folder: Path) -> Path:
+def save_checkpoint(model: OnPolicyAlgorithm, folder: Path) -> Path:
     """Save ``folder/ppo_<steps>_steps.zip`` and its VecNormalize statistics."""
     path = folder / f"ppo_{model.num_timesteps}_steps.zip"
     save_model(model, path)
@@ -210,7 +213,7 @@ class CheckpointCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         if self.save_freq and self.num_timesteps >= self._next:
-            assert isinstance(self.model, PPO)
+            assert isinstance(self.model, OnPolicyAlgorithm)
             path = save_checkpoint(self.model, self.folder)
             self._next = (self.num_timesteps // self.save_freq + 1) * self.save_freq
             if self.verbose:

@@ -31,6 +31,7 @@ __all__ = [
     "NormalizeConfig",
     "PPOConfig",
     "TrainConfig",
+    "ALGOS",
     "VEC_ENVS",
     "load_train_config",
     "parse_set",
@@ -39,6 +40,9 @@ __all__ = [
 
 #: The values of ``TrainConfig.vec_env``.
 VEC_ENVS = ("auto", "vector", "subproc_vector", "subproc", "dummy")
+
+#: The values of ``TrainConfig.algo``.
+ALGOS = ("ppo", "recurrent_ppo")
 
 
 @dataclass(frozen=True)
@@ -61,6 +65,8 @@ class PPOConfig:
         log_std_init: Initial log standard deviation of the Gaussian wheel-speed policy.
         cnn_output_dim: Features from the NatureCNN on each map key.
         net_arch: Hidden layers of the policy and value heads (separate, same sizes).
+        lstm_hidden_size: With ``algo: recurrent_ppo``, the LSTM's hidden units (one layer
+            for the actor and one for the critic, after the features).
     """
 
     learning_rate: float = 3e-4
@@ -78,6 +84,7 @@ class PPOConfig:
     log_std_init: float = 0.0
     cnn_output_dim: int = 128
     net_arch: tuple[int, ...] = (64, 64)
+    lstm_hidden_size: int = 64
 
 
 @dataclass(frozen=True)
@@ -141,6 +148,10 @@ class TrainConfig:
             picks that), in ``[1, n_envs]``; null (the default): one per usable core, at most
             ``n_envs``. Worker ``w`` holds a contiguous share of the robots, the first
             ``n_envs % vec_workers`` workers one robot more.
+        algo: ``"ppo"`` (stable-baselines3's PPO, a memoryless ``MultiInputPolicy``) or
+            ``"recurrent_ppo"`` (sb3-contrib's RecurrentPPO, ``MultiInputLstmPolicy``: the
+            same features and heads with an LSTM between them, so the policy has a memory;
+            ``ppo.lstm_hidden_size`` sets it). Both take the ``ppo`` hyperparameters.
         ppo: PPO hyperparameters.
         normalize: VecNormalize options.
         curriculum: Stages applied in order (the last stage lasts to the end); empty for none.
@@ -172,6 +183,7 @@ class TrainConfig:
     n_envs: int = 2
     vec_env: str = "auto"
     vec_workers: int | None = None
+    algo: str = "ppo"
     ppo: PPOConfig = field(default_factory=PPOConfig)
     normalize: NormalizeConfig = field(default_factory=NormalizeConfig)
     curriculum: tuple[CurriculumStage, ...] = ()
@@ -247,6 +259,7 @@ class TrainConfig:
                 self.init_from,
                 "the path of a model .zip saved by a training run, or null",
             )
+        check_value(self.algo in ALGOS, "algo", self.algo, " or ".join(f"'{a}'" for a in ALGOS))
         positive_int("total_timesteps", self.total_timesteps)
         check_value(is_integer(self.seed), "seed", self.seed, "an integer")
         for key in ("eval_freq", "checkpoint_freq"):
@@ -255,7 +268,7 @@ class TrainConfig:
         positive_int("n_eval_episodes", self.n_eval_episodes)
         positive_int("torch_threads", self.torch_threads)
         p = self.ppo
-        for key in ("n_steps", "batch_size", "n_epochs", "cnn_output_dim"):
+        for key in ("n_steps", "batch_size", "n_epochs", "cnn_output_dim", "lstm_hidden_size"):
             positive_int(f"ppo.{key}", getattr(p, key))
         check_value(
             p.lr_schedule in ("constant", "linear"),

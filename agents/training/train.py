@@ -43,11 +43,13 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
+from typing import Any
 
 import torch as th
 import yaml
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.vec_env import VecEnv
 
 from agents.ppo import STATS_SUFFIX, NormalizeStats
@@ -103,14 +105,31 @@ __all__ = [
 ]
 
 
-def build_model(config: TrainConfig, venv: VecEnv) -> PPO:
-    """A fresh MultiInputPolicy PPO: NatureCNN (``cnn_output_dim``) on each map key."""
+def build_model(config: TrainConfig, venv: VecEnv) -> OnPolicyAlgorithm:
+    """A fresh policy: NatureCNN (``cnn_output_dim``) on each map key, MLP heads.
+
+    ``algo: ppo`` is stable-baselines3's PPO with a ``MultiInputPolicy``; ``recurrent_ppo``
+    is sb3-contrib's RecurrentPPO with a ``MultiInputLstmPolicy`` (an LSTM of
+    ``ppo.lstm_hidden_size`` between the features and the heads).
+    """
     p = config.ppo
     lr: float | Callable[[float], float] = p.learning_rate
     if p.lr_schedule == "linear":
         lr = _LinearSchedule(p.learning_rate)
-    model = PPO(
-        "MultiInputPolicy",
+    policy_kwargs: dict[str, Any] = {
+        "net_arch": list(p.net_arch),
+        "log_std_init": p.log_std_init,
+        "features_extractor_kwargs": {"cnn_output_dim": p.cnn_output_dim},
+    }
+    algorithm: Any = PPO
+    policy = "MultiInputPolicy"
+    if config.algo == "recurrent_ppo":
+        from sb3_contrib import RecurrentPPO
+
+        algorithm, policy = RecurrentPPO, "MultiInputLstmPolicy"
+        policy_kwargs["lstm_hidden_size"] = p.lstm_hidden_size
+    model: OnPolicyAlgorithm = algorithm(
+        policy,
         venv,
         learning_rate=lr,
         n_steps=p.n_steps,
@@ -123,11 +142,7 @@ def build_model(config: TrainConfig, venv: VecEnv) -> PPO:
         vf_coef=p.vf_coef,
         max_grad_norm=p.max_grad_norm,
         target_kl=p.target_kl,
-        policy_kwargs={
-            "net_arch": list(p.net_arch),
-            "log_std_init": p.log_std_init,
-            "features_extractor_kwargs": {"cnn_output_dim": p.cnn_output_dim},
-        },
+        policy_kwargs=policy_kwargs,
         tensorboard_log=str(Path(config.out_dir) / "tb"),
         seed=config.seed,
         device=config.device,
@@ -156,7 +171,7 @@ def _raise_terminated(signum: int, frame: FrameType | None) -> None:
     raise _Terminated(f"signal {signum}")
 
 
-def train(config: TrainConfig, resume: bool | None = None) -> PPO:
+def train(config: TrainConfig, resume: bool | None = None) -> OnPolicyAlgorithm:
     """Train (or resume) a PPO explorer as configured; returns the trained model.
 
     Args:
@@ -181,7 +196,7 @@ def train(config: TrainConfig, resume: bool | None = None) -> PPO:
     resuming = found is not None
     if resuming:
         check_resume_config(config, out / "config.yaml")
-    initial: PPO | None = None
+    initial: OnPolicyAlgorithm | None = None
     stats: NormalizeStats | None = None
     if not resuming and config.init_from is not None:  # checked before anything is written
         initial, stats = load_initial_model(config, space)
@@ -193,7 +208,7 @@ def train(config: TrainConfig, resume: bool | None = None) -> PPO:
         yaml.safe_dump(config.to_dict(), fh, sort_keys=False)
 
     episodes_csv = out / "episodes.csv"
-    model: PPO | None = None
+    model: OnPolicyAlgorithm | None = None
     loaded = load_checkpoint(out, config.device) if found is not None else None
     if loaded is not None:
         model, stats, path = loaded
