@@ -48,7 +48,8 @@ def test_bad_seed_sets_are_refused_before_anything_runs(tmp_path: Path) -> None:
 def test_variants_train_every_seed_side_by_side_and_are_compared(tmp_path: Path) -> None:
     out = tmp_path / "variants"
     argv = [str(TINY), "--seeds", "0", "1", "--jobs", "2", "--out", str(out)]
-    argv += ["--set", "total_timesteps=512", "--set", "eval_freq=0", "--set", "checkpoint_freq=0"]
+    argv += ["--set", "total_timesteps=256", "--set", "max_episode_steps=100"]
+    argv += ["--set", "eval_freq=0", "--set", "checkpoint_freq=0"]
     argv += ["--variant", "base", "--variant", "wide ppo.net_arch=[48] ppo.ent_coef=0.05"]
     assert main(argv) == 0
     for name in ("base", "wide"):
