@@ -172,14 +172,16 @@ def start_from(model: OnPolicyAlgorithm, initial: OnPolicyAlgorithm, init_from: 
     """Copy ``initial``'s policy (and value) weights into the fresh ``model``.
 
     Raises:
-        ConfigError: if the networks differ in shape (``ppo.net_arch``, ``cnn_output_dim``).
+        ConfigError: if the networks differ (``algo``, ``ppo.net_arch``, ``cnn_output_dim``,
+            ``lstm_hidden_size``).
     """
     try:
         model.policy.load_state_dict(initial.policy.state_dict())
     except RuntimeError as exc:
         raise ConfigError(
             f"init_from={init_from!r}: its network does not match this config's "
-            f"(ppo.net_arch, ppo.cnn_output_dim must be the model's): {exc}"
+            "(algo, ppo.net_arch, ppo.cnn_output_dim and ppo.lstm_hidden_size must be the "
+            f"model's): {exc}"
         ) from exc
 
 
