@@ -76,4 +76,6 @@ def test_bad_variants_are_refused_before_anything_runs(tmp_path: Path) -> None:
     assert main([*common, "--variant", "a", "--variant", "a ppo.n_steps=64"]) == 2  # repeated
     assert main([*common, "--variant", "../up ppo.n_steps=64"]) == 2  # not a folder name
     assert main([str(TINY), "--variant", "a"]) == 2  # without --seeds
+    assert main([*common, "--variant", ""]) == 2  # no name
+    assert main([*common, "--variant", "ppo.n_steps=64"]) == 2  # no name
     assert not out.exists()

@@ -31,7 +31,7 @@ import numpy as np
 
 from agents.bench.stats import stratified_bootstrap
 from agents.training.plots import read_episodes
-from occgrid_env.config import ConfigError
+from occgrid_env.config import ConfigError, merge_mappings
 
 __all__ = [
     "SeedJob",
@@ -181,8 +181,6 @@ def train_seeds(
 
 
 def _merged(base: Mapping[str, Any], extra: Mapping[str, Any]) -> dict[str, Any]:
-    from occgrid_env.config import merge_mappings
-
     return dict(merge_mappings(base, extra))
 
 
@@ -194,13 +192,13 @@ def parse_variant(text: str) -> tuple[str, dict[str, Any]]:
     """
     from agents.training.config import parse_set
 
-    name, *assignments = text.split()
-    if not name or "=" in name:
+    tokens = text.split()
+    if not tokens or "=" in tokens[0]:
         raise ConfigError(
             f"--variant {text!r}: give a name first, then KEY=VALUE overrides, e.g. "
             "--variant 'ent0 ppo.ent_coef=0'"
         )
-    return name, parse_set(assignments)
+    return tokens[0], parse_set(tokens[1:])
 
 
 def _episodes(folder: Path) -> tuple[np.ndarray, np.ndarray]:
