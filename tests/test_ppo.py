@@ -158,9 +158,15 @@ def test_recurrent_ppo_trains_resumes_and_drives_with_its_memory(tmp_path: Path)
     from sb3_contrib import RecurrentPPO
 
     out = tmp_path / "lstm"
-    run = dict(eval_freq=0, checkpoint_freq=256, algo="recurrent_ppo", ppo={"lstm_hidden_size": 16})
+    run: dict[str, Any] = {
+        "eval_freq": 0,
+        "checkpoint_freq": 256,
+        "algo": "recurrent_ppo",
+        "ppo": {"lstm_hidden_size": 16},
+    }
     first = train(tiny_config(out, total_timesteps=256, **run))
-    assert isinstance(first, RecurrentPPO) and first.policy.lstm_actor.hidden_size == 16
+    assert isinstance(first, RecurrentPPO)
+    assert first.policy.lstm_actor.hidden_size == 16  # type: ignore[union-attr]
     resumed = train(tiny_config(out, total_timesteps=512, **run))
     assert isinstance(resumed, RecurrentPPO) and resumed.num_timesteps == 512
     model = out / "final_model.zip"
@@ -170,7 +176,7 @@ def test_recurrent_ppo_trains_resumes_and_drives_with_its_memory(tmp_path: Path)
     def drive(seed: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
         env = tiny_env(max_episode_steps=30)
         explorer = agents.make_explorer("ppo", env, path=model, stall_recovery=False)
-        assert explorer.recurrent
+        assert isinstance(explorer, ppo_module.PPOExplorer) and explorer.recurrent
         obs, _ = env.reset(seed=seed)
         explorer.reset(seed=seed)
         actions, states = [], []
@@ -197,7 +203,7 @@ def test_init_from_starts_a_fresh_run_from_a_models_weights_and_statistics(
     initial = ppo_module.load_policy(init)
     init_stats = ppo_module.load_vecnormalize(source / f"final_model{ppo_module.STATS_SUFFIX}")
     # A learning rate of 1e-12 leaves the weights where the run started them.
-    run = dict(total_timesteps=256, eval_freq=0, checkpoint_freq=0)
+    run: dict[str, Any] = {"total_timesteps": 256, "eval_freq": 0, "checkpoint_freq": 0}
     tuned = train(
         tiny_config(tmp_path / "tuned", init_from=str(init), ppo={"learning_rate": 1e-12}, **run)
     )
@@ -221,7 +227,7 @@ def test_init_from_refuses_a_model_that_does_not_fit_before_writing_anything(
 ) -> None:
     init = str(trained[0] / "final_model.zip")
     out = tmp_path / "run"
-    cases = [
+    cases: list[tuple[dict[str, Any], str]] = [
         ({"init_from": str(tmp_path / "missing.zip")}, "no such model file"),
         ({"init_from": init, "action_repeat": 2}, "trained with action_repeat=1"),
         ({"init_from": init, "observation_keys": ["sonar", "local_map"]}, "observation_keys"),
@@ -446,6 +452,7 @@ def test_ppo_explorer_with_its_own_mapper_shows_the_policy_that_map_and_pose(
     with pytest.raises(ValueError, match="valid: scan_matching, correlative"):
         agents.make_explorer("ppo", env, path=model, mapper_kind="slam")
     explorer = agents.make_explorer("ppo", env, path=model, mapper_kind="correlative")
+    assert isinstance(explorer, ppo_module.PPOExplorer)
     plain = agents.make_explorer("ppo", env, path=model)
     assert plain.own_map is None
     with pytest.raises(RuntimeError, match="reset"):
@@ -454,12 +461,17 @@ def test_ppo_explorer_with_its_own_mapper_shows_the_policy_that_map_and_pose(
     explorer.reset(seed=3)
     seen: list[dict[str, np.ndarray]] = []
     original = explorer.policy_observation
-    explorer.policy_observation = lambda o: (seen.append(o), original(o))[1]  # type: ignore[method-assign]
+
+    def recording(observation: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        seen.append(observation)
+        return original(observation)
+
+    explorer.policy_observation = recording  # type: ignore[method-assign]
     for _ in range(40):
         given = obs
         obs, *_ = env.step(explorer.act(given))
     mapper = explorer.mapper
-    assert mapper is not None and explorer.own_map is mapper.grid
+    assert mapper is not None and mapper.pose is not None and explorer.own_map is mapper.grid
     assert mapper.grid is not env.unwrapped.grid  # type: ignore[attr-defined]
     assert np.abs(mapper.grid.log_odds).sum() > 0  # it mapped what the sonar saw
     # The last decision saw the own map's crop around the corrected pose, and that pose.
