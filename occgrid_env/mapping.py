@@ -23,8 +23,10 @@ Both classes know nothing of the env and can be used on their own.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
+import threading
 from collections.abc import Sequence
 from typing import Any
 
@@ -298,6 +300,58 @@ class OccupancyGrid:
         save_ros_map(yaml_path, occupancy, self.resolution, self.origin, **kwargs)
 
 
+class _SampleBlocks:
+    """Each beam's samples for each tabulated range, built on first use, kept in one pool.
+
+    Block ``key = beam * n_ranges + range_row`` is ``pool[:, start : start + length]``
+    (rows x, y, logit(p)); a block never moves in the pool once built (the pool grows by
+    copying), so its offsets stay valid. The blocks depend only on the sensor ring and the
+    sensor model, so every :class:`BeamModel` of one geometry in a process shares one set
+    (:func:`_shared_blocks`): an env built for the next benchmark run, or an explorer's own
+    map beside the env's, finds the blocks already built.
+    """
+
+    def __init__(self, geometry: tuple[Any, ...], n_keys: int) -> None:
+        self.geometry = geometry
+        self.start = np.full(n_keys, -1, dtype=np.intp)
+        self.length = np.zeros(n_keys, dtype=np.intp)
+        self.pool = np.empty((3, 4096))
+        self.used = 0
+        self.widest = 0  # the longest block's length
+        self.lock = threading.Lock()
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # A pickled model joins the receiving process's blocks of its geometry (built
+        # again there on first use): blocks are a cache, and the lock does not pickle.
+        return (_shared_blocks, (self.geometry, self.start.size))
+
+    def store(self, key: int, block: np.ndarray) -> None:
+        """Append a block to the pool (which doubles when full); the caller holds the lock."""
+        size = block.shape[1]
+        if self.used + size > self.pool.shape[1]:
+            grown = np.empty((3, max(2 * self.pool.shape[1], self.used + size)))
+            grown[:, : self.used] = self.pool[:, : self.used]
+            self.pool = grown
+        self.pool[:, self.used : self.used + size] = block
+        self.start[key] = self.used
+        self.length[key] = size
+        self.used += size
+        self.widest = max(self.widest, size)
+
+
+#: The sample blocks of each sensor geometry seen in this process (a handful at most).
+_SHARED_BLOCKS: dict[tuple[Any, ...], _SampleBlocks] = {}
+_SHARED_BLOCKS_LOCK = threading.Lock()
+
+
+def _shared_blocks(geometry: tuple[Any, ...], n_keys: int) -> _SampleBlocks:
+    with _SHARED_BLOCKS_LOCK:
+        blocks = _SHARED_BLOCKS.get(geometry)
+        if blocks is None:
+            blocks = _SHARED_BLOCKS[geometry] = _SampleBlocks(geometry, n_keys)
+        return blocks
+
+
 class BeamModel:
     """The paper's inverse sensor model for a ring of range sensors.
 
@@ -365,13 +419,15 @@ class BeamModel:
         self._echo_x = d_echo * ca3 - w_echo * sa3
         self._echo_y = d_echo * sa3 + w_echo * ca3
         self._row_offset = np.arange(self.n_beams) * self._lut.shape[0]
-        # Each beam's samples for each tabulated range, built on first use, kept in one pool:
-        # block ``key = beam * n_ranges + range_row`` is pool[:, start : start + length].
-        n_keys = self.n_beams * self._lut.shape[0]
-        self._block_start = np.full(n_keys, -1, dtype=np.intp)
-        self._block_length = np.zeros(n_keys, dtype=np.intp)
-        self._pool = np.empty((3, 4096))
-        self._pool_used = 0
+        # Each beam's samples for each tabulated range (shared with every model of the same
+        # ring and sensor model in this process).
+        geometry = (
+            angles.tobytes(),
+            float(sensor_radius),
+            self.max_range,
+            dataclasses.astuple(config),
+        )
+        self._blocks = _shared_blocks(geometry, self.n_beams * self._lut.shape[0])
         self._keys = np.empty(self.n_beams, dtype=np.intp)
         self._last_scan: tuple[str, bytes] | None = None
         self._starts = np.empty(self.n_beams, dtype=np.intp)
@@ -379,6 +435,12 @@ class BeamModel:
         # Placement scratch, as long as the longest possible scan (grown with the blocks).
         self._cells = np.empty(0, dtype=np.intp)
         self._values = np.empty(0)
+
+    def __getstate__(self) -> dict[str, Any]:
+        # The last scan's block offsets belong to this process's pool: look them up again.
+        state = self.__dict__.copy()
+        state["_last_scan"] = None
+        return state
 
     def exact_profile(self, ranges: np.ndarray) -> np.ndarray:
         """``logit(p(occ|s))`` per beam and along-beam sample, NaN where a beam says nothing.
@@ -434,20 +496,27 @@ class BeamModel:
         same = (ranges.dtype.str, ranges.tobytes())
         if same == self._last_scan:
             return starts, lengths
+        blocks = self._blocks
         args = (
             self._lut_scale,
             self._lut.shape[0],
             self.max_range,
-            self._block_start,
-            self._block_length,
+            blocks.start,
+            blocks.length,
             keys,
             starts,
             lengths,
         )
         if kernels.block_keys(ranges, *args):
-            for key in np.unique(keys[starts < 0]).tolist():
-                self._store_block(key, self._build_block(key))
+            with blocks.lock:
+                for key in np.unique(keys[starts < 0]).tolist():
+                    if blocks.start[key] < 0:  # another model may have built it meanwhile
+                        blocks.store(key, self._build_block(key))
             kernels.block_keys(ranges, *args)
+        if self._cells.size < self.n_beams * blocks.widest:
+            # Placement scratch, as long as the longest possible scan of the blocks so far.
+            self._cells = np.empty(self.n_beams * blocks.widest, dtype=np.intp)
+            self._values = np.empty(self.n_beams * blocks.widest)
         self._last_scan = same
         return starts, lengths
 
@@ -459,7 +528,7 @@ class BeamModel:
         range, so blocks are built once and reused.
         """
         starts, lengths = self._block_keys(ranges)
-        pool = self._pool
+        pool = self._blocks.pool
         stacked = np.concatenate(
             [pool[:, a : a + n] for a, n in zip(starts.tolist(), lengths.tolist(), strict=True)],
             axis=1,
@@ -482,21 +551,6 @@ class BeamModel:
             vs = np.concatenate([vs, np.full(ex.size, self.l_hit)])
         return np.stack([xs, ys, vs])
 
-    def _store_block(self, key: int, block: np.ndarray) -> None:
-        """Append a block to the pool (which doubles when full)."""
-        size = block.shape[1]
-        if self._pool_used + size > self._pool.shape[1]:
-            grown = np.empty((3, max(2 * self._pool.shape[1], self._pool_used + size)))
-            grown[:, : self._pool_used] = self._pool[:, : self._pool_used]
-            self._pool = grown
-        self._pool[:, self._pool_used : self._pool_used + size] = block
-        self._block_start[key] = self._pool_used
-        self._block_length[key] = size
-        self._pool_used += size
-        if self._cells.size < self.n_beams * size:
-            self._cells = np.empty(self.n_beams * size, dtype=np.intp)
-            self._values = np.empty(self.n_beams * size)
-
     def scan_cells(
         self,
         grid: OccupancyGrid,
@@ -513,7 +567,7 @@ class BeamModel:
             ``logit(p)`` for each sample inside the grid.
         """
         starts, lengths = self._block_keys(ranges)
-        pool = self._pool
+        pool = self._blocks.pool
         return self._place(grid, poses, pool[0], pool[1], pool[2], starts, lengths)
 
     def scan_into(
@@ -548,7 +602,7 @@ class BeamModel:
         reachable = np.ascontiguousarray(reachable)
         x, y, theta = pose
         inv = 1.0 / grid.resolution
-        pool = self._pool
+        pool = self._blocks.pool
         n, new_cells, n_reachable = kernels.integrate_scan(
             pool[0],
             pool[1],

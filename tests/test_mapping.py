@@ -194,6 +194,59 @@ def test_scan_cells_places_the_same_samples_as_readings_then_place_many() -> Non
             assert cells_a.size == 0 or (0 <= cells_a.min() and cells_a.max() < 60 * 80)
 
 
+def test_models_of_one_geometry_share_their_sample_blocks(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A model built after another finds its blocks built, and scans as a model of its own."""
+    from occgrid_env import mapping
+
+    angles = np.arange(24) * (2 * np.pi / 24)
+    config = GridConfig()
+    rng = np.random.default_rng(5)
+    scans = [np.where(rng.random(24) < 0.3, 0.15, rng.uniform(0.0, 0.15, 24)) for _ in range(30)]
+    poses = [(rng.uniform(0.3, 0.5), rng.uniform(0.2, 0.4), rng.uniform(-4, 4)) for _ in scans]
+    monkeypatch.setattr(mapping, "_SHARED_BLOCKS", {})
+    first = BeamModel(angles, ROBOT_RADIUS, 0.15, config)
+    for ranges in scans:  # builds every block these scans need
+        first.scan_into(OccupancyGrid((80, 80), 0.01, (0.0, 0.0), config), (0.4, 0.4, 0.0), ranges)
+    built = first._blocks.used
+    later = BeamModel(angles, ROBOT_RADIUS, 0.15, config)
+    other = BeamModel(angles, ROBOT_RADIUS, 0.15, GridConfig(eps=0.2))
+    assert later._blocks is first._blocks and other._blocks is not first._blocks
+    monkeypatch.setattr(mapping, "_SHARED_BLOCKS", {})
+    alone = BeamModel(angles, ROBOT_RADIUS, 0.15, config)  # builds its own blocks
+    assert alone._blocks is not first._blocks
+    shared_grid = OccupancyGrid((80, 80), 0.01, (0.0, 0.0), config)
+    own_grid = OccupancyGrid((80, 80), 0.01, (0.0, 0.0), config)
+    for ranges, pose in zip(scans, poses, strict=True):
+        assert later.scan_into(shared_grid, pose, ranges) == alone.scan_into(own_grid, pose, ranges)
+    assert first._blocks.used == built  # the later model built nothing
+    np.testing.assert_array_equal(shared_grid.log_odds, own_grid.log_odds)
+    np.testing.assert_array_equal(shared_grid.explored, own_grid.explored)
+
+
+def test_a_pickled_model_scans_alike_in_a_process_with_no_blocks_built(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Unpickled where no blocks exist yet (another process), a model builds them again."""
+    import pickle
+
+    from occgrid_env import mapping
+
+    config = GridConfig()
+    model = BeamModel(np.arange(24) * (2 * np.pi / 24), ROBOT_RADIUS, 0.15, config)
+    ranges = np.random.default_rng(0).uniform(0.0, 0.15, 24)
+    grid = OccupancyGrid((80, 80), 0.01, (0.0, 0.0), config)
+    model.scan_into(grid, (0.4, 0.4, 0.3), ranges)
+    data = pickle.dumps(model)
+    monkeypatch.setattr(mapping, "_SHARED_BLOCKS", {})
+    loaded = pickle.loads(data)
+    assert loaded._blocks.used == 0
+    again = OccupancyGrid((80, 80), 0.01, (0.0, 0.0), config)
+    loaded.scan_into(again, (0.4, 0.4, 0.3), ranges)  # the same scan as the model's last
+    np.testing.assert_array_equal(again.log_odds, grid.log_odds)
+
+
 def test_mark_explored_counts_each_new_cell_once() -> None:
     grid = OccupancyGrid((4, 4), 0.01, (0.0, 0.0), GridConfig())
     assert grid.mark_explored(np.array([3, 3, 5, 3, 7, 5])) == 3
