@@ -165,6 +165,52 @@ def _erode_square(free: np.ndarray, m: int) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
+def _refresh_known_free(
+    explored: np.ndarray,
+    log_odds: np.ndarray,
+    free_seen: np.ndarray,
+    r0: int,
+    r1: int,
+    c0: int,
+    c1: int,
+    margin: int,
+    sub: int,
+    known_free: np.ndarray,
+    hits: np.ndarray,
+    values: np.ndarray,
+    cap: float,
+    unknown: float,
+) -> None:
+    """The map's free cells of rows ``r0:r1``, columns ``c0:c1`` into the field's flags.
+
+    A map cell is seen free where it is explored with negative log-odds and, with
+    ``margin > 0``, its ``(2 margin + 1)``-square neighbourhood in the box is too
+    (:func:`_erode_square`). Only cells whose flag changed (``free_seen``, updated here)
+    set their ``sub`` x ``sub`` field block (:func:`_set_blocks`).
+    """
+    free = np.empty((r1 - r0, c1 - c0), dtype=np.bool_)
+    for r in range(r0, r1):
+        for c in range(c0, c1):
+            free[r - r0, c - c0] = explored[r, c] and log_odds[r, c] < 0
+    if margin > 0:
+        free = _erode_square(free, margin)
+    for r in range(r0, r1):
+        for c in range(c0, c1):
+            seen = free[r - r0, c - c0]
+            if seen == free_seen[r, c]:
+                continue
+            free_seen[r, c] = seen
+            ceiling = cap if seen else unknown
+            for a in range(sub):
+                fr = r * sub + a
+                for b in range(sub):
+                    fc = c * sub + b
+                    known_free[fr, fc] = seen
+                    h = hits[fr, fc]
+                    values[fr, fc] = h if h < ceiling else ceiling
+
+
+@njit(cache=True, nogil=True)
 def _bilinear(field: np.ndarray, u: float, v: float, outside: float) -> tuple[float, float, float]:
     """Value and gradient (per cell) of the field at lattice coordinates."""
     rows, cols = field.shape
@@ -344,6 +390,89 @@ def _neighbour_pairs(echo: np.ndarray, points: np.ndarray, n: int, max_gap: floa
                 out[count, 1] = j
                 count += 1
     return out[:count]
+
+
+@njit(cache=True, nogil=True)
+def _insert_echoes(
+    points: np.ndarray,
+    echo: np.ndarray,
+    n_beams: int,
+    max_gap: float,
+    x: float,
+    y: float,
+    c: float,
+    s: float,
+    hits: np.ndarray,
+    map_x0: float,
+    map_y0: float,
+    map_inv: float,
+    field_hits: np.ndarray,
+    known_free: np.ndarray,
+    values: np.ndarray,
+    cap: float,
+    unknown: float,
+    field_x0: float,
+    field_y0: float,
+    field_res: float,
+    reach: int,
+    xs: np.ndarray,
+    ys: np.ndarray,
+) -> None:
+    """One scan's echo points into the map's hit counts and the field, in one pass.
+
+    ``points``: robot-frame echo points ``(n, 2)`` of the beams ``echo`` (ascending), seen
+    from pose ``(x, y)`` with heading cosine ``c`` and sine ``s``; their world coordinates
+    are written to ``xs``, ``ys``. The same as ``OccupancyGrid.flat_cells`` and
+    ``np.add.at`` into ``hits``, then :meth:`LikelihoodField.insert` of the points with the
+    segments :func:`_neighbour_pairs` joins.
+    """
+    m = points.shape[0]
+    rows, cols = hits.shape
+    for k in range(m):
+        xs[k] = x + c * points[k, 0] - s * points[k, 1]
+        ys[k] = y + s * points[k, 0] + c * points[k, 1]
+        col = int(math.floor((xs[k] - map_x0) * map_inv))
+        row = int(math.floor((ys[k] - map_y0) * map_inv))
+        if 0 <= col < cols and 0 <= row < rows:
+            hits[row, col] += 1.0
+    joined = _neighbour_pairs(echo, points, n_beams, max_gap)
+    lone = np.ones(m, dtype=np.bool_)
+    for k in range(joined.shape[0]):
+        lone[joined[k, 0]] = False
+        lone[joined[k, 1]] = False
+    n_lone = 0
+    for k in range(m):
+        n_lone += lone[k]
+    n_seg = n_lone + joined.shape[0]
+    ax = np.empty(n_seg)
+    ay = np.empty(n_seg)
+    bx = np.empty(n_seg)
+    by = np.empty(n_seg)
+    i = 0
+    for k in range(m):
+        if lone[k]:
+            ax[i] = bx[i] = xs[k]
+            ay[i] = by[i] = ys[k]
+            i += 1
+    for k in range(joined.shape[0]):
+        a, b = joined[k, 0], joined[k, 1]
+        ax[i], ay[i], bx[i], by[i] = xs[a], ys[a], xs[b], ys[b]
+        i += 1
+    _stamp(
+        field_hits,
+        known_free,
+        values,
+        cap,
+        unknown,
+        ax,
+        ay,
+        bx,
+        by,
+        field_x0,
+        field_y0,
+        field_res,
+        reach,
+    )
 
 
 # ------------------------------------------------------------------------ field
@@ -938,6 +1067,10 @@ class EchoMapper:
         return np.stack([d * np.cos(a), d * np.sin(a)], axis=1)
 
 
+#: Added to the predicted pose covariance before inverting it (a known start has none).
+_TINY_COV = np.diag([1e-10, 1e-10, 1e-10])
+
+
 class CorrelativeMapper(EchoMapper):
     """A belief grid drawn at poses corrected by scan-to-map matching (experimental).
 
@@ -1078,12 +1211,11 @@ class CorrelativeMapper(EchoMapper):
             return
         predicted = self.filter.pose
         cov = self.filter.pose_cov
-        prior_info = np.linalg.inv(cov + np.diag([1e-10, 1e-10, 1e-10]))
-        sd = np.sqrt(np.diag(cov))
-        window = (
-            float(np.clip(3.0 * max(sd[0], sd[1]), *cfg.window_xy)),
-            float(np.clip(3.0 * sd[2], *cfg.window_theta)),
-        )
+        prior_info = np.linalg.inv(cov + _TINY_COV)
+        sd_xy = 3.0 * max(math.sqrt(cov[0, 0]), math.sqrt(cov[1, 1]))
+        sd_theta = 3.0 * math.sqrt(cov[2, 2])
+        (xy_low, xy_high), (theta_low, theta_high) = cfg.window_xy, cfg.window_theta
+        window = (min(max(sd_xy, xy_low), xy_high), min(max(sd_theta, theta_low), theta_high))
         weight = 0.5 / cfg.point_sigma**2
         best, _ = correlative_search(
             self.field,
@@ -1141,11 +1273,33 @@ class CorrelativeMapper(EchoMapper):
         """Echo points (robot frame) into the hit counts and the field; the seen free space too."""
         c, s = math.cos(pose[2]), math.sin(pose[2])
         if points.size:
-            x = pose[0] + c * points[:, 0] - s * points[:, 1]
-            y = pose[1] + s * points[:, 0] + c * points[:, 1]
-            flat, inside = self.grid.flat_cells(x, y)
-            np.add.at(self.hits.reshape(-1), flat[inside], 1.0)
-            self.field.insert(x, y, self._segments(ranges, points))
+            n = len(points)
+            x, y = np.empty(n), np.empty(n)
+            field, grid = self.field, self.grid
+            _insert_echoes(
+                np.ascontiguousarray(points, dtype=np.float64),
+                np.flatnonzero(ranges < self.max_range),
+                self.angles.size,
+                self.config.max_gap,
+                float(pose[0]),
+                float(pose[1]),
+                c,
+                s,
+                self.hits,
+                *grid.origin,
+                1.0 / grid.resolution,
+                field.hits,
+                field.known_free,
+                field.values,
+                field.cap,
+                field.unknown,
+                *field.origin,
+                field.resolution,
+                field._reach_cells,
+                x,
+                y,
+            )
+            field.n_points += n
         if self.config.track_segments:
             empty = np.zeros(0)
             self._insert_tracks(ranges, x if points.size else empty, y if points.size else empty)
@@ -1155,11 +1309,21 @@ class CorrelativeMapper(EchoMapper):
         c0, c1 = max(0, col - self._half), min(cols, col + self._half + 1)
         if r0 >= r1 or c0 >= c1:
             return
-        box = (slice(r0, r1), slice(c0, c1))
-        free = self._known_free(box)
-        # The field's flags change only where the grid changed: pass those blocks alone.
-        changed = free != self._free_seen[box]
-        if changed.any():
-            rr, cc = np.nonzero(changed)
-            self.field.set_known_free_blocks(rr + r0, cc + c0, free[changed], self._sub)
-            self._free_seen[box] = free
+        # The field's flags change only where the grid changed: those blocks alone are set.
+        field = self.field
+        _refresh_known_free(
+            self.grid.explored,
+            self.grid.log_odds,
+            self._free_seen,
+            r0,
+            r1,
+            c0,
+            c1,
+            self._margin,
+            self._sub,
+            field.known_free,
+            field.hits,
+            field.values,
+            field.cap,
+            field.unknown,
+        )

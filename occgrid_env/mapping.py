@@ -718,7 +718,10 @@ class BeamModel:
     def update(
         self, grid: OccupancyGrid, pose: tuple[float, float, float] | np.ndarray, ranges: np.ndarray
     ) -> int:
-        """Integrate one scan into ``grid`` (decay first); returns newly explored cells."""
+        """Integrate one scan into ``grid`` (decay first); returns newly explored cells.
+
+        ``grid.integrate(*self.cells(grid, pose, ranges))`` after the decay, in one compiled
+        pass (:meth:`scan_into`).
+        """
         grid.decay()
-        flat, values = self.cells(grid, pose, ranges)
-        return grid.integrate(flat, values)
+        return self.scan_into(grid, (float(pose[0]), float(pose[1]), float(pose[2])), ranges)[0]

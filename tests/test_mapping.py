@@ -247,6 +247,30 @@ def test_a_pickled_model_scans_alike_in_a_process_with_no_blocks_built(
     np.testing.assert_array_equal(again.log_odds, grid.log_odds)
 
 
+@pytest.mark.parametrize("gamma", [1.0, 0.95])
+def test_update_in_one_pass_equals_decay_then_integrating_the_cells(gamma: float) -> None:
+    """``BeamModel.update`` (one compiled pass) is eq. (1) over :meth:`cells`, as it was."""
+    config = GridConfig(gamma=gamma)
+    model = BeamModel(np.arange(24) * (2 * np.pi / 24), ROBOT_RADIUS, 0.15, config)
+    fused = OccupancyGrid((60, 80), 0.01, (0.1, -0.2), config)
+    stepwise = OccupancyGrid((60, 80), 0.01, (0.1, -0.2), config)
+    logs = fused.track_changes(), stepwise.track_changes()
+    rng = np.random.default_rng(4)
+    for _ in range(40):
+        ranges = np.where(rng.random(24) < 0.3, 0.15, rng.uniform(0.0, 0.15, 24))
+        pose = np.array([rng.uniform(0.2, 0.8), rng.uniform(-0.1, 0.3), rng.uniform(-4, 4)])
+        new = model.update(fused, pose, ranges)
+        stepwise.decay()
+        assert new == stepwise.integrate(*model.cells(stepwise, pose, ranges))
+        assert sorted(fused.last_new_cells.tolist()) == sorted(stepwise.last_new_cells.tolist())
+        np.testing.assert_array_equal(fused.log_odds, stepwise.log_odds)
+        np.testing.assert_array_equal(fused.explored, stepwise.explored)
+        assert fused.n_explored == stepwise.n_explored
+        assert sorted(logs[0].cells.tolist()) == sorted(logs[1].cells.tolist())
+        logs[0].clear()
+        logs[1].clear()
+
+
 def test_mark_explored_counts_each_new_cell_once() -> None:
     grid = OccupancyGrid((4, 4), 0.01, (0.0, 0.0), GridConfig())
     assert grid.mark_explored(np.array([3, 3, 5, 3, 7, 5])) == 3
