@@ -1061,10 +1061,16 @@ class EchoMapper:
 
     def _echo_points(self, ranges: np.ndarray) -> np.ndarray:
         """Echo points in the robot frame, ``(n, 2)``."""
+        trig = getattr(self, "_beam_trig", None)
+        if trig is None or trig[0] is not self.angles:
+            # The beams' directions are fixed: their cosines and sines once.
+            trig = self._beam_trig = (self.angles, np.cos(self.angles), np.sin(self.angles))
         echo = ranges < self.max_range
         d = ranges[echo] + self.body_radius
-        a = self.angles[echo]
-        return np.stack([d * np.cos(a), d * np.sin(a)], axis=1)
+        points = np.empty((d.size, 2))
+        np.multiply(d, trig[1][echo], out=points[:, 0])
+        np.multiply(d, trig[2][echo], out=points[:, 1])
+        return points
 
 
 #: Added to the predicted pose covariance before inverting it (a known start has none).

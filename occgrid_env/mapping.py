@@ -432,6 +432,7 @@ class BeamModel:
         self._last_scan: tuple[str, bytes] | None = None
         self._starts = np.empty(self.n_beams, dtype=np.intp)
         self._lengths = np.empty(self.n_beams, dtype=np.intp)
+        self._unreachable: dict[tuple[int, int], np.ndarray] = {}
         # Placement scratch, as long as the longest possible scan (grown with the blocks).
         self._cells = np.empty(0, dtype=np.intp)
         self._values = np.empty(0)
@@ -596,7 +597,10 @@ class BeamModel:
         """
         starts, lengths = self._block_keys(ranges)
         if reachable is None:
-            reachable = np.zeros(grid.shape, dtype=bool)
+            # Nothing counts as reachable: one all-False mask per grid shape, only read.
+            reachable = self._unreachable.get(grid.shape)
+            if reachable is None:
+                reachable = self._unreachable[grid.shape] = np.zeros(grid.shape, dtype=bool)
         elif reachable.shape != grid.shape or reachable.dtype != np.bool_:
             raise ValueError(f"reachable must be a bool mask of shape {grid.shape}")
         reachable = np.ascontiguousarray(reachable)
