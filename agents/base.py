@@ -97,6 +97,15 @@ class Explorer:
         """The wheel speeds (left, right) in [-1, 1] for this observation."""
         raise NotImplementedError
 
+    def unused_observation_keys(self) -> tuple[str, ...]:
+        """Observation keys the next :meth:`act` will not read; none here.
+
+        Whoever steps the env may skip computing them
+        (``env.unwrapped.skip_next_observation(keys)``), as the benchmark does: e.g. the map
+        images of the steps a policy holds its action.
+        """
+        return ()
+
 
 ExplorerFactory = Callable[..., Explorer]
 

@@ -596,6 +596,7 @@ class PPOExplorer(Explorer):
                 )
         observers = map_observers(env.unwrapped.config)  # type: ignore[attr-defined]
         self._own_views = {k: v for k, v in observers.items() if k in self.observation_keys}
+        self._image_keys = tuple(key for key in env_space.spaces if key in observers)
 
     @property
     def own_map(self) -> OccupancyGrid | None:
@@ -665,6 +666,15 @@ class PPOExplorer(Explorer):
         if self.vecnormalize is not None:
             obs = self.vecnormalize.normalize_obs(obs)
         return obs
+
+    def unused_observation_keys(self) -> tuple[str, ...]:
+        """The env's map images when the next :meth:`act` will not read them.
+
+        That is when it holds its action (``action_repeat``), and always with
+        ``mapper_kind``: the policy then sees the images of its own map.
+        """
+        holding = self._held is not None and self._held_for < self.action_repeat
+        return self._image_keys if holding or self.mapper is not None else ()
 
     def act(self, observation: dict[str, np.ndarray]) -> np.ndarray:
         """The policy's wheel speeds (left, right) in [-1, 1] for this observation.

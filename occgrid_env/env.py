@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from numbers import Real
 from typing import Any, SupportsFloat
 
@@ -253,7 +253,9 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             for key, space in obs_spaces.items()
             if isinstance(space, spaces.Box)
         ]
-        self._skip_observation = False
+        self._placeholder_of = {key: (shape, dtype) for key, shape, dtype in self._placeholder}
+        # The keys the next step returns as placeholders (skip_next_observation).
+        self._skip_observation: frozenset[str] = frozenset()
 
     # ------------------------------------------------------------------ reset
 
@@ -316,7 +318,7 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         rng_before = (self._np_random, self._np_random_seed)
         rng_state = None if self._np_random is None else self._np_random.bit_generator.state
         super().reset(seed=seed)
-        self._skip_observation = False
+        self._skip_observation = frozenset()
         cfg = self.config
         try:
             world = self._choose_world()
@@ -416,7 +418,7 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self, action: np.ndarray
     ) -> tuple[dict[str, np.ndarray], SupportsFloat, bool, bool, dict[str, Any]]:
         """Drive the wheels for ``robot.control_dt`` seconds, sense, map and score."""
-        skip_observation, self._skip_observation = self._skip_observation, False
+        skip_observation, self._skip_observation = self._skip_observation, frozenset()
         a = np.asarray(action)
         left, right = a.tolist() if a.shape == (2,) else (math.nan, math.nan)
         if not (math.isfinite(left) and math.isfinite(right)):
@@ -429,8 +431,10 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if self.render_mode == "human":
             self.render()
         obs: dict[str, np.ndarray]
-        if skip_observation:  # fresh zeros: observations of different steps share nothing
-            obs = {key: np.zeros(shape, dtype) for key, shape, dtype in self._placeholder}
+        if len(skip_observation) == len(self._placeholder):
+            obs = {key: self._zeros(key) for key, _, _ in self._placeholder}
+        elif skip_observation:
+            obs = self._observation(skip_observation)
         else:
             obs = self._observation()
         return obs, reward, terminated, False, info
@@ -477,34 +481,66 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     # ---------------------------------------------------------- observe/info
 
-    def skip_next_observation(self) -> None:
-        """Let the next :meth:`step` return a placeholder instead of its observation.
+    def skip_next_observation(self, keys: Iterable[str] | None = None) -> None:
+        """Let the next :meth:`step` return placeholders instead of (part of) its observation.
 
-        For wrappers that throw away the observations of all but the last of several steps
-        (``agents.ppo.ActionRepeat``): the map images are the costliest part of a step. The
-        placeholder holds zeros of the right shapes (inside the observation space);
-        everything else about the step (the grid, the reward, ``info``) is as
-        always, and :meth:`observe` still gives the observation of the current state.
+        For callers that will not read the next observation, or some of its keys: wrappers
+        that throw away the observations of all but the last of several steps
+        (``agents.ppo.ActionRepeat``), or the benchmark for an explorer that holds its
+        action (:meth:`agents.base.Explorer.unused_observation_keys`). The map images are
+        the costliest part of a step. A placeholder holds zeros of the key's shape (inside
+        the observation space); everything else about the step (the grid, the reward,
+        ``info``) is as always, and :meth:`observe` still gives the observation of the
+        current state.
+
+        Args:
+            keys: The observation keys to skip; None: all of them.
+
+        Raises:
+            ValueError: if a key is not one of this env's observation keys.
         """
-        self._skip_observation = True
+        valid = [key for key, _, _ in self._placeholder]
+        if keys is None:
+            self._skip_observation = frozenset(valid)
+            return
+        chosen = frozenset(keys) if not isinstance(keys, str) else frozenset([keys])
+        unknown = sorted(chosen.difference(valid))
+        if unknown:
+            raise ValueError(
+                f"skip_next_observation: unknown observation key(s) {unknown}; this env's keys "
+                f"are {valid}"
+            )
+        self._skip_observation = chosen
 
     def observe(self) -> dict[str, np.ndarray]:
         """The observation of the current state (what the last step or reset returned)."""
         return self._observation()
 
-    def _observation(self) -> dict[str, np.ndarray]:
+    def _observation(self, skip: frozenset[str] = frozenset()) -> dict[str, np.ndarray]:
+        """The observation; keys in ``skip`` hold fresh zeros (nothing shared across steps)."""
         pose = self.odometry.pose
-        obs = {
-            "sonar": self.last_ranges,
-            "odometry": np.concatenate([pose, self.odometry.last_increment]).astype(np.float32),
-        }
-        if self.config.observe_map:
-            obs["map"] = self._global_map.observe(self.grid, pose)
-        if self.config.observe_local_map:
-            obs["local_map"] = self._local_map.observe(self.grid, pose)
-        if self.config.observe_ego_map:
-            obs["ego_map"] = self._ego_map.observe(self.grid, pose)
+        cfg = self.config
+        obs: dict[str, np.ndarray] = {}
+        obs["sonar"] = self.last_ranges
+        increment = self.odometry.last_increment
+        obs["odometry"] = np.concatenate([pose, increment]).astype(np.float32)
+        views = (
+            ("map", cfg.observe_map, self._global_map),
+            ("local_map", cfg.observe_local_map, self._local_map),
+            ("ego_map", cfg.observe_ego_map, self._ego_map),
+        )
+        for key, wanted, view in views:
+            if wanted and key not in skip:
+                obs[key] = view.observe(self.grid, pose)
+            elif wanted:
+                obs[key] = self._zeros(key)
+        for key in skip.intersection(("sonar", "odometry")):
+            obs[key] = self._zeros(key)
         return obs
+
+    def _zeros(self, key: str) -> np.ndarray:
+        shape, dtype = self._placeholder_of[key]
+        return np.zeros(shape, dtype)
 
     def _info(self, new_cells: int, rewards: dict[str, float]) -> dict[str, Any]:
         true_pose = self.physics.pose

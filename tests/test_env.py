@@ -584,6 +584,32 @@ def test_ego_map_kept_up_to_date_incrementally_equals_pooling_the_whole_grid(
             obs, *_ = env.step(np.array([1.0, 0.6]) if t % 40 < 20 else rng.uniform(-1, 1, 2))
 
 
+def test_skipping_some_observation_keys_zeroes_them_alone_and_later_ones_are_right() -> None:
+    """``skip_next_observation(keys)``: those keys are zeros, the rest as without skipping."""
+    kwargs: dict = dict(observe_local_map=True, observe_ego_map=True, grid={"gamma": 0.95})
+    skipping = gym.make("OccGrid-Maze-v0", **kwargs).unwrapped
+    plain = gym.make("OccGrid-Maze-v0", **kwargs).unwrapped
+    with pytest.raises(ValueError, match=r"\['wheels'\].*'sonar', 'odometry'"):
+        skipping.skip_next_observation(["ego_map", "wheels"])
+    skipping.reset(seed=2)
+    plain.reset(seed=2)
+    rng = np.random.default_rng(2)
+    for t in range(120):
+        action = rng.uniform(-1, 1, 2)
+        skipped = ("ego_map", "local_map") if t % 4 else ("ego_map",) if t % 8 else ()
+        if skipped:
+            skipping.skip_next_observation(skipped)
+        obs, *_ = skipping.step(action)
+        expected, *_ = plain.step(action)
+        assert list(obs) == list(expected)
+        for key in expected:
+            if key in skipped:
+                assert obs[key].shape == expected[key].shape and not obs[key].any()
+            else:
+                np.testing.assert_array_equal(obs[key], expected[key])
+    assert expected["ego_map"].any() and expected["local_map"].any()
+
+
 def test_pushing_against_a_wall_earns_no_exploration_reward() -> None:
     """Encoders keep counting against a wall, so the estimate drifts through it; the reward
     must not pay for the belief cells that drift paints."""

@@ -484,6 +484,36 @@ def test_ppo_explorer_with_its_own_mapper_shows_the_policy_that_map_and_pose(
     assert len(seen) == 40  # tiny model: a decision per step, the map updated at each
 
 
+@pytest.mark.parametrize("mapper_kind", [None, "correlative"])
+def test_skipping_the_images_a_policy_will_not_read_changes_no_action(
+    mapper_kind: str | None,
+) -> None:
+    """The benchmark skips ``unused_observation_keys``: the held steps' images (all of them
+    with an own map), and the shipped policy acts the same as with every image computed."""
+    needs = ppo_module.PPOExplorer.env_kwargs()
+    envs = [gym.make("OccGrid-Maze-v0", **needs) for _ in range(2)]
+    explorers = [
+        agents.make_explorer("ppo", env, stall_recovery=False, mapper_kind=mapper_kind)
+        for env in envs
+    ]
+    observations = []
+    for env, explorer in zip(envs, explorers, strict=True):
+        observations.append(env.reset(seed=4)[0])
+        explorer.reset(seed=4)
+    skipped_steps = 0
+    for _ in range(40):
+        actions = [explorer.act(obs) for explorer, obs in zip(explorers, observations, strict=True)]
+        np.testing.assert_array_equal(actions[0], actions[1])
+        unused = explorers[0].unused_observation_keys()
+        if unused:
+            assert set(unused) == {"local_map", "ego_map"}
+            envs[0].unwrapped.skip_next_observation(unused)  # type: ignore[attr-defined]
+            skipped_steps += 1
+        observations = [env.step(a)[0] for env, a in zip(envs, actions, strict=True)]
+    # Three steps in four hold the action (action_repeat 4); with an own map, every step.
+    assert skipped_steps == (40 if mapper_kind else 30)
+
+
 def test_make_explorer_without_path_loads_the_shipped_policy() -> None:
     needs = ppo_module.PPOExplorer.env_kwargs()
     assert needs["observe_local_map"]

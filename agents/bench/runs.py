@@ -608,6 +608,9 @@ def _episode(spec: RunSpec, env: gym.Env[Any, Any], max_steps: int, dt: float) -
         start = time.perf_counter()
         action = explorer.act(obs)
         decision_s += time.perf_counter() - start
+        unused = explorer.unused_observation_keys()
+        if unused:  # this env's wrappers pass observations through untouched
+            unwrapped.skip_next_observation(unused)
         obs, _, terminated, truncated, info = env.step(action)
         steps += 1
         true_pose = np.asarray(info["true_pose"], dtype=np.float64)
