@@ -9,6 +9,7 @@ import subprocess
 import sys
 import warnings
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -587,8 +588,8 @@ def test_ego_map_kept_up_to_date_incrementally_equals_pooling_the_whole_grid(
 def test_skipping_some_observation_keys_zeroes_them_alone_and_later_ones_are_right() -> None:
     """``skip_next_observation(keys)``: those keys are zeros, the rest as without skipping."""
     kwargs: dict = dict(observe_local_map=True, observe_ego_map=True, grid={"gamma": 0.95})
-    skipping = gym.make("OccGrid-Maze-v0", **kwargs).unwrapped
-    plain = gym.make("OccGrid-Maze-v0", **kwargs).unwrapped
+    skipping: Any = gym.make("OccGrid-Maze-v0", **kwargs).unwrapped
+    plain: Any = gym.make("OccGrid-Maze-v0", **kwargs).unwrapped
     with pytest.raises(ValueError, match=r"\['wheels'\].*'sonar', 'odometry'"):
         skipping.skip_next_observation(["ego_map", "wheels"])
     skipping.reset(seed=2)
