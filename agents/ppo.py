@@ -129,6 +129,23 @@ class ActionRepeat(gym.Wrapper[Any, Any, Any, Any]):
         return obs
 
 
+def _switch_training_mode_only_on_change(policy: Any) -> None:
+    """Make ``policy.set_training_mode(mode)`` walk the modules only when the mode changes.
+
+    SB3's ``predict`` calls ``set_training_mode(False)`` on every call, which visits every
+    module of the policy: a third of a decision of the shipped policy (cProfile, 200
+    decisions: 0.24 s in ``Module.train`` of about 1.3 s). The mode set is the same either
+    way (``policy.training`` follows every call that changes it), so are the actions.
+    """
+    switch = policy.set_training_mode
+
+    def set_training_mode(mode: bool) -> None:
+        if policy.training != mode:
+            switch(mode)
+
+    policy.set_training_mode = set_training_mode
+
+
 #: Wrappers whose ``step`` returns the wrapped env's observation as it is.
 _PASS_THROUGH: tuple[type, ...] = (TimeLimit, OrderEnforcing, PassiveEnvChecker)
 
@@ -546,6 +563,7 @@ class PPOExplorer(Explorer):
         self._held_for = 0
         # A recurrent policy's (LSTM) state, carried from one decision to the next.
         self.recurrent = not isinstance(self.model, PPO)
+        _switch_training_mode_only_on_change(self.model.policy)
         self._state: Any = None
         self._episode_start = True
         self.stall_recovery = bool(stall_recovery)

@@ -122,6 +122,35 @@ def test_save_then_load_gives_identical_deterministic_actions(trained: tuple[Pat
         obs, *_ = env.step(action)
 
 
+def test_the_explorers_sampled_actions_are_sb3_predicts(trained: tuple[Path, Any]) -> None:
+    """The explorer predicts without SB3's per-call eval switch: the same samples, too."""
+    import torch as th
+
+    out, model = trained
+    stats = model.get_vec_normalize_env()
+    env = tiny_env()
+    explorer = agents.make_explorer(
+        "ppo", env, path=str(out / "final_model.zip"), deterministic=False, stall_recovery=False
+    )
+    obs, _ = env.reset(seed=3)
+    explorer.reset(seed=7)  # seeds torch's sampling
+    seen, actions = [], []
+    for _ in range(20):
+        seen.append(stats.normalize_obs({k: obs[k] for k in ("sonar", "odometry", "local_map")}))
+        actions.append(explorer.act(obs))
+        obs, *_ = env.step(actions[-1])
+    th.manual_seed(7)
+    for policy_obs, action in zip(seen, actions, strict=True):
+        expected, _ = model.predict(policy_obs, deterministic=False)
+        np.testing.assert_array_equal(action, np.clip(expected, -1, 1))
+    assert len({a.tobytes() for a in actions}) > 1  # sampled, not one action throughout
+    policy = explorer.model.policy
+    policy.set_training_mode(True)  # a change of mode still reaches every module
+    assert all(module.training for module in policy.modules())
+    policy.set_training_mode(False)
+    assert not any(module.training for module in policy.modules())
+
+
 def test_resume_continues_the_step_count(tmp_path: Path) -> None:
     out = tmp_path / "run"
     first = train(tiny_config(out, total_timesteps=1024, checkpoint_freq=512, eval_freq=0))
