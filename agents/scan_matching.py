@@ -127,15 +127,30 @@ def _set_blocks(
 ) -> None:
     """Block ``(rows[i], cols[i])`` of ``k`` x ``k`` cells: flag ``flags[i]``, and its costs."""
     for i in range(rows.size):
-        seen = flags[i]
-        ceiling = cap if seen else unknown
-        for a in range(k):
-            r = rows[i] * k + a
-            for b in range(k):
-                c = cols[i] * k + b
-                known_free[r, c] = seen
-                h = hits[r, c]
-                values[r, c] = h if h < ceiling else ceiling
+        _set_block(rows[i], cols[i], flags[i], k, known_free, hits, values, cap, unknown)
+
+
+@njit(cache=True, nogil=True)
+def _set_block(
+    row: int,
+    col: int,
+    seen: bool,
+    k: int,
+    known_free: np.ndarray,
+    hits: np.ndarray,
+    values: np.ndarray,
+    cap: float,
+    unknown: float,
+) -> None:
+    """Block ``(row, col)`` of ``k`` x ``k`` cells: flag ``seen``, and its costs."""
+    ceiling = cap if seen else unknown
+    for a in range(k):
+        r = row * k + a
+        for b in range(k):
+            c = col * k + b
+            known_free[r, c] = seen
+            h = hits[r, c]
+            values[r, c] = h if h < ceiling else ceiling
 
 
 @njit(cache=True, nogil=True)
@@ -200,14 +215,7 @@ def _refresh_known_free(
             if seen == free_seen[r, c]:
                 continue
             free_seen[r, c] = seen
-            ceiling = cap if seen else unknown
-            for a in range(sub):
-                fr = r * sub + a
-                for b in range(sub):
-                    fc = c * sub + b
-                    known_free[fr, fc] = seen
-                    h = hits[fr, fc]
-                    values[fr, fc] = h if h < ceiling else ceiling
+            _set_block(r, c, seen, sub, known_free, hits, values, cap, unknown)
 
 
 @njit(cache=True, nogil=True)
