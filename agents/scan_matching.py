@@ -180,6 +180,28 @@ def _erode_square(free: np.ndarray, m: int) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
+def _seen_free(
+    explored: np.ndarray,
+    log_odds: np.ndarray,
+    r0: int,
+    r1: int,
+    c0: int,
+    c1: int,
+    margin: int,
+) -> np.ndarray:
+    """Map cells of rows ``r0:r1``, columns ``c0:c1`` seen free, at least ``margin`` inside.
+
+    Explored with negative log-odds and, with ``margin > 0``, the ``(2 margin + 1)``-square
+    neighbourhood in the box too (:func:`_erode_square`).
+    """
+    free = np.empty((r1 - r0, c1 - c0), dtype=np.bool_)
+    for r in range(r0, r1):
+        for c in range(c0, c1):
+            free[r - r0, c - c0] = explored[r, c] and log_odds[r, c] < 0
+    return _erode_square(free, margin) if margin > 0 else free
+
+
+@njit(cache=True, nogil=True)
 def _refresh_known_free(
     explored: np.ndarray,
     log_odds: np.ndarray,
@@ -198,17 +220,10 @@ def _refresh_known_free(
 ) -> None:
     """The map's free cells of rows ``r0:r1``, columns ``c0:c1`` into the field's flags.
 
-    A map cell is seen free where it is explored with negative log-odds and, with
-    ``margin > 0``, its ``(2 margin + 1)``-square neighbourhood in the box is too
-    (:func:`_erode_square`). Only cells whose flag changed (``free_seen``, updated here)
-    set their ``sub`` x ``sub`` field block (:func:`_set_blocks`).
+    Seen free as :func:`_seen_free` says; only cells whose flag changed (``free_seen``,
+    updated here) set their ``sub`` x ``sub`` field block (:func:`_set_block`).
     """
-    free = np.empty((r1 - r0, c1 - c0), dtype=np.bool_)
-    for r in range(r0, r1):
-        for c in range(c0, c1):
-            free[r - r0, c - c0] = explored[r, c] and log_odds[r, c] < 0
-    if margin > 0:
-        free = _erode_square(free, margin)
+    free = _seen_free(explored, log_odds, r0, r1, c0, c1, margin)
     for r in range(r0, r1):
         for c in range(c0, c1):
             seen = free[r - r0, c - c0]
@@ -444,6 +459,40 @@ def _insert_echoes(
         if 0 <= col < cols and 0 <= row < rows:
             hits[row, col] += 1.0
     joined = _neighbour_pairs(echo, points, n_beams, max_gap)
+    _stamp_points(
+        xs,
+        ys,
+        joined,
+        field_hits,
+        known_free,
+        values,
+        cap,
+        unknown,
+        field_x0,
+        field_y0,
+        field_res,
+        reach,
+    )
+
+
+@njit(cache=True, nogil=True)
+def _stamp_points(
+    xs: np.ndarray,
+    ys: np.ndarray,
+    joined: np.ndarray,
+    field: np.ndarray,
+    known_free: np.ndarray,
+    values: np.ndarray,
+    cap: float,
+    unknown: float,
+    x0: float,
+    y0: float,
+    res: float,
+    reach: int,
+) -> None:
+    """Points ``(xs, ys)`` into the field: the index pairs ``joined`` as wall segments, the
+    points in no pair alone (:func:`_stamp`; a segment is never farther than its ends)."""
+    m = xs.size
     lone = np.ones(m, dtype=np.bool_)
     for k in range(joined.shape[0]):
         lone[joined[k, 0]] = False
@@ -466,21 +515,7 @@ def _insert_echoes(
         a, b = joined[k, 0], joined[k, 1]
         ax[i], ay[i], bx[i], by[i] = xs[a], ys[a], xs[b], ys[b]
         i += 1
-    _stamp(
-        field_hits,
-        known_free,
-        values,
-        cap,
-        unknown,
-        ax,
-        ay,
-        bx,
-        by,
-        field_x0,
-        field_y0,
-        field_res,
-        reach,
-    )
+    _stamp(field, known_free, values, cap, unknown, ax, ay, bx, by, x0, y0, res, reach)
 
 
 # ------------------------------------------------------------------------ field
@@ -552,17 +587,24 @@ class LikelihoodField:
 
         The costs (:attr:`values`) follow at once, under the known-free mask as it is.
         """
-        xs = np.asarray(xs, dtype=np.float64)
-        ys = np.asarray(ys, dtype=np.float64)
-        lone = np.ones(xs.size, dtype=bool)
+        xs = np.ascontiguousarray(xs, dtype=np.float64)
+        ys = np.ascontiguousarray(ys, dtype=np.float64)
         joined = np.zeros((0, 2), dtype=np.intp)
         if segments is not None and len(segments):
-            joined = np.asarray(segments, dtype=np.intp)
-            lone[joined.ravel()] = False  # a segment is never farther than its ends
-        alone = np.flatnonzero(lone)
-        pairs = np.concatenate([np.stack([alone, alone], axis=1), joined])
-        a, b = pairs[:, 0], pairs[:, 1]
-        self.insert_segments(xs[a], ys[a], xs[b], ys[b])
+            joined = np.ascontiguousarray(segments, dtype=np.intp).reshape(-1, 2)
+        _stamp_points(
+            xs,
+            ys,
+            joined,
+            self.hits,
+            self.known_free,
+            self.values,
+            self.cap,
+            self.unknown,
+            *self.origin,
+            self.resolution,
+            self._reach_cells,
+        )
         self.n_points += int(xs.size)
 
     def insert_segments(
@@ -1280,8 +1322,9 @@ class CorrelativeMapper(EchoMapper):
         A wall's surface lies inside a cell the beams' cones may have marked free: only
         free space that far from anything else contradicts an echo.
         """
-        free = self.grid.explored[box] & (self.grid.log_odds[box] < 0)
-        return _erode_square(free, self._margin) if self._margin > 0 else free
+        rows, cols = self.grid.shape
+        (r0, r1, _), (c0, c1, _) = box[0].indices(rows), box[1].indices(cols)
+        return _seen_free(self.grid.explored, self.grid.log_odds, r0, r1, c0, c1, self._margin)
 
     def _add_echoes(self, pose: np.ndarray, ranges: np.ndarray, points: np.ndarray) -> None:
         """Echo points (robot frame) into the hit counts and the field; the seen free space too."""
