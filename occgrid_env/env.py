@@ -213,6 +213,10 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._local_map = observers["local_map"]
         self._global_map = observers["map"]
         self._ego_map = observers["ego_map"]
+        # The map images this env observes, in the observation's key order.
+        wanted = {"map": cfg.observe_map, "local_map": cfg.observe_local_map}
+        wanted["ego_map"] = cfg.observe_ego_map
+        self._map_views = tuple((key, observers[key]) for key, on in wanted.items() if on)
 
         self.action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
         obs_spaces: dict[str, spaces.Space[Any]] = {
@@ -519,21 +523,12 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     def _observation(self, skip: frozenset[str] = frozenset()) -> dict[str, np.ndarray]:
         """The observation; keys in ``skip`` hold fresh zeros (nothing shared across steps)."""
         pose = self.odometry.pose
-        cfg = self.config
         obs: dict[str, np.ndarray] = {}
         obs["sonar"] = self.last_ranges
         increment = self.odometry.last_increment
         obs["odometry"] = np.concatenate([pose, increment]).astype(np.float32)
-        views = (
-            ("map", cfg.observe_map, self._global_map),
-            ("local_map", cfg.observe_local_map, self._local_map),
-            ("ego_map", cfg.observe_ego_map, self._ego_map),
-        )
-        for key, wanted, view in views:
-            if wanted and key not in skip:
-                obs[key] = view.observe(self.grid, pose)
-            elif wanted:
-                obs[key] = self._zeros(key)
+        for key, view in self._map_views:
+            obs[key] = self._zeros(key) if key in skip else view.observe(self.grid, pose)
         for key in skip.intersection(("sonar", "odometry")):
             obs[key] = self._zeros(key)
         return obs
