@@ -6,6 +6,7 @@ import hashlib
 import importlib.util
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -25,9 +26,16 @@ from stable_baselines3 import PPO  # noqa: E402
 
 import agents  # noqa: E402
 from agents import ppo as ppo_module  # noqa: E402
-from agents.training.train import PPOConfig, latest_checkpoint, load_train_config, main, train  # noqa: E402
+from agents.training.train import (  # noqa: E402
+    PPOConfig,
+    _Terminated,
+    latest_checkpoint,
+    load_train_config,
+    main,
+    train,
+)
 from occgrid_env.config import ConfigError  # noqa: E402
-from occgrid_env.env import MAP_OBSERVATION_FLAGS  # noqa: E402
+from occgrid_env.env import MAP_OBSERVATION_FLAGS, OccGridEnv  # noqa: E402
 
 th.set_num_threads(1)
 
@@ -304,6 +312,53 @@ def test_sigterm_saves_a_checkpoint_and_the_run_resumes(tmp_path: Path) -> None:
     steps = found[1]
     resumed = train(tiny_config(out, total_timesteps=steps + 256, eval_freq=0, checkpoint_freq=0))
     assert resumed.num_timesteps >= steps + 256
+
+
+def test_sigterm_inside_an_env_step_lets_the_step_finish_then_saves(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Raising from the handler inside env code can surface from a numba kernel as
+    # SystemError (and lose the checkpoint): the signal must wait for the step's end.
+    real_step = OccGridEnv.step
+    calls = {"started": 0, "finished": 0}
+
+    def step(self: OccGridEnv, action: Any) -> Any:
+        calls["started"] += 1
+        if calls["started"] == 301:  # env 0 of the 151st vector step (two envs), 2nd rollout
+            os.kill(os.getpid(), signal.SIGTERM)
+        result = real_step(self, action)
+        calls["finished"] += 1
+        return result
+
+    monkeypatch.setattr(OccGridEnv, "step", step)
+    handler = signal.getsignal(signal.SIGTERM)
+    out = tmp_path / "run"
+    with pytest.raises(_Terminated):
+        train(tiny_config(out, total_timesteps=100_000, eval_freq=0, checkpoint_freq=0))
+    assert calls == {"started": 302, "finished": 302}  # both envs stepped, then it stopped
+    found = latest_checkpoint(out)
+    assert found is not None and found[1] == 302
+    assert signal.getsignal(signal.SIGTERM) is handler
+
+
+def test_sigterm_in_the_gradient_phase_stops_at_once_and_saves(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    real_train = PPO.train
+    reached = []
+
+    def train_once(self: PPO) -> None:
+        os.kill(os.getpid(), signal.SIGTERM)
+        reached.append(True)  # not reached: the handler raises before the next line
+        real_train(self)
+
+    monkeypatch.setattr(PPO, "train", train_once)
+    out = tmp_path / "run"
+    with pytest.raises(_Terminated):
+        train(tiny_config(out, total_timesteps=100_000, eval_freq=0, checkpoint_freq=0))
+    assert reached == []
+    found = latest_checkpoint(out)
+    assert found is not None and found[1] == 256  # one rollout of 128 steps in two envs
 
 
 # ----------------------------------------------------------------------------- config

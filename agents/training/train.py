@@ -167,8 +167,43 @@ class _Terminated(Exception):
     pass
 
 
-def _raise_terminated(signum: int, frame: FrameType | None) -> None:
-    raise _Terminated(f"signal {signum}")
+def _interruption(signum: int) -> BaseException:
+    return KeyboardInterrupt() if signum == signal.SIGINT else _Terminated(f"signal {signum}")
+
+
+class _StopOnSignal(BaseCallback):
+    """Stops training on SIGTERM or SIGINT so that the run can be checkpointed.
+
+    A Python signal handler runs between bytecodes, and the env's numba kernels call back
+    into Python (numba unpickles some constants lazily): an exception raised there comes
+    out of the kernel as ``SystemError`` and the checkpoint would be lost. So while envs
+    run (resets, rollouts, evaluations) a signal is only recorded, and training stops at
+    the end of that env step (``_on_step`` returns False); in the gradient phase, which
+    runs no env code, it raises at once. A second signal always raises at once.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.pending: int | None = None
+        self.updating = False  # between a rollout's end and the next rollout's start
+
+    def handle(self, signum: int, frame: FrameType | None) -> None:
+        if self.updating or self.pending is not None:
+            raise _interruption(signum)
+        self.pending = signum
+
+    def raise_pending(self) -> None:
+        if self.pending is not None:
+            raise _interruption(self.pending)
+
+    def _on_rollout_start(self) -> None:
+        self.updating = False
+
+    def _on_rollout_end(self) -> None:
+        self.updating = True
+
+    def _on_step(self) -> bool:
+        return self.pending is None
 
 
 def train(config: TrainConfig, resume: bool | None = None) -> OnPolicyAlgorithm:
@@ -215,10 +250,14 @@ def train(config: TrainConfig, resume: bool | None = None) -> OnPolicyAlgorithm:
         trim_episode_log(episodes_csv, model.num_timesteps)
         print(f"resuming {out} from {path.name} at {model.num_timesteps} steps", flush=True)
 
-    previous_handler = signal.signal(signal.SIGTERM, _raise_terminated)
+    stop = _StopOnSignal()
+    previous_handlers = {
+        signum: signal.signal(signum, stop.handle) for signum in (signal.SIGTERM, signal.SIGINT)
+    }
     checkpoint = CheckpointCallback(config.checkpoint_freq, out / "checkpoints", config.verbose)
     try:
         while True:
+            stop.raise_pending()
             done = model.num_timesteps if model is not None else 0
             if done >= config.total_timesteps:
                 break
@@ -241,6 +280,7 @@ def train(config: TrainConfig, resume: bool | None = None) -> OnPolicyAlgorithm:
                 InfoLoggerCallback(episodes_csv),
                 checkpoint,
                 StageEndCallback(stage_end),
+                stop,
             ]
             eval_venv = None
             if config.eval_freq:
@@ -272,12 +312,14 @@ def train(config: TrainConfig, resume: bool | None = None) -> OnPolicyAlgorithm:
                     progress_bar=config.progress_bar,
                 )
             finally:
+                stop.updating = False  # closing and building envs runs env code again
                 callbacks[0].flush()  # type: ignore[attr-defined]
                 current = model.get_vec_normalize_env()
                 stats = None if current is None else NormalizeStats.from_vecnormalize(current)
                 venv.close()
                 if eval_venv is not None:
                     eval_venv.close()
+            stop.raise_pending()
             if stage_end is None:
                 break
     except (KeyboardInterrupt, _Terminated):
@@ -286,7 +328,8 @@ def train(config: TrainConfig, resume: bool | None = None) -> OnPolicyAlgorithm:
             print(f"interrupted: saved {path}; run the same command again to resume", flush=True)
         raise
     finally:
-        signal.signal(signal.SIGTERM, previous_handler)
+        for signum, handler in previous_handlers.items():
+            signal.signal(signum, handler)
     assert model is not None
     last = latest_checkpoint(out)
     if last is None or last[1] != model.num_timesteps:
