@@ -40,6 +40,7 @@ from gymnasium import spaces
 from gymnasium.wrappers import FilterObservation, OrderEnforcing, PassiveEnvChecker, TimeLimit
 from stable_baselines3 import PPO
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+from stable_baselines3.common.save_util import json_to_data
 from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.base import Explorer
@@ -58,6 +59,7 @@ __all__ = [
     "convert_vecnormalize",
     "load_policy",
     "load_vecnormalize",
+    "policy_observation_space",
     "save_vecnormalize",
     "vecnormalize_path_for",
 ]
@@ -452,8 +454,62 @@ def algorithm_of(path: str | os.PathLike[str]) -> type[OnPolicyAlgorithm]:
     return PPO
 
 
+class _NoOptimizer:
+    """Stands in for the policy's optimizer in a model loaded for inference.
+
+    Building any ``torch.optim.Optimizer`` imports ``torch._dynamo`` (3-4 s on first use, in
+    every process), and acting never steps one. The saved optimizer state is not loaded.
+    """
+
+    def __init__(self, params: Any, **_: Any) -> None:
+        pass
+
+    def load_state_dict(self, state: Any, strict: bool = True) -> None:
+        pass
+
+    def state_dict(self) -> dict[str, Any]:
+        raise RuntimeError(
+            "this model was loaded for inference only (agents.ppo.load_policy) and has no "
+            "optimizer state to save; load it with PPO.load (or RecurrentPPO.load) to train it"
+        )
+
+
+def _inference_only() -> dict[str, Any]:
+    # The schedules are pickled functions (rl-zoo3's live in rl_zoo3.utils); acting needs none.
+    return {"learning_rate": 0.0, "lr_schedule": _zero, "clip_range": _zero}
+
+
+def _saved_data(path: Path) -> dict[str, Any]:
+    """The attributes saved in a model ``.zip`` (its ``data``), schedules left out."""
+    with zipfile.ZipFile(path) as archive:
+        return json_to_data(archive.read("data").decode(), custom_objects=_inference_only())
+
+
+def policy_observation_space(path: str | os.PathLike[str]) -> spaces.Space[Any]:
+    """The observation space a model ``.zip`` was trained on, read without its weights.
+
+    Raises:
+        FileNotFoundError, ValueError: as :func:`load_policy`.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"PPO model file {str(path)!r} does not exist")
+    try:
+        space = _saved_data(path)["observation_space"]
+    except (zipfile.BadZipFile, KeyError, EOFError, pickle.UnpicklingError, ValueError) as exc:
+        raise ValueError(
+            f"PPO model file {str(path)!r} is not a stable-baselines3 PPO .zip: {exc}"
+        ) from exc
+    if not isinstance(space, spaces.Space):
+        raise ValueError(f"PPO model file {str(path)!r} holds no observation space")
+    return space
+
+
 def load_policy(path: str | os.PathLike[str], device: str = "cpu") -> OnPolicyAlgorithm:
-    """Load a PPO (or RecurrentPPO) model for inference (no env attached, no schedules).
+    """Load a PPO (or RecurrentPPO) model for inference (no env, schedules or optimizer).
+
+    The model acts and its weights can be copied, but it cannot be trained or saved (its
+    optimizer is :class:`_NoOptimizer`); load it with ``PPO.load`` for that.
 
     Raises:
         FileNotFoundError: if ``path`` does not exist.
@@ -462,11 +518,22 @@ def load_policy(path: str | os.PathLike[str], device: str = "cpu") -> OnPolicyAl
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"PPO model file {str(path)!r} does not exist")
-    # The schedules are pickled functions (rl-zoo3's live in rl_zoo3.utils); acting needs none.
-    inference_only = {"learning_rate": 0.0, "lr_schedule": _zero, "clip_range": _zero}
     try:
-        return algorithm_of(path).load(path, device=device, custom_objects=inference_only)
-    except (zipfile.BadZipFile, KeyError, EOFError, pickle.UnpicklingError, RuntimeError) as exc:
+        saved = _saved_data(path).get("policy_kwargs") or {}
+        policy_kwargs = dict(saved, optimizer_class=_NoOptimizer)
+        return algorithm_of(path).load(
+            path,
+            device=device,
+            custom_objects={**_inference_only(), "policy_kwargs": policy_kwargs},
+        )
+    except (
+        zipfile.BadZipFile,
+        KeyError,
+        EOFError,
+        pickle.UnpicklingError,
+        RuntimeError,
+        ValueError,
+    ) as exc:
         raise ValueError(
             f"PPO model file {str(path)!r} is not a stable-baselines3 PPO .zip: {exc}"
         ) from exc
@@ -641,7 +708,7 @@ class PPOExplorer(Explorer):
             path: The model, as for the constructor (None: the shipped policy).
             **_: The constructor's other arguments, which need nothing from the env.
         """
-        space = load_policy(path if path is not None else DEFAULT_POLICY).observation_space
+        space = policy_observation_space(path if path is not None else DEFAULT_POLICY)
         keys = set(space.spaces) if isinstance(space, spaces.Dict) else set()
         return {flag: key in keys for key, flag in MAP_OBSERVATION_FLAGS.items()}
 

@@ -232,6 +232,38 @@ def test_recurrent_ppo_trains_resumes_and_drives_with_its_memory(tmp_path: Path)
         tiny_config(out, algo="lstm")
 
 
+def test_load_policy_acts_as_ppo_load_without_building_an_optimizer(
+    tmp_path: Path, trained: tuple[Path, Any]
+) -> None:
+    path = trained[0] / "final_model.zip"
+    loaded = ppo_module.load_policy(path)
+    full = PPO.load(path, device="cpu")
+    for name, value in full.policy.state_dict().items():
+        assert th.equal(loaded.policy.state_dict()[name], value), name
+    assert ppo_module.policy_observation_space(path) == full.observation_space
+    obs = {key: space.sample() for key, space in full.observation_space.spaces.items()}
+    np.testing.assert_array_equal(
+        loaded.predict(obs, deterministic=True)[0], full.predict(obs, deterministic=True)[0]
+    )
+    with pytest.raises(RuntimeError, match="inference only"):
+        loaded.save(tmp_path / "again.zip")
+    # Any torch optimizer imports torch._dynamo (seconds in every process); acting needs none.
+    code = (
+        "import sys, agents.ppo as p; p.load_policy(sys.argv[1]); "
+        "print('torch._dynamo' in sys.modules)"
+    )
+    shown = subprocess.run(
+        [sys.executable, "-c", code, str(path)], cwd=ROOT, capture_output=True, text=True
+    )
+    assert shown.returncode == 0, shown.stderr
+    assert shown.stdout.strip() == "False"
+    bad = tmp_path / "broken.zip"
+    bad.write_bytes(b"not a zip")
+    for read in (ppo_module.load_policy, ppo_module.policy_observation_space):
+        with pytest.raises(ValueError, match="broken.zip"):
+            read(bad)
+
+
 def test_init_from_starts_a_fresh_run_from_a_models_weights_and_statistics(
     tmp_path: Path, trained: tuple[Path, Any]
 ) -> None:
