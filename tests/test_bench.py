@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import csv
 import json
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +27,8 @@ from agents.bench.runs import (
     run_one,
 )
 from occgrid_env.worlds import builtin_world, save_ros_map
+
+ROOT = Path(__file__).resolve().parents[1]
 
 EXPLORERS = ["random", "wall_follower"]
 ISSUE_KEYS = {
@@ -136,6 +140,41 @@ def test_same_command_same_json(sweep: bench.SweepResult, tmp_path: Path) -> Non
     first = json.loads((sweep.out / "results.json").read_text())
     second = json.loads((again.out / "results.json").read_text())
     assert _deterministic(first) == _deterministic(second)
+    # With workers the figures are drawn there, side by side: the same pictures.
+    assert [p.name for p in again.files] == [p.name for p in sweep.files]
+    for name in ("coverage.png", "maps_tiny.png", "trajectories_tiny.png"):
+        assert (tmp_path / name).read_bytes() == (sweep.out / name).read_bytes(), name
+
+
+def test_workers_keep_the_order_and_raise_the_first_failure() -> None:
+    with bench.sweep.Workers("local", 2) as workers:
+        assert workers.run_all(int, [str(k) for k in range(12)]) == list(range(12))
+        with pytest.raises(ValueError, match="'x'"):
+            workers.run_all(int, ["1", "x", "3", "y"])
+        assert workers.run_all(abs, [-2, 3]) == [2, 3]  # the same workers serve on
+    with pytest.raises(ValueError, match="'x'"):
+        bench.sweep.Workers().run_all(int, ["1", "x", "y"])  # in this process
+
+
+def test_the_sweep_driver_leaves_torch_to_its_workers(tmp_path: Path) -> None:
+    # Importing torch costs the driver seconds before the first run; with workers the PPO
+    # explorer is checked and run there (the check still comes before any run).
+    pytest.importorskip("stable_baselines3")
+    code = (
+        "import sys; from agents.bench.sweep import run_sweep; "
+        "r = run_sweep(explorers=['random', 'ppo'], worlds=['tiny'], seeds=1, "
+        "max_sim_time_s=2.0, out=sys.argv[1], jobs=2, progress=False, plots=False); "
+        "print(len(r.ran), 'torch' in sys.modules)"
+    )
+    shown = subprocess.run(
+        [sys.executable, "-c", code, str(tmp_path / "out")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert shown.returncode == 0, shown.stderr
+    assert shown.stdout.split() == ["2", "False"]
 
 
 def test_rerun_skips_finished_runs(tmp_path: Path) -> None:
@@ -179,15 +218,16 @@ def test_bad_inputs_fail_before_any_run(
     assert not out.exists()
 
 
-def test_malformed_ppo_file_fails_before_any_run(tmp_path: Path) -> None:
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_malformed_ppo_file_fails_before_any_run(tmp_path: Path, jobs: int) -> None:
     pytest.importorskip("stable_baselines3")
     bad = tmp_path / "broken.zip"
     bad.write_bytes(b"this is not a zip file")
     out = tmp_path / "out"
-    with pytest.raises(BenchSpecError, match="broken.zip"):
-        _sweep(out, explorers=["random", f"ppo:{bad}"])
+    with pytest.raises(BenchSpecError, match="broken.zip"):  # checked on the workers
+        _sweep(out, explorers=["random", f"ppo:{bad}"], jobs=jobs)
     with pytest.raises(BenchSpecError, match="does not exist"):
-        _sweep(out, explorers=[f"ppo:{tmp_path / 'absent.zip'}"])
+        _sweep(out, explorers=[f"ppo:{tmp_path / 'absent.zip'}"], jobs=jobs)
     assert not out.exists()
 
 

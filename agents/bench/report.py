@@ -11,7 +11,7 @@ import csv
 import json
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -533,6 +533,15 @@ def plot_trajectories(
     plt.close(fig)
 
 
+#: A figure to draw: a plotting function of this module, its arguments (the PNG path last).
+FigureJob = tuple[Callable[..., None], tuple[Any, ...]]
+
+
+def _draw(job: FigureJob) -> None:
+    function, args = job
+    function(*args)
+
+
 def write_report(
     out: Path,
     records: Sequence[dict[str, Any]],
@@ -541,6 +550,7 @@ def write_report(
     plots: bool = True,
     title: str = "Benchmark",
     provenance: dict[str, Any] | None = None,
+    draw: Callable[[Callable[[FigureJob], None], Sequence[FigureJob]], Any] | None = None,
 ) -> list[Path]:
     """Write every output of a sweep into ``out`` and return the paths written.
 
@@ -552,23 +562,23 @@ def write_report(
         title: Heading of ``summary.md``.
         provenance: What produced the sweep (:func:`agents.bench.provenance.provenance`),
             written under the heading.
+        draw: Draws the figures, given a function and its jobs, raising the first failure:
+            e.g. the sweep's :meth:`agents.bench.sweep.Workers.run_all`, which draws them in
+            its worker processes side by side (each figure is one matplotlib job). None:
+            one after the other in this process.
     """
     write_results(out, records)
     _atomic_text(out / "summary.md", summary_markdown(records, title, provenance))
     written = [out / "results.json", out / "results.csv", out / "summary.md"]
     if not plots or not records:
         return written
-    path = out / "coverage.png"
-    plot_coverage_grid(records, path)
-    written.append(path)
-    path = out / "time_to_coverage.png"
-    plot_time_to_coverage(records, path)
-    written.append(path)
+    jobs: list[FigureJob] = [
+        (plot_coverage_grid, (records, out / "coverage.png")),
+        (plot_time_to_coverage, (records, out / "time_to_coverage.png")),
+    ]
     for world in _ordered([r["world"] for r in records]):
         name = slug(world)
-        path = out / f"coverage_{name}.png"
-        plot_coverage(records, world, path)
-        written.append(path)
+        jobs.append((plot_coverage, (records, world, out / f"coverage_{name}.png")))
         # One run per explorer for the pictures: the lowest seed with arrays.
         chosen: dict[str, tuple[dict[str, Any], dict[str, np.ndarray]]] = {}
         for record, data in zip(records, arrays, strict=True):
@@ -578,8 +588,11 @@ def write_report(
                     chosen[record["explorer"]] = (record, data)
         if chosen:
             picked = list(chosen.values())
-            for kind, draw in (("maps", plot_maps), ("trajectories", plot_trajectories)):
-                path = out / f"{kind}_{name}.png"
-                draw(world, picked, path)
-                written.append(path)
-    return written
+            for kind, plot in (("maps", plot_maps), ("trajectories", plot_trajectories)):
+                jobs.append((plot, (world, picked, out / f"{kind}_{name}.png")))
+    if draw is None:
+        for job in jobs:
+            _draw(job)
+    else:
+        draw(_draw, jobs)
+    return written + [job[1][-1] for job in jobs]

@@ -2,7 +2,10 @@
 
 :func:`run_sweep` checks every input before the first run starts (each explorer is built and
 asked for one action, each world is built and reset), so a typo fails in seconds, naming what
-is wrong. ``occgrid-bench`` (:mod:`agents.bench.cli`) is its command line.
+is wrong. ``occgrid-bench`` (:mod:`agents.bench.cli`) is its command line. The checks, the
+runs and the report's figures all go to the same :class:`Workers`: with ``jobs > 1`` the
+driver never imports torch (seconds), and a worker that checked the PPO explorer has it
+loaded for its runs.
 
 Each finished run is written at once to ``OUT/runs/<explorer>__<world>__<seed>.json`` (plus an
 ``.npz`` of its final maps and trajectories); a rerun with the same ``out`` skips the runs
@@ -20,6 +23,7 @@ instance with ``jobs`` CPUs). Workers only compute; the driver writes every file
 from __future__ import annotations
 
 import concurrent.futures as cf
+import importlib.util
 import json
 import math
 import multiprocessing
@@ -31,6 +35,7 @@ import warnings
 import zipfile
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -57,6 +62,7 @@ __all__ = [
     "BACKENDS",
     "DEFAULT_WORLDS",
     "SweepResult",
+    "Workers",
     "check_backend",
     "default_explorers",
     "execute",
@@ -81,13 +87,18 @@ SpecT = TypeVar("SpecT")
 ResultT = TypeVar("ResultT")
 
 
+#: What a built-in explorer's module imports beyond the core dependencies.
+_EXTRA_MODULES = {"ppo": ("torch", "stable_baselines3")}
+
+
 def _module_available(name: str) -> bool:
-    module_name = EXPLORERS[name].partition(":")[0]
+    """Whether the explorer's module and what it needs are installed (none is imported:
+    torch alone takes seconds)."""
+    needed = (EXPLORERS[name].partition(":")[0], *_EXTRA_MODULES.get(name, ()))
     try:
-        __import__(module_name)
-    except ImportError:
+        return all(importlib.util.find_spec(module) is not None for module in needed)
+    except (ImportError, ValueError):
         return False
-    return True
 
 
 def default_explorers() -> list[str]:
@@ -155,6 +166,7 @@ def plan_sweep(
     seed_start: int = 0,
     validate: bool = True,
     env: Mapping[str, Any] | None = None,
+    workers: Workers | None = None,
 ) -> list[RunSpec]:
     """Parse and check every input, and list the runs (explorer-major, then world, then seed).
 
@@ -170,6 +182,8 @@ def plan_sweep(
         validate: Build each explorer and world once to check it.
         env: Env config overrides for every run (``{"sonar": {"noise_std": 0.0}}``),
             checked by the env config's loader.
+        workers: Where the checks run (all at once; the sweep's runs then find what they
+            imported); None: in this process.
 
     Raises:
         BenchSpecError: For any bad input, before anything runs.
@@ -203,10 +217,11 @@ def plan_sweep(
     env_overrides = check_env_overrides(env or {})
     seed_range = range(seed_start, seed_start + seeds)
     if validate:
-        for explorer in explorer_specs:
-            validate_explorer(explorer, env_overrides)
-        for world in world_specs:
-            validate_world(world, seed_range, env_overrides)
+        checks = [
+            _InputCheck(explorer, None, seed_range, env_overrides) for explorer in explorer_specs
+        ]
+        checks += [_InputCheck(None, world, seed_range, env_overrides) for world in world_specs]
+        (workers or Workers()).run_all(_check_input, checks)  # raises the first failure
     return [
         RunSpec(
             explorer,
@@ -220,6 +235,24 @@ def plan_sweep(
         for world in world_specs
         for seed in seed_range
     ]
+
+
+@dataclass(frozen=True)
+class _InputCheck:
+    """One explorer or one world to check before a sweep runs (picklable, for workers)."""
+
+    explorer: ExplorerSpec | None
+    world: WorldSpec | None
+    seeds: range
+    env: Mapping[str, Any]
+
+
+def _check_input(check: _InputCheck) -> None:
+    if check.explorer is not None:
+        validate_explorer(check.explorer, check.env)
+    else:
+        assert check.world is not None
+        validate_world(check.world, check.seeds, check.env)
 
 
 def _unique(specs: list[Any]) -> list[Any]:
@@ -341,47 +374,99 @@ def _run_in_worker(task: Callable[[SpecT], ResultT], spec: SpecT) -> ResultT:
     return task(spec)
 
 
-def _local_results(
-    specs: Sequence[SpecT], jobs: int, task: Callable[[SpecT], ResultT]
-) -> Iterator[tuple[SpecT, ResultT | BaseException]]:
-    if jobs == 1:
-        for spec in specs:
-            try:
-                yield spec, task(spec)
-            except Exception as exc:  # reported per run; the sweep goes on
-                yield spec, exc
-        return
-    context = multiprocessing.get_context("spawn")
-    pool = cf.ProcessPoolExecutor(
-        jobs, mp_context=context, initializer=_worker_init, initargs=(os.getpid(),)
-    )
-    try:
-        futures = {pool.submit(_run_in_worker, task, spec): spec for spec in specs}
-        for future in cf.as_completed(futures):
-            error = future.exception()
-            yield futures[future], error if error is not None else future.result()
-    finally:
-        # On an interrupt, do not wait for the runs in flight: what is saved is saved.
-        pool.shutdown(wait=False, cancel_futures=True)
+class Workers:
+    """Where a sweep's tasks run: this process (``jobs == 1``), worker processes, or Ray.
 
+    One set of workers serves several batches of tasks (a sweep's checks, its runs, its
+    figures), so what a worker imported for one batch (torch, for a PPO explorer) is there
+    for the next. Use it as a context manager; the workers start with the first batch.
 
-def _ray_results(
-    specs: Sequence[SpecT], jobs: int, address: str | None, task: Callable[[SpecT], ResultT]
-) -> Iterator[tuple[SpecT, ResultT | BaseException]]:
-    try:
-        import ray
-    except ImportError as exc:
-        raise BenchSpecError(
-            '--backend ray needs Ray: pip install "occgrid[ray]" (or "ray[default]")'
-        ) from exc
-    started = False
-    if not ray.is_initialized():
-        if address:
-            ray.init(address=address, include_dashboard=False, log_to_driver=False)
+    Args:
+        backend: ``"local"`` (worker processes, one thread each) or ``"ray"``.
+        jobs: Worker processes (local) or CPUs of a new local Ray instance.
+        ray_address: Address of a running Ray cluster (``"auto"``), else a local instance.
+
+    Raises:
+        BenchSpecError: For an unknown backend, a bad ``jobs`` or Ray missing.
+    """
+
+    def __init__(self, backend: str = "local", jobs: int = 1, ray_address: str | None = None):
+        check_backend(backend, jobs)
+        self.backend = backend
+        self.jobs = jobs
+        self.ray_address = ray_address
+        self._pool: cf.ProcessPoolExecutor | None = None
+        self._ray_started = False
+
+    @property
+    def parallel(self) -> bool:
+        """Whether tasks leave this process."""
+        return self.backend == "ray" or self.jobs > 1
+
+    def __enter__(self) -> Workers:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Stop the workers; runs in flight are not waited for (what is saved is saved)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = None
+        if self._ray_started:
+            import ray
+
+            ray.shutdown()
+            self._ray_started = False
+
+    def results(
+        self, task: Callable[[SpecT], ResultT], specs: Sequence[SpecT]
+    ) -> Iterator[tuple[SpecT, ResultT | BaseException]]:
+        """Run ``task`` on every spec; yields each spec with its result or error, as they end.
+
+        ``task`` and the specs must pickle (a module-level function and plain data) unless
+        the tasks run in this process.
+        """
+        if not self.parallel:
+            for spec in specs:
+                try:
+                    yield spec, task(spec)
+                except Exception as exc:  # reported per task; the others go on
+                    yield spec, exc
+        elif self.backend == "ray":
+            yield from self._ray_results(task, specs)
         else:
-            ray.init(num_cpus=jobs, include_dashboard=False, log_to_driver=False)
-        started = True
-    try:
+            yield from self._local_results(task, specs)
+
+    def _local_results(
+        self, task: Callable[[SpecT], ResultT], specs: Sequence[SpecT]
+    ) -> Iterator[tuple[SpecT, ResultT | BaseException]]:
+        if self._pool is None:
+            context = multiprocessing.get_context("spawn")
+            self._pool = cf.ProcessPoolExecutor(
+                self.jobs, mp_context=context, initializer=_worker_init, initargs=(os.getpid(),)
+            )
+        futures = {self._pool.submit(_run_in_worker, task, spec): spec for spec in specs}
+        try:
+            for future in cf.as_completed(futures):
+                error = future.exception()
+                yield futures[future], error if error is not None else future.result()
+        finally:
+            for future in futures:  # an interrupt, or a caller that stopped reading
+                future.cancel()
+
+    def _ray_results(
+        self, task: Callable[[SpecT], ResultT], specs: Sequence[SpecT]
+    ) -> Iterator[tuple[SpecT, ResultT | BaseException]]:
+        import ray
+
+        if not ray.is_initialized():
+            if self.ray_address:
+                ray.init(address=self.ray_address, include_dashboard=False, log_to_driver=False)
+            else:
+                ray.init(num_cpus=self.jobs, include_dashboard=False, log_to_driver=False)
+            self._ray_started = True
         remote: Any = ray.remote(num_cpus=1)(_run_in_worker)
         pending = {remote.remote(task, spec): spec for spec in specs}
         while pending:
@@ -392,9 +477,24 @@ def _ray_results(
                     yield spec, ray.get(ref)
                 except Exception as exc:  # a failed task: report it, keep the others
                     yield spec, exc
-    finally:
-        if started:
-            ray.shutdown()
+
+    def run_all(self, task: Callable[[SpecT], ResultT], specs: Sequence[SpecT]) -> list[ResultT]:
+        """Every spec's result in the order of ``specs``; the first failure (in that order)
+        is raised once all have ended."""
+        if not self.parallel:  # stop at the first failure
+            return [task(spec) for spec in specs]
+        outcomes: dict[int, Any] = {}
+        for (k, _), outcome in self.results(partial(_indexed, task), list(enumerate(specs))):
+            outcomes[k] = outcome
+        ordered = [outcomes[k] for k in range(len(specs))]
+        for outcome in ordered:
+            if isinstance(outcome, BaseException):
+                raise outcome
+        return ordered  # type: ignore[return-value]
+
+
+def _indexed(task: Callable[[SpecT], ResultT], item: tuple[int, SpecT]) -> ResultT:
+    return task(item[1])
 
 
 def execute(
@@ -406,24 +506,21 @@ def execute(
 ) -> Iterator[tuple[SpecT, ResultT | BaseException]]:
     """Run ``task`` on every spec on a backend; yields each spec with its result or error.
 
-    The benchmark's runs go through this, and so do training seeds
-    (:mod:`agents.training.seeds`). ``task`` and the specs must pickle (a module-level
-    function and plain data) for ``jobs > 1`` and for Ray. Results arrive as they finish.
-
-    Args:
-        task: What to run per spec.
-        specs: The inputs.
-        backend: ``"local"`` (worker processes, one thread each) or ``"ray"``.
-        jobs: Worker processes (local) or CPUs of a new local Ray instance.
-        ray_address: Address of a running Ray cluster (``"auto"``), else a local instance.
+    One batch on fresh :class:`Workers`, closed at the end; training seeds
+    (:mod:`agents.training.seeds`) run through this. ``task`` and the specs must pickle (a
+    module-level function and plain data) for ``jobs > 1`` and for Ray. Results arrive as
+    they finish.
 
     Raises:
         BenchSpecError: For an unknown backend, a bad ``jobs`` or Ray missing.
     """
-    check_backend(backend, jobs)
-    if backend == "ray":
-        return _ray_results(specs, jobs, ray_address, task)
-    return _local_results(specs, jobs, task)
+    workers = Workers(backend, jobs, ray_address)  # checks the backend now, not when read
+
+    def batch() -> Iterator[tuple[SpecT, ResultT | BaseException]]:
+        with workers:
+            yield from workers.results(task, specs)
+
+    return batch()
 
 
 def check_backend(backend: str, jobs: int) -> None:
@@ -516,16 +613,58 @@ def run_sweep(
         BenchSpecError: For any bad input, before anything runs.
     """
     started = time.perf_counter()
-    check_backend(backend, jobs)
+    with Workers(backend, jobs, ray_address) as workers:
+        return _run_sweep(
+            workers,
+            started,
+            default_explorers() if explorers is None else explorers,
+            list(DEFAULT_WORLDS) if worlds is None else worlds,
+            seeds,
+            max_sim_time_s,
+            out,
+            coverage_target=coverage_target,
+            rerun=rerun,
+            plots=plots,
+            progress=progress,
+            title=title,
+            on_result=on_result,
+            world_times=world_times,
+            seed_start=seed_start,
+            command=command,
+            env=env,
+        )
+
+
+def _run_sweep(
+    workers: Workers,
+    started: float,
+    explorers: Sequence[str | ExplorerSpec],
+    worlds: Sequence[str],
+    seeds: int,
+    max_sim_time_s: float,
+    out: str | os.PathLike[str],
+    *,
+    coverage_target: float,
+    rerun: bool,
+    plots: bool,
+    progress: bool,
+    title: str,
+    on_result: Callable[[RunSpec, RunResult], None] | None,
+    world_times: Mapping[str, float] | None,
+    seed_start: int,
+    command: str | None,
+    env: Mapping[str, Any] | None,
+) -> SweepResult:
     specs = plan_sweep(
-        default_explorers() if explorers is None else explorers,
-        list(DEFAULT_WORLDS) if worlds is None else worlds,
+        explorers,
+        worlds,
         seeds,
         max_sim_time_s,
         coverage_target,
         world_times=world_times,
         seed_start=seed_start,
         env=env,
+        workers=workers,
     )
     env_overrides = check_env_overrides(env or {})
     out_dir = Path(out)
@@ -568,7 +707,7 @@ def run_sweep(
     bar = _progress(len(specs), len(result.skipped), progress)
     try:
         if todo:
-            for spec, outcome in execute(run_one, todo, backend, jobs, ray_address):
+            for spec, outcome in workers.results(run_one, todo):
                 if isinstance(outcome, BaseException):
                     result.failed.append((spec.key, f"{type(outcome).__name__}: {outcome}"))
                     bar.write(f"run {spec.key} failed: {type(outcome).__name__}: {outcome}")
@@ -585,7 +724,13 @@ def run_sweep(
     records, arrays = load_records(out_dir, specs)
     result.records = records
     result.files = write_report(
-        out_dir, records, arrays, plots=plots, title=title, provenance=origin
+        out_dir,
+        records,
+        arrays,
+        plots=plots,
+        title=title,
+        provenance=origin,
+        draw=workers.run_all if workers.parallel else None,
     )
     result.wall_s = time.perf_counter() - started
     return result
