@@ -614,126 +614,85 @@ def run_sweep(
     """
     started = time.perf_counter()
     with Workers(backend, jobs, ray_address) as workers:
-        return _run_sweep(
-            workers,
-            started,
+        specs = plan_sweep(
             default_explorers() if explorers is None else explorers,
             list(DEFAULT_WORLDS) if worlds is None else worlds,
             seeds,
             max_sim_time_s,
-            out,
-            coverage_target=coverage_target,
-            rerun=rerun,
-            plots=plots,
-            progress=progress,
-            title=title,
-            on_result=on_result,
+            coverage_target,
             world_times=world_times,
             seed_start=seed_start,
-            command=command,
             env=env,
+            workers=workers,
         )
+        env_overrides = check_env_overrides(env or {})
+        out_dir = Path(out)
+        (out_dir / "runs").mkdir(parents=True, exist_ok=True)
+        explorer_labels = list(dict.fromkeys(s.explorer.label for s in specs))
+        world_labels = list(dict.fromkeys(s.world.label for s in specs))
+        times = {s.world.label: s.max_sim_time_s for s in specs}
+        if command is None:
+            command = _equivalent_command(
+                explorer_labels,
+                world_labels,
+                seeds,
+                seed_start,
+                max_sim_time_s,
+                times,
+                coverage_target,
+                env_overrides,
+            )
+        origin = provenance(command)
+        sweep = {
+            "explorers": explorer_labels,
+            "worlds": world_labels,
+            "seeds": seeds,
+            "seed_start": seed_start,
+            "max_sim_time_s": float(max_sim_time_s),
+            "max_sim_time_s_per_world": times,
+            "coverage_target": float(coverage_target),
+            "env": dict(env_overrides),
+            "provenance": origin,
+        }
+        (out_dir / "sweep.json").write_text(json.dumps(sweep, indent=1) + "\n", encoding="utf-8")
+        result = SweepResult(out_dir, [])
+        todo: list[RunSpec] = []
+        for spec in specs:
+            if not rerun and _load_finished(out_dir, spec) is not None:
+                result.skipped.append(spec.key)
+            else:
+                todo.append(spec)
 
-
-def _run_sweep(
-    workers: Workers,
-    started: float,
-    explorers: Sequence[str | ExplorerSpec],
-    worlds: Sequence[str],
-    seeds: int,
-    max_sim_time_s: float,
-    out: str | os.PathLike[str],
-    *,
-    coverage_target: float,
-    rerun: bool,
-    plots: bool,
-    progress: bool,
-    title: str,
-    on_result: Callable[[RunSpec, RunResult], None] | None,
-    world_times: Mapping[str, float] | None,
-    seed_start: int,
-    command: str | None,
-    env: Mapping[str, Any] | None,
-) -> SweepResult:
-    specs = plan_sweep(
-        explorers,
-        worlds,
-        seeds,
-        max_sim_time_s,
-        coverage_target,
-        world_times=world_times,
-        seed_start=seed_start,
-        env=env,
-        workers=workers,
-    )
-    env_overrides = check_env_overrides(env or {})
-    out_dir = Path(out)
-    (out_dir / "runs").mkdir(parents=True, exist_ok=True)
-    explorer_labels = list(dict.fromkeys(s.explorer.label for s in specs))
-    world_labels = list(dict.fromkeys(s.world.label for s in specs))
-    times = {s.world.label: s.max_sim_time_s for s in specs}
-    if command is None:
-        command = _equivalent_command(
-            explorer_labels,
-            world_labels,
-            seeds,
-            seed_start,
-            max_sim_time_s,
-            times,
-            coverage_target,
-            env_overrides,
+        bar = _progress(len(specs), len(result.skipped), progress)
+        try:
+            if todo:
+                for spec, outcome in workers.results(run_one, todo):
+                    if isinstance(outcome, BaseException):
+                        result.failed.append((spec.key, f"{type(outcome).__name__}: {outcome}"))
+                        bar.write(f"run {spec.key} failed: {type(outcome).__name__}: {outcome}")
+                    else:
+                        _save(out_dir, spec, outcome)
+                        result.ran.append(spec.key)
+                        if on_result is not None:
+                            on_result(spec, outcome)
+                        cov = outcome.record["coverage_final"]
+                        bar.set_postfix_str(f"{spec.key} {100 * cov:.0f}%", refresh=False)
+                    bar.update(1)
+        finally:
+            bar.close()
+        records, arrays = load_records(out_dir, specs)
+        result.records = records
+        result.files = write_report(
+            out_dir,
+            records,
+            arrays,
+            plots=plots,
+            title=title,
+            provenance=origin,
+            draw=workers.run_all if workers.parallel else None,
         )
-    origin = provenance(command)
-    sweep = {
-        "explorers": explorer_labels,
-        "worlds": world_labels,
-        "seeds": seeds,
-        "seed_start": seed_start,
-        "max_sim_time_s": float(max_sim_time_s),
-        "max_sim_time_s_per_world": times,
-        "coverage_target": float(coverage_target),
-        "env": dict(env_overrides),
-        "provenance": origin,
-    }
-    (out_dir / "sweep.json").write_text(json.dumps(sweep, indent=1) + "\n", encoding="utf-8")
-    result = SweepResult(out_dir, [])
-    todo: list[RunSpec] = []
-    for spec in specs:
-        if not rerun and _load_finished(out_dir, spec) is not None:
-            result.skipped.append(spec.key)
-        else:
-            todo.append(spec)
-
-    bar = _progress(len(specs), len(result.skipped), progress)
-    try:
-        if todo:
-            for spec, outcome in workers.results(run_one, todo):
-                if isinstance(outcome, BaseException):
-                    result.failed.append((spec.key, f"{type(outcome).__name__}: {outcome}"))
-                    bar.write(f"run {spec.key} failed: {type(outcome).__name__}: {outcome}")
-                else:
-                    _save(out_dir, spec, outcome)
-                    result.ran.append(spec.key)
-                    if on_result is not None:
-                        on_result(spec, outcome)
-                    cov = outcome.record["coverage_final"]
-                    bar.set_postfix_str(f"{spec.key} {100 * cov:.0f}%", refresh=False)
-                bar.update(1)
-    finally:
-        bar.close()
-    records, arrays = load_records(out_dir, specs)
-    result.records = records
-    result.files = write_report(
-        out_dir,
-        records,
-        arrays,
-        plots=plots,
-        title=title,
-        provenance=origin,
-        draw=workers.run_all if workers.parallel else None,
-    )
-    result.wall_s = time.perf_counter() - started
-    return result
+        result.wall_s = time.perf_counter() - started
+        return result
 
 
 def _equivalent_command(
