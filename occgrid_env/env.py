@@ -421,13 +421,19 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     def step(
         self, action: np.ndarray
     ) -> tuple[dict[str, np.ndarray], SupportsFloat, bool, bool, dict[str, Any]]:
-        """Drive the wheels for ``robot.control_dt`` seconds, sense, map and score."""
+        """Drive the wheels for ``robot.control_dt`` seconds, sense, map and score.
+
+        ``action`` is the wheel speeds (left, right) as fractions of the maximum; finite
+        values outside [-1, 1] are clipped (as the action space's bounds), NaN, infinity or
+        another shape raise ``ValueError``.
+        """
         skip_observation, self._skip_observation = self._skip_observation, frozenset()
         a = np.asarray(action)
         left, right = a.tolist() if a.shape == (2,) else (math.nan, math.nan)
         if not (math.isfinite(left) and math.isfinite(right)):
             raise ValueError(
-                f"action must be 2 finite wheel speeds in [-1, 1] (left, right), got {action!r}"
+                "action must be 2 finite wheel speeds (left, right; clipped to [-1, 1]), "
+                f"got {action!r}"
             )
         new_contacts = self._move(left, right)
         new_cells = self._sense()

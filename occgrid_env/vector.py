@@ -197,7 +197,8 @@ class OccGridVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray])
         if not finite.all():
             k = int(which[np.argmin(finite)])
             raise ValueError(
-                f"actions[{k}] must be 2 finite wheel speeds in [-1, 1] (left, right), got {a[k]!r}"
+                f"actions[{k}] must be 2 finite wheel speeds (left, right; clipped to [-1, 1]), "
+                f"got {a[k]!r}"
             )
         envs = self.envs
         index = which.tolist()

@@ -383,6 +383,19 @@ def test_nan_action_is_a_clear_error() -> None:
         env.step(np.array([0.0, 0.0, 0.0]))
 
 
+def test_wheel_speeds_beyond_the_bounds_are_clipped() -> None:
+    # As the step's docstring says: a finite speed beyond [-1, 1] drives as the bound does.
+    runs = []
+    for actions in ([[3.0, -2.0], [1.5, 0.5]], [[1.0, -1.0], [1.0, 0.5]]):
+        env = make()
+        env.reset(seed=4)
+        for action in actions * 5:
+            obs, *_ = env.step(np.array(action))
+        runs.append((obs["odometry"].copy(), env.unwrapped.grid.log_odds.copy()))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
+
+
 @pytest.mark.parametrize(
     ("options", "message"),
     [
