@@ -17,7 +17,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy import stats
 
 __all__ = [
     "Interval",
@@ -26,6 +25,14 @@ __all__ = [
     "stratified_bootstrap",
     "time_to_level",
 ]
+
+
+def _trim_mean(values: np.ndarray, axis: int = 0) -> Any:
+    # scipy.stats is imported here, not with the module: it costs every occgrid-bench
+    # command about 1.2 s (half its start-up), and most commands compute no statistics.
+    from scipy import stats
+
+    return stats.trim_mean(values, 0.25, axis=axis)
 
 
 def iqm(values: np.ndarray | Sequence[float]) -> float:
@@ -37,7 +44,7 @@ def iqm(values: np.ndarray | Sequence[float]) -> float:
     array = np.asarray(values, dtype=np.float64).ravel()
     if array.size == 0 or not np.all(np.isfinite(array)):
         raise ValueError(f"iqm needs at least one value, all finite, got {array!r}")
-    return float(stats.trim_mean(array, 0.25))
+    return float(_trim_mean(array))
 
 
 @dataclass(frozen=True)
@@ -91,7 +98,7 @@ def stratified_bootstrap(
         [a[rng.integers(0, a.size, (repetitions, a.size))] for a in arrays], axis=1
     )
     if statistic is iqm:
-        draws = np.asarray(stats.trim_mean(resamples, 0.25, axis=1), dtype=np.float64)
+        draws = np.asarray(_trim_mean(resamples, axis=1), dtype=np.float64)
     elif statistic is np.mean:
         draws = resamples.mean(axis=1)
     else:
