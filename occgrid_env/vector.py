@@ -286,18 +286,25 @@ def _batch_infos(infos: list[dict[str, Any]], index: np.ndarray, n: int) -> dict
         return out
     mask = np.zeros(n, dtype=bool)
     mask[index] = True
+    every = len(infos) == n  # all sub-envs, in order: the arrays are the values as they are
     for key, first in infos[0].items():
         values = [info[key] for info in infos]
         if isinstance(first, dict):
             out[key] = _batch_infos(values, index, n)
         elif isinstance(first, np.ndarray):
-            array = np.zeros((n, *first.shape), dtype=first.dtype)
-            array[index] = values
-            out[key] = array
+            if every:
+                out[key] = np.array(values, dtype=first.dtype)
+            else:
+                array = np.zeros((n, *first.shape), dtype=first.dtype)
+                array[index] = values
+                out[key] = array
         elif type(first) in (int, float, bool) or isinstance(first, np.number):
-            array = np.zeros(n, dtype=type(first))
-            array[index] = values
-            out[key] = array
+            if every:
+                out[key] = np.array(values, dtype=type(first))
+            else:
+                array = np.zeros(n, dtype=type(first))
+                array[index] = values
+                out[key] = array
         else:
             array = np.full(n, None, dtype=object)
             for k, value in zip(index.tolist(), values, strict=True):

@@ -130,6 +130,46 @@ def test_reset_mask_and_seed_list() -> None:
     assert info["_coverage"].tolist() == [False, True]
 
 
+def _merged_as_gymnasium(infos: list[dict[str, Any]], index: list[int], n: int) -> dict:
+    merged: dict[str, Any] = {}
+    venv = make_vec("OccGrid-Tiny-v0", n)
+    for k, info in zip(index, infos, strict=True):
+        merged = gym.vector.VectorEnv._add_info(venv, merged, info, k)
+    return merged
+
+
+def _assert_same_tree(ours: dict[str, Any], theirs: dict[str, Any]) -> None:
+    assert list(ours) == list(theirs)
+    for key, value in theirs.items():
+        if isinstance(value, dict):
+            _assert_same_tree(ours[key], value)
+        else:
+            assert ours[key].dtype == value.dtype and ours[key].shape == value.shape, key
+            np.testing.assert_array_equal(ours[key], value, err_msg=key)
+
+
+@pytest.mark.parametrize(("n", "index"), [(1, [0]), (4, [0, 1, 2, 3]), (4, [1, 3])])
+def test_batched_infos_are_gymnasiums_merge(n: int, index: list[int]) -> None:
+    # The batched infos (every sub-env at once, or some) are what VectorEnv._add_info
+    # builds one sub-env at a time: same keys, masks, dtypes and values.
+    from occgrid_env.vector import _batch_infos
+
+    rng = np.random.default_rng(0)
+    infos = [
+        {
+            "pose": rng.normal(size=3),
+            "cells": int(rng.integers(100)),
+            "coverage": float(rng.random()),
+            "hit": bool(rng.random() < 0.5),
+            "count": np.int32(rng.integers(9)),
+            "rewards": {"explore": float(rng.random()), "time": -0.01},
+        }
+        for _ in index
+    ]
+    ours = _batch_infos(infos, np.array(index), n)
+    _assert_same_tree(ours, _merged_as_gymnasium(infos, index, n))
+
+
 def test_bad_actions_and_arguments_raise() -> None:
     venv = make_vec("OccGrid-Tiny-v0", 2)
     with pytest.raises(RuntimeError, match="reset"):
