@@ -13,7 +13,7 @@ import gymnasium as gym
 import numpy as np
 
 from agents.base import Explorer
-from agents.steering import avoidance_turn, sector_min, wheels, wrap_angle
+from agents.steering import _clip, avoidance_turn, sector_min, wheels, wrap_angle
 
 __all__ = ["RandomWalkExplorer", "WallFollowerExplorer"]
 
@@ -89,11 +89,11 @@ class RandomWalkExplorer(Explorer):
         if away != 0.0:
             self._target = theta  # follow where avoidance takes us rather than fight it
         error = wrap_angle(self._target - theta)
-        slow = np.clip(
+        slow = _clip(
             (front - self.stop_distance) / (self.safe_distance - self.stop_distance), 0.0, 1.0
         )
         forward = self.speed * float(slow) * max(0.0, math.cos(error))
-        turn = float(np.clip(self.turn_gain * error + 2.0 * away, -1.0, 1.0))
+        turn = float(_clip(self.turn_gain * error + 2.0 * away, -1.0, 1.0))
         return wheels(forward, turn)
 
 
@@ -143,19 +143,29 @@ class WallFollowerExplorer(Explorer):
         self.damping = float(damping)
         self.search_turn = float(search_turn)
         self._last_error: float | None = None
+        self._side_key: tuple[bytes, str, float] | None = None
+        self._side: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0, dtype=bool))
 
     def reset(self, seed: int | None = None) -> None:
         """Start a new episode."""
         super().reset(seed)
         self._last_error = None
 
+    def _side_beams(self) -> tuple[np.ndarray, np.ndarray]:
+        """The beams' offsets from the side, and which see the wall (kept per layout)."""
+        angles = self.sonar_angles
+        key = (angles.tobytes(), angles.dtype.str, self.sign)
+        if self._side_key != key:
+            offsets = wrap_angle(angles - self.sign * math.pi / 2)
+            # From 60 degrees behind the side to 45 degrees ahead of it, towards the front.
+            ahead = -self.sign * offsets  # positive: towards the front
+            near = (ahead >= -math.pi / 6 - 1e-9) & (ahead <= math.pi / 4 + 1e-9)
+            self._side_key, self._side = key, (offsets, near)
+        return self._side
+
     def wall_distance(self, sonar: np.ndarray) -> float:
         """Perpendicular distance to the wall on the followed side (``max_range`` if none)."""
-        angles = self.sonar_angles
-        offsets = wrap_angle(angles - self.sign * math.pi / 2)
-        # From 60 degrees behind the side to 45 degrees ahead of it, towards the front.
-        ahead = -self.sign * offsets  # positive: towards the front
-        near = (ahead >= -math.pi / 6 - 1e-9) & (ahead <= math.pi / 4 + 1e-9)
+        offsets, near = self._side_beams()
         r = np.asarray(sonar, dtype=np.float64)[near]
         echo = r < self.max_range
         if not np.any(echo):
@@ -182,5 +192,5 @@ class WallFollowerExplorer(Explorer):
         error = wall - self.distance  # positive: too far from the wall, turn towards it
         change = 0.0 if self._last_error is None else error - self._last_error
         self._last_error = error
-        turn = float(np.clip(self.sign * (self.gain * error + self.damping * change), -0.8, 0.8))
+        turn = float(_clip(self.sign * (self.gain * error + self.damping * change), -0.8, 0.8))
         return wheels(self.speed * (1.0 - 0.5 * abs(turn)), turn)

@@ -32,6 +32,37 @@ def _offsets(angles: np.ndarray, center: float) -> np.ndarray:
     return wrap_angle(np.asarray(angles) - center)
 
 
+def _clip(value: float, low: float, high: float) -> float:
+    """``float(np.clip(value, low, high))`` for one number, without numpy's call (about
+    10 us a call): the same value, NaN and the sign of zero included."""
+    return min(max(value, low), high)
+
+
+@functools.lru_cache(maxsize=64)
+def _sector(
+    angles: bytes, dtype: str, center: float, center_type: str, half_width: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The beams' offsets from ``center`` and which lie within ``half_width`` of it.
+
+    Read-only, computed once per beam layout and sector (an explorer asks for the same ones
+    every step) exactly as :func:`sector_min` and :func:`avoidance_turn` computed them on
+    every call. ``center_type`` (its type's name) keeps a numpy scalar centre, whose
+    arithmetic may differ, apart from an equal float.
+    """
+    offsets = _offsets(np.frombuffer(angles, dtype=dtype), center)
+    inside = np.abs(offsets) <= half_width + 1e-9
+    offsets.flags.writeable = False
+    inside.flags.writeable = False
+    return offsets, inside
+
+
+def _cached_sector(
+    angles: np.ndarray, center: float, half_width: float
+) -> tuple[np.ndarray, np.ndarray]:
+    a = np.asarray(angles)
+    return _sector(a.tobytes(), a.dtype.str, center, type(center).__name__, half_width)
+
+
 def sector_min(
     ranges: np.ndarray, angles: np.ndarray, center: float, half_width: float, default: float
 ) -> float:
@@ -44,8 +75,8 @@ def sector_min(
         half_width: Half the sector's opening (rad); beams on its edge count.
         default: Returned when no beam lies in the sector (e.g. ``max_range``).
     """
-    inside = np.abs(_offsets(angles, center)) <= half_width + 1e-9
-    if not np.any(inside):
+    _, inside = _cached_sector(angles, center, half_width)
+    if not inside.any():
         return float(default)
     return float(np.min(np.asarray(ranges)[inside]))
 
@@ -72,9 +103,9 @@ def avoidance_turn(
     if safe_distance <= 0:
         return 0.0
     r = np.asarray(ranges, dtype=np.float64)
-    offsets = _offsets(angles, 0.0)
-    front = (np.abs(offsets) <= half_width + 1e-9) & (r < safe_distance)
-    if not np.any(front):
+    offsets, inside = _cached_sector(angles, 0.0, half_width)
+    front = inside & (r < safe_distance)
+    if not front.any():
         return 0.0
     closeness = 1.0 - r[front] / safe_distance  # (0, 1]
     weight = closeness * np.cos(offsets[front] * (0.5 * math.pi / max(half_width, 1e-9)))
@@ -86,7 +117,7 @@ def avoidance_turn(
         push = ahead
     elif ahead > 0:
         push += math.copysign(ahead, push)
-    return float(np.clip(push, -1.0, 1.0))
+    return _clip(push, -1.0, 1.0)
 
 
 def free_travel(
@@ -276,7 +307,7 @@ def heading_to_wheels(
         ``float32`` (left, right) wheel speeds in [-1, 1].
     """
     err = wrap_angle(heading_error)
-    turn = float(np.clip(turn_gain * err, -1.0, 1.0))
+    turn = float(_clip(turn_gain * err, -1.0, 1.0))
     if abs(err) >= turn_in_place:
         forward = 0.0
     else:

@@ -21,7 +21,14 @@ from agents.cost_map import (
 )
 from agents.localization import ScanMatchingMapper, compose, relative
 from agents.planning import lines_of_sight
-from agents.steering import avoidance_turn, free_heading, free_travel, heading_to_wheels, wheels
+from agents.steering import (
+    avoidance_turn,
+    free_heading,
+    free_travel,
+    heading_to_wheels,
+    sector_min,
+    wheels,
+)
 from agents.value_iteration import PRESETS
 from occgrid_env.config import make_config
 from occgrid_env.khepera import ROBOT_RADIUS
@@ -199,6 +206,59 @@ def test_avoidance_turns_away_and_free_heading_goes_round() -> None:
     ranges[[23, 0, 1]] = 0.02  # a wall ahead: the nearest free direction is off to the side
     heading, travel = free_heading(ranges, angles, ROBOT_RADIUS, 0.15, desired=0.0, min_travel=0.03)
     assert abs(heading) > math.radians(40) and travel >= 0.03
+
+
+def _sector_min_uncached(
+    ranges: np.ndarray, angles: np.ndarray, center: float, half_width: float, default: float
+) -> float:
+    inside = np.abs(wrap_angle(np.asarray(angles) - center)) <= half_width + 1e-9
+    return float(default) if not inside.any() else float(np.min(np.asarray(ranges)[inside]))
+
+
+def _avoidance_uncached(
+    ranges: np.ndarray, angles: np.ndarray, safe: float, half_width: float = math.pi / 2
+) -> float:
+    r = np.asarray(ranges, dtype=np.float64)
+    offsets = wrap_angle(np.asarray(angles) - 0.0)
+    front = (np.abs(offsets) <= half_width + 1e-9) & (r < safe)
+    if not front.any():
+        return 0.0
+    closeness = 1.0 - r[front] / safe
+    weight = closeness * np.cos(offsets[front] * (0.5 * math.pi / max(half_width, 1e-9)))
+    side = -np.sign(offsets[front])
+    push = float(np.sum(weight * side))
+    ahead = float(np.sum(weight[side == 0]))
+    if ahead > 0 and abs(push) < 1e-9:
+        push = ahead
+    elif ahead > 0:
+        push += math.copysign(ahead, push)
+    return float(np.clip(push, -1.0, 1.0))
+
+
+def test_sector_helpers_keep_their_beam_masks_and_give_the_same_numbers() -> None:
+    # sector_min and avoidance_turn keep each beam layout's offsets and masks (computed the
+    # same way as before, once): the same numbers for float64 and float32 beams, numpy or
+    # float centres, on random readings; the kept arrays cannot be written to.
+    rng = np.random.default_rng(0)
+    for dtype in (np.float64, np.float32):
+        angles = (np.arange(24) * (2 * math.pi / 24)).astype(dtype)
+        for _ in range(200):
+            ranges = rng.uniform(0.0, 0.15, 24)
+            center = float(rng.uniform(-math.pi, math.pi))
+            for c in (center, np.float64(center), np.float32(center)):
+                half = float(rng.uniform(0.0, 1.5))
+                assert sector_min(ranges, angles, c, half, 0.15) == _sector_min_uncached(
+                    ranges, angles, c, half, 0.15
+                )
+            safe = float(rng.uniform(0.01, 0.1))
+            assert avoidance_turn(ranges, angles, safe) == _avoidance_uncached(ranges, angles, safe)
+    from agents.steering import _cached_sector
+
+    offsets, inside = _cached_sector(angles, 0.0, 0.5)
+    with pytest.raises(ValueError):
+        inside[0] = not inside[0]
+    with pytest.raises(ValueError):
+        offsets[0] = 1.0
 
 
 def test_wheels_and_heading_to_wheels() -> None:
