@@ -6,6 +6,7 @@ a randomly chosen direction). They are the floor the planning explorers are meas
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any
 
@@ -16,6 +17,21 @@ from agents.base import Explorer
 from agents.steering import _clip, avoidance_turn, sector_min, wheels, wrap_angle
 
 __all__ = ["RandomWalkExplorer", "WallFollowerExplorer"]
+
+
+@functools.lru_cache(maxsize=16)
+def _side_beams(angles: bytes, dtype: str, sign: float) -> tuple[np.ndarray, np.ndarray]:
+    """The beams' offsets from the side ``sign`` and which of them see its wall.
+
+    Read-only, computed once per beam layout and side (as :mod:`agents.steering` keeps its
+    sectors): from 60 degrees behind the side to 45 degrees ahead of it, towards the front.
+    """
+    offsets = wrap_angle(np.frombuffer(angles, dtype=dtype) - sign * math.pi / 2)
+    ahead = -sign * offsets  # positive: towards the front
+    near = (ahead >= -math.pi / 6 - 1e-9) & (ahead <= math.pi / 4 + 1e-9)
+    offsets.flags.writeable = False
+    near.flags.writeable = False
+    return offsets, near
 
 
 class RandomWalkExplorer(Explorer):
@@ -143,29 +159,16 @@ class WallFollowerExplorer(Explorer):
         self.damping = float(damping)
         self.search_turn = float(search_turn)
         self._last_error: float | None = None
-        self._side_key: tuple[bytes, str, float] | None = None
-        self._side: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0, dtype=bool))
 
     def reset(self, seed: int | None = None) -> None:
         """Start a new episode."""
         super().reset(seed)
         self._last_error = None
 
-    def _side_beams(self) -> tuple[np.ndarray, np.ndarray]:
-        """The beams' offsets from the side, and which see the wall (kept per layout)."""
-        angles = self.sonar_angles
-        key = (angles.tobytes(), angles.dtype.str, self.sign)
-        if self._side_key != key:
-            offsets = wrap_angle(angles - self.sign * math.pi / 2)
-            # From 60 degrees behind the side to 45 degrees ahead of it, towards the front.
-            ahead = -self.sign * offsets  # positive: towards the front
-            near = (ahead >= -math.pi / 6 - 1e-9) & (ahead <= math.pi / 4 + 1e-9)
-            self._side_key, self._side = key, (offsets, near)
-        return self._side
-
     def wall_distance(self, sonar: np.ndarray) -> float:
         """Perpendicular distance to the wall on the followed side (``max_range`` if none)."""
-        offsets, near = self._side_beams()
+        angles = self.sonar_angles
+        offsets, near = _side_beams(angles.tobytes(), angles.dtype.str, self.sign)
         r = np.asarray(sonar, dtype=np.float64)[near]
         echo = r < self.max_range
         if not np.any(echo):
