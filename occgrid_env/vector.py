@@ -274,6 +274,17 @@ class OccGridVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray])
             env.close()
 
 
+def _batched(
+    values: list[Any], index: np.ndarray, n: int, dtype: Any, shape: tuple[int, ...]
+) -> np.ndarray:
+    """Sub-envs ``index``'s values in an array of all ``n`` (zeros elsewhere)."""
+    if len(values) == n:  # every sub-env, in order: the array is the values as they are
+        return np.array(values, dtype=dtype)
+    array = np.zeros((n, *shape), dtype=dtype)
+    array[index] = values
+    return array
+
+
 def _batch_infos(infos: list[dict[str, Any]], index: np.ndarray, n: int) -> dict[str, Any]:
     """The infos of sub-envs ``index`` as ``VectorEnv._add_info`` would merge them, at once.
 
@@ -286,25 +297,14 @@ def _batch_infos(infos: list[dict[str, Any]], index: np.ndarray, n: int) -> dict
         return out
     mask = np.zeros(n, dtype=bool)
     mask[index] = True
-    every = len(infos) == n  # all sub-envs, in order: the arrays are the values as they are
     for key, first in infos[0].items():
         values = [info[key] for info in infos]
         if isinstance(first, dict):
             out[key] = _batch_infos(values, index, n)
         elif isinstance(first, np.ndarray):
-            if every:
-                out[key] = np.array(values, dtype=first.dtype)
-            else:
-                array = np.zeros((n, *first.shape), dtype=first.dtype)
-                array[index] = values
-                out[key] = array
+            out[key] = _batched(values, index, n, first.dtype, first.shape)
         elif type(first) in (int, float, bool) or isinstance(first, np.number):
-            if every:
-                out[key] = np.array(values, dtype=type(first))
-            else:
-                array = np.zeros(n, dtype=type(first))
-                array[index] = values
-                out[key] = array
+            out[key] = _batched(values, index, n, type(first), ())
         else:
             array = np.full(n, None, dtype=object)
             for k, value in zip(index.tolist(), values, strict=True):
