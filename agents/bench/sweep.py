@@ -479,8 +479,8 @@ class Workers:
                     yield spec, exc
 
     def run_all(self, task: Callable[[SpecT], ResultT], specs: Sequence[SpecT]) -> list[ResultT]:
-        """Every spec's result in the order of ``specs``; the first failure (in that order)
-        is raised once all have ended."""
+        """Every spec's result in the order of ``specs``, or the first failure in that order:
+        raised once all have ended on workers, at once in this process."""
         if not self.parallel:  # stop at the first failure
             return [task(spec) for spec in specs]
         outcomes: dict[int, Any] = {}
@@ -689,7 +689,7 @@ def run_sweep(
             plots=plots,
             title=title,
             provenance=origin,
-            draw=workers.run_all if workers.parallel else None,
+            draw=workers.run_all,
         )
         result.wall_s = time.perf_counter() - started
         return result
