@@ -398,23 +398,37 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             fractions: Each ray's hit fraction when the rays were already cast (the vector
                 env casts all its robots' rays in one call); None casts them here.
         """
+        return self._integrate_scan(self._read_scan(fractions))
+
+    def _integrate_scan(self, ranges: np.ndarray) -> int:
+        """:meth:`_sense` after :meth:`_read_scan`: the grid updates and their counts."""
+        x, y, theta = self.odometry.pose.tolist()
+        reachable = self.truth.reachable
+        model = self.beam_model
+        new_cells, covered_belief = model.scan_into(
+            self.grid, (x, y, theta), ranges, True, reachable
+        )
+        _, newly_covered = model.scan_into(
+            self.true_pose_explored, self.physics.pose, ranges, False, reachable
+        )
+        return self._count_scan(new_cells, covered_belief, newly_covered)
+
+    def _read_scan(self, fractions: np.ndarray | None) -> np.ndarray:
+        """:meth:`_sense` up to the grid updates: the scan (kept as ``last_ranges``), then
+        the decay of the belief grid."""
         if fractions is None:
             ranges = self.sonar.read(self.physics, self.np_random)
         else:
             ranges = self.sonar.read_fractions(fractions, self.np_random)
         self.last_ranges = ranges
-        x, y, theta = self.odometry.pose.tolist()
-        reachable = self.truth.reachable
-        model = self.beam_model
         self.grid.decay()
-        # Coverage counted incrementally from the newly explored reachable cells only.
-        new_cells, covered_belief = model.scan_into(
-            self.grid, (x, y, theta), ranges, True, reachable
-        )
-        _, self._newly_covered = model.scan_into(
-            self.true_pose_explored, self.physics.pose, ranges, False, reachable
-        )
-        self._covered += self._newly_covered
+        return ranges
+
+    def _count_scan(self, new_cells: int, covered_belief: int, newly_covered: int) -> int:
+        """:meth:`_sense` after the grid updates: coverage counted incrementally from the
+        newly explored reachable cells only (belief grid and true-pose mask)."""
+        self._newly_covered = newly_covered
+        self._covered += newly_covered
         self._covered_belief += covered_belief
         return new_cells
 

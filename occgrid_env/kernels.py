@@ -12,12 +12,14 @@ machine pays for compiling.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit
 
 __all__ = [
     "block_keys",
+    "block_keys_rows",
     "block_max",
     "block_max_update",
     "count_true",
@@ -25,6 +27,7 @@ __all__ = [
     "finish_ranges",
     "fuse_scan",
     "integrate_scan",
+    "integrate_scans",
     "mark_explored",
     "occupancy_bytes",
     "place_blocks",
@@ -226,6 +229,121 @@ def integrate_scan(
     n_new = mark_explored(explored.reshape(-1), cells, new_cells)
     new_cells = new_cells[:n_new]
     return n, new_cells, count_true(reachable.reshape(-1), new_cells)
+
+
+@njit(cache=True, nogil=True)
+def integrate_scans(
+    xs: np.ndarray,
+    ys: np.ndarray,
+    values: np.ndarray,
+    which: np.ndarray,
+    starts: np.ndarray,
+    lengths: np.ndarray,
+    placements: np.ndarray,
+    grids: Any,
+    prior: np.float32,
+    clamp_min: np.float32,
+    clamp_max: np.float32,
+    out_cells: np.ndarray,
+    out_values: np.ndarray,
+    new_belief: np.ndarray,
+    new_truth: np.ndarray,
+    counts: np.ndarray,
+) -> None:
+    """Several robots' scans, each into its belief grid (fused) and its true-pose mask.
+
+    Row ``i`` is robot ``which[i]``: its blocks ``starts[i]``, ``lengths[i]`` and its
+    placements ``placements[i]`` (``c, s, col0, row0`` of :func:`place_blocks` for the belief
+    grid at the estimated pose, then the same for the mask at the true pose). For each,
+    exactly :func:`integrate_scan` with ``fuse`` into the belief grid, then without it into
+    the mask. ``grids`` is a typed list over all robots of ``(log_odds, scan_max, explored,
+    mask_explored, reachable)``: the belief grid's 2-D float32 log-odds, its flat float32
+    scan maximum scratch and 2-D explored flags, the mask's explored flags, and the 2-D
+    reachable cells. The newly explored cells go one robot after the other
+    into ``new_belief`` and ``new_truth``; ``counts[i]`` gets how many of each and how many
+    of them ``reachable`` marks: (belief new, belief reachable, truth new, truth reachable).
+    """
+    at_belief = 0
+    at_truth = 0
+    for i in range(which.size):
+        log_odds, scan_max, grid, truth, reachable = grids[which[i]]
+        rows, cols = grid.shape
+        p = placements[i]
+        n = place_blocks(
+            xs,
+            ys,
+            values,
+            starts[i],
+            lengths[i],
+            p[0],
+            p[1],
+            p[2],
+            p[3],
+            rows,
+            cols,
+            out_cells,
+            out_values,
+        )
+        cells = out_cells[:n]
+        fuse_scan(
+            log_odds.reshape(-1), scan_max, cells, out_values[:n], prior, clamp_min, clamp_max
+        )
+        fresh = new_belief[at_belief:]
+        n_new = mark_explored(grid.reshape(-1), cells, fresh)
+        mask = reachable.reshape(-1)
+        counts[i, 0] = n_new
+        counts[i, 1] = count_true(mask, fresh[:n_new])
+        at_belief += n_new
+        rows, cols = truth.shape
+        n = place_blocks(
+            xs,
+            ys,
+            values,
+            starts[i],
+            lengths[i],
+            p[4],
+            p[5],
+            p[6],
+            p[7],
+            rows,
+            cols,
+            out_cells,
+            out_values,
+        )
+        fresh = new_truth[at_truth:]
+        n_new = mark_explored(truth.reshape(-1), out_cells[:n], fresh)
+        counts[i, 2] = n_new
+        counts[i, 3] = count_true(mask, fresh[:n_new])
+        at_truth += n_new
+
+
+@njit(cache=True, nogil=True)
+def block_keys_rows(
+    ranges: np.ndarray,
+    lut_scale: float,
+    n_rows: int,
+    max_range: float,
+    block_start: np.ndarray,
+    block_length: np.ndarray,
+    out_keys: np.ndarray,
+    out_starts: np.ndarray,
+    out_lengths: np.ndarray,
+) -> int:
+    """:func:`block_keys` of each row of the 2-D ``ranges`` into the rows of the outputs."""
+    missing = 0
+    for i in range(ranges.shape[0]):
+        missing += block_keys(
+            ranges[i],
+            lut_scale,
+            n_rows,
+            max_range,
+            block_start,
+            block_length,
+            out_keys[i],
+            out_starts[i],
+            out_lengths[i],
+        )
+    return missing
 
 
 @njit(cache=True, nogil=True)

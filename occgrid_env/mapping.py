@@ -35,7 +35,7 @@ import numpy as np
 from occgrid_env import kernels
 from occgrid_env.config import GridConfig
 
-__all__ = ["MAX_GRID_CELLS", "BeamModel", "ChangeLog", "OccupancyGrid", "logit"]
+__all__ = ["MAX_GRID_CELLS", "BeamModel", "ChangeLog", "OccupancyGrid", "ScanBatch", "logit"]
 
 #: Most cells a grid may have: 4096 x 4096 (a 40.96 m square at 1 cm). A cell costs about
 #: 30 bytes over the env's two grids and their scoring masks: about 0.6 GB at the cap.
@@ -436,6 +436,8 @@ class BeamModel:
         # Placement scratch, as long as the longest possible scan (grown with the blocks).
         self._cells = np.empty(0, dtype=np.intp)
         self._values = np.empty(0)
+        # scan_into_batch's scratch per number of robots.
+        self._batch: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def __getstate__(self) -> dict[str, Any]:
         # The last scan's block offsets belong to this process's pool: look them up again.
@@ -634,6 +636,119 @@ class BeamModel:
         grid.last_new_cells = new_cells
         return int(new_cells.size), int(n_reachable)
 
+    def scan_into_batch(
+        self,
+        batch: ScanBatch,
+        which: Sequence[int],
+        poses: Sequence[tuple[float, float, float]],
+        true_poses: Sequence[tuple[float, float, float]],
+        ranges: np.ndarray,
+    ) -> list[list[int]]:
+        """:meth:`scan_into` for several robots in one compiled pass: each robot's scan into
+        its belief grid (``fuse``) from ``poses[i]`` and into its true-pose mask (not fused)
+        from ``true_poses[i]``, counting reachable new cells, as two calls of
+        :meth:`scan_into` per robot would (the grids end bit for bit the same).
+
+        Args:
+            batch: The robots' grids; row ``i`` is robot ``which[i]`` of it.
+            which: Robots of ``batch``, each at most once.
+            poses: Estimated pose per row.
+            true_poses: True pose per row.
+            ranges: ``(len(which), n_beams)`` readings (m).
+
+        Returns:
+            Per row: newly explored cells of the belief grid, how many of them are
+            reachable, how many reachable ones the mask newly marks.
+        """
+        ranges = np.ascontiguousarray(ranges)
+        rows = len(which)
+        if ranges.shape != (rows, self.n_beams):
+            raise ValueError(f"ranges must have shape ({rows}, {self.n_beams}), got {ranges.shape}")
+        blocks = self._blocks
+        keys, starts, lengths, counts = self._batch_scratch(rows)
+        args = (
+            self._lut_scale,
+            self._lut.shape[0],
+            self.max_range,
+            blocks.start,
+            blocks.length,
+            keys,
+            starts,
+            lengths,
+        )
+        if kernels.block_keys_rows(ranges, *args):
+            with blocks.lock:
+                for key in np.unique(keys[starts < 0]).tolist():
+                    if blocks.start[key] < 0:
+                        blocks.store(key, self._build_block(key))
+            kernels.block_keys_rows(ranges, *args)
+        longest = self.n_beams * blocks.widest
+        if self._cells.size < longest:
+            self._cells = np.empty(longest, dtype=np.intp)
+            self._values = np.empty(longest)
+        # What scan_into computes for its kernel, per robot and grid, in the same float ops.
+        placed: list[float] = []
+        grids, masks = batch.grids, batch.masks
+        for k, pose, true_pose in zip(which, poses, true_poses, strict=True):
+            for grid, (x, y, theta) in ((grids[k], pose), (masks[k], true_pose)):
+                inv = 1.0 / grid.resolution
+                placed += (
+                    math.cos(theta) * inv,
+                    math.sin(theta) * inv,
+                    (x - grid.origin[0]) * inv,
+                    (y - grid.origin[1]) * inv,
+                )
+        new_belief = np.empty(rows * longest, dtype=np.intp)
+        new_truth = np.empty(rows * longest, dtype=np.intp)
+        if rows:
+            first = grids[which[0]]
+            pool = blocks.pool
+            kernels.integrate_scans(
+                pool[0],
+                pool[1],
+                pool[2],
+                np.array(which, dtype=np.intp),
+                starts,
+                lengths,
+                np.array(placed).reshape(rows, 8),
+                batch.arrays,
+                first._prior32,
+                first._clamp_min32,
+                first._clamp_max32,
+                self._cells,
+                self._values,
+                new_belief,
+                new_truth,
+                counts,
+            )
+        at_belief = at_truth = 0
+        out = counts.tolist()
+        for k, (n_belief, reachable_belief, n_truth, reachable_truth), row in zip(
+            which, out, range(rows), strict=True
+        ):
+            grid, mask = grids[k], masks[k]
+            grid.n_explored += n_belief
+            grid.last_new_cells = new_belief[at_belief : at_belief + n_belief].copy()
+            mask.n_explored += n_truth
+            mask.last_new_cells = new_truth[at_truth : at_truth + n_truth].copy()
+            at_belief += n_belief
+            at_truth += n_truth
+            out[row] = [n_belief, reachable_belief, reachable_truth]
+        return out
+
+    def _batch_scratch(self, rows: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Block keys, offsets, lengths ``(rows, n_beams)`` and counts ``(rows, 4)`` scratch."""
+        scratch = self._batch.get(rows)
+        if scratch is None:
+            shape = (rows, self.n_beams)
+            scratch = self._batch[rows] = (
+                np.empty(shape, dtype=np.intp),
+                np.empty(shape, dtype=np.intp),
+                np.empty(shape, dtype=np.intp),
+                np.empty((rows, 4), dtype=np.int64),
+            )
+        return scratch
+
     def place_many(
         self,
         grid: OccupancyGrid,
@@ -729,3 +844,66 @@ class BeamModel:
         """
         grid.decay()
         return self.scan_into(grid, (float(pose[0]), float(pose[1]), float(pose[2])), ranges)[0]
+
+
+class ScanBatch:
+    """The grids of several robots, held where one compiled pass can reach them all.
+
+    For :meth:`BeamModel.scan_into_batch`: robot ``k`` has a belief grid, a true-pose mask
+    (a grid only marked explored) and a reachable mask of the mask's shape. :meth:`set`
+    (re)binds robot ``k``'s; the arrays are held by reference, so updates of the grids are
+    seen, and a robot's new grids (after a reset) must be set again. The arrays sit in one
+    numba typed list of tuples (one list costs the compiled call less to receive than one
+    per kind of array).
+
+    Args:
+        n: Number of robots.
+    """
+
+    def __init__(self, n: int) -> None:
+        from numba.typed import List
+
+        self.n = int(n)
+        self.grids: list[OccupancyGrid] = []
+        self.masks: list[OccupancyGrid] = []
+        self._reachable: list[np.ndarray] = []
+        self.arrays: Any = List()
+
+    def holds(
+        self, k: int, grid: OccupancyGrid, mask: OccupancyGrid, reachable: np.ndarray
+    ) -> bool:
+        """Whether robot ``k``'s entry is these grids."""
+        return (
+            k < len(self.grids)
+            and self.grids[k] is grid
+            and self.masks[k] is mask
+            and self._reachable[k] is reachable
+        )
+
+    def set(self, k: int, grid: OccupancyGrid, mask: OccupancyGrid, reachable: np.ndarray) -> None:
+        """Bind robot ``k`` (robot ``k`` may be new only once robots ``0 .. k - 1`` are).
+
+        Raises:
+            ValueError: If ``reachable`` is not a C-contiguous bool array of the mask's shape,
+                or the grid's settings differ from robot 0's (one pass uses one prior and
+                clamp).
+        """
+        if not (
+            reachable.dtype == np.bool_
+            and reachable.shape == mask.shape
+            and reachable.flags.c_contiguous
+        ):
+            raise ValueError(f"reachable must be a C-contiguous bool mask of shape {mask.shape}")
+        if self.grids and grid.config != self.grids[0].config:
+            raise ValueError("every robot's belief grid must have the same grid settings")
+        if k > len(self.grids):
+            raise ValueError(f"set robot {len(self.grids)} before robot {k}")
+        arrays = (grid.log_odds, grid._scan_max, grid.explored, mask.explored, reachable)
+        if k == len(self.grids):
+            self.grids.append(grid)
+            self.masks.append(mask)
+            self._reachable.append(reachable)
+            self.arrays.append(arrays)
+        else:
+            self.grids[k], self.masks[k], self._reachable[k] = grid, mask, reachable
+            self.arrays[k] = arrays

@@ -4,9 +4,10 @@
 registered id returns an :class:`OccGridVectorEnv`. Sub-env ``k`` is an :class:`OccGridEnv`
 with its own world, pymunk space, RNG and grids; the vector env runs the single env's step in
 its parts (``_move``, ``_sense``, ``_score``, ``_observation``), so there is one step pipeline,
-and does the part that dominated the single env's step per robot, the 24 ray casts, for all
-robots in one compiled call (:func:`occgrid_env.raycast.cast_ring` over a pack of every
-sub-env's shapes).
+and does two parts for all robots in one compiled call each: the 24 ray casts
+(:func:`occgrid_env.raycast.cast_ring` over a pack of every sub-env's shapes) and the
+updates of every belief grid and true-pose mask (:meth:`BeamModel.scan_into_batch`; each
+sub-env still draws its own sonar noise, in the single env's order).
 
 Semantics (Gymnasium 1.x):
 
@@ -35,9 +36,16 @@ from gymnasium.vector.utils import batch_space
 
 from occgrid_env.config import EnvConfig
 from occgrid_env.env import OccGridEnv
+from occgrid_env.mapping import ScanBatch
 from occgrid_env.raycast import GeometryPack, cast_ring
 
 __all__ = ["OccGridVectorEnv"]
+
+#: Fewer sub-envs stepping than this update their grids one by one: the batched pass's
+#: fixed cost (two compiled calls' dispatch, its scratch) outweighs what it saves per robot
+#: below 3 (measured per robot step, both paths in turn in one process: 0.88x at 1, 0.93x
+#: at 2, 1.15x at 4, 1.11x at 8, 1.19x at 64).
+_LEAST_BATCHED_SCANS = 3
 
 
 class OccGridVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray]):
@@ -117,6 +125,7 @@ class OccGridVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray])
         self._poses = np.zeros((self.num_envs, 3))
         self._fractions = np.zeros((self.num_envs, self._directions.shape[0]))
         self._needs_reset = True
+        self._scans = ScanBatch(self.num_envs)
 
     # ------------------------------------------------------------------ reset
 
@@ -214,9 +223,9 @@ class OccGridVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray])
         infos: dict[str, Any] = {}
         step_infos: list[dict[str, Any]] = []
         limit = self.max_episode_steps
-        for k in index:
+        scanned = self._sense(index, fractions)
+        for k, new_cells in zip(index, scanned, strict=True):
             env = envs[k]
-            new_cells = env._sense(fractions[k])
             reward, term, info = env._score(contacts[k], new_cells)
             self._elapsed[k] += 1
             trunc = limit is not None and self._elapsed[k] >= limit
@@ -232,6 +241,38 @@ class OccGridVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray])
             step_infos.append(info)
         infos.update(_batch_infos(step_infos, which, n))
         return self._copy_obs(), rewards, terminated, truncated, infos
+
+    def _sense(self, index: list[int], fractions: np.ndarray) -> list[int]:
+        """``OccGridEnv._sense`` of the sub-envs ``index``, their grid updates in one pass.
+
+        Each sub-env reads its scan (its own noise draws, in order) and decays its grid as
+        alone; then :meth:`BeamModel.scan_into_batch` updates every belief grid and true-pose
+        mask at once. Grids that keep change logs (an explorer's incremental views) take
+        the single env's path, which informs them, and so do fewer than
+        ``_LEAST_BATCHED_SCANS`` sub-envs.
+        """
+        envs = self.envs
+        model = envs[0].beam_model
+        batch = self._scans
+        if len(batch.grids) < self.num_envs:  # the first step: every sub-env, in order
+            for k, env in enumerate(envs):
+                batch.set(k, env.grid, env.true_pose_explored, env.truth.reachable)
+        ranges = np.empty((len(index), model.n_beams), dtype=np.float32)
+        together = True
+        for i, k in enumerate(index):
+            env = envs[k]
+            ranges[i] = env._read_scan(fractions[k])
+            grid, mask, reachable = env.grid, env.true_pose_explored, env.truth.reachable
+            if grid._change_logs or mask._change_logs or env.beam_model is not model:
+                together = False
+            elif not batch.holds(k, grid, mask, reachable):
+                batch.set(k, grid, mask, reachable)
+        if not together or len(index) < _LEAST_BATCHED_SCANS:
+            return [envs[k]._integrate_scan(ranges[i]) for i, k in enumerate(index)]
+        poses = [tuple(envs[k].odometry.pose.tolist()) for k in index]
+        true_poses = [envs[k].physics.pose for k in index]
+        counts = model.scan_into_batch(batch, index, poses, true_poses, ranges)
+        return [envs[k]._count_scan(*row) for k, row in zip(index, counts, strict=True)]
 
     def _cast(self, index: list[int]) -> np.ndarray:
         """Every robot's sonar ray fractions, in one kernel call over all sub-envs' shapes."""

@@ -9,7 +9,7 @@ import pytest
 
 from occgrid_env.config import GridConfig
 from occgrid_env.khepera import ROBOT_RADIUS
-from occgrid_env.mapping import BeamModel, OccupancyGrid, logit
+from occgrid_env.mapping import BeamModel, OccupancyGrid, ScanBatch, logit
 
 
 def narrow_config(**kwargs: float | None) -> GridConfig:
@@ -223,6 +223,64 @@ def test_models_of_one_geometry_share_their_sample_blocks(
     assert first._blocks.used == built  # the later model built nothing
     np.testing.assert_array_equal(shared_grid.log_odds, own_grid.log_odds)
     np.testing.assert_array_equal(shared_grid.explored, own_grid.explored)
+
+
+def test_a_batch_of_scans_equals_each_robot_scanned_alone() -> None:
+    """scan_into_batch: every robot's two grids as two scan_into calls each leave them."""
+    config = GridConfig(clamp_min=-3.0, clamp_max=3.0)
+    model = BeamModel(np.arange(24) * (2 * np.pi / 24), ROBOT_RADIUS, 0.15, config)
+    rng = np.random.default_rng(11)
+    shapes = [((80, 80), (0.0, 0.0)), ((60, 90), (-0.1, 0.05)), ((80, 80), (0.0, 0.0))]
+
+    def robots() -> list[tuple[OccupancyGrid, OccupancyGrid, np.ndarray]]:
+        out = []
+        for shape, origin in shapes:
+            reachable = np.random.default_rng(3).random(shape) < 0.7
+            grids = [OccupancyGrid(shape, 0.01, origin, config) for _ in range(2)]
+            out.append((grids[0], grids[1], reachable))
+        return out
+
+    batched, alone = robots(), robots()
+    batch = ScanBatch(len(shapes))
+    for k, (grid, mask, reachable) in enumerate(batched):
+        batch.set(k, grid, mask, reachable)
+    for step in range(40):
+        which = [2, 0] if step % 3 else [0, 1, 2]  # a subset, in any order
+        shape = (len(which), 24)
+        ranges = np.where(rng.random(shape) < 0.3, 0.15, rng.uniform(0, 0.15, shape))
+        poses = [(rng.uniform(0.3, 0.5), rng.uniform(0.2, 0.4), rng.uniform(-4, 4)) for _ in which]
+        true_poses = [(x + 0.01, y - 0.02, t + 0.1) for x, y, t in poses]
+        if step == 20:  # robot 1 gets new grids, as after a reset
+            batched[1] = robots()[1]
+            alone[1] = robots()[1]
+            batch.set(1, *batched[1])
+        counts = model.scan_into_batch(batch, which, poses, true_poses, ranges.astype(np.float32))
+        for row, k in enumerate(which):
+            grid, mask, reachable = alone[k]
+            r = ranges[row].astype(np.float32)
+            new, covered = model.scan_into(grid, poses[row], r, True, reachable)
+            _, newly = model.scan_into(mask, true_poses[row], r, False, reachable)
+            assert counts[row] == [new, covered, newly]
+    for (a, am, _), (b, bm, _) in zip(batched, alone, strict=True):
+        for x, y in ((a, b), (am, bm)):
+            np.testing.assert_array_equal(x.log_odds, y.log_odds)
+            np.testing.assert_array_equal(x.explored, y.explored)
+            np.testing.assert_array_equal(x.last_new_cells, y.last_new_cells)
+            assert x.n_explored == y.n_explored
+    assert batched[0][0].n_explored > 0
+
+
+def test_a_scan_batch_rejects_what_one_pass_cannot_update() -> None:
+    grid = OccupancyGrid((10, 10), 0.01, (0.0, 0.0), GridConfig())
+    batch = ScanBatch(2)
+    with pytest.raises(ValueError, match="C-contiguous bool mask of shape"):
+        batch.set(0, grid, grid, np.ones((10, 10)))
+    with pytest.raises(ValueError, match="before robot 1"):
+        batch.set(1, grid, grid, np.ones((10, 10), dtype=bool))
+    batch.set(0, grid, grid, np.ones((10, 10), dtype=bool))
+    other = OccupancyGrid((10, 10), 0.01, (0.0, 0.0), GridConfig(eps=0.2))
+    with pytest.raises(ValueError, match="same grid settings"):
+        batch.set(1, other, other, np.ones((10, 10), dtype=bool))
 
 
 def test_a_pickled_model_scans_alike_in_a_process_with_no_blocks_built(

@@ -61,7 +61,18 @@ def replay(env_id: str, n: int, steps: int, seed: int, **kwargs: Any) -> int:
             for key in o:
                 np.testing.assert_array_equal(obs[key][k], o[key], err_msg=key)
             assert_info_equal(info, k, i)
+            assert_grids_equal(venv.envs[k], env.unwrapped)
     return ended
+
+
+def assert_grids_equal(sub_env: Any, single: Any) -> None:
+    """A sub-env's belief grid and true-pose mask equal a single env's, bit for bit."""
+    for name in ("grid", "true_pose_explored"):
+        a, b = getattr(sub_env, name), getattr(single, name)
+        np.testing.assert_array_equal(a.log_odds, b.log_odds, err_msg=name)
+        np.testing.assert_array_equal(a.explored, b.explored, err_msg=name)
+        np.testing.assert_array_equal(a.last_new_cells, b.last_new_cells, err_msg=name)
+        assert a.n_explored == b.n_explored, name
 
 
 def test_random_subenvs_replay_single_envs_across_resets() -> None:
@@ -69,10 +80,11 @@ def test_random_subenvs_replay_single_envs_across_resets() -> None:
     assert ended == 6  # every sub-env truncated twice, and replayed after its resets
 
 
-def test_replay_with_map_observations_and_noise() -> None:
+@pytest.mark.parametrize("n", [2, 3])  # grids updated one by one, and in one pass
+def test_replay_with_map_observations_and_noise(n: int) -> None:
     replay(
         "OccGrid-Maze-v0",
-        2,
+        n,
         60,
         seed=3,
         observe_local_map=True,
@@ -83,8 +95,8 @@ def test_replay_with_map_observations_and_noise() -> None:
 
 
 def test_termination_resets_in_the_same_step() -> None:
-    ended = replay("OccGrid-Tiny-v0", 2, 80, seed=0, coverage_target=0.05)
-    assert ended >= 2
+    ended = replay("OccGrid-Tiny-v0", 3, 80, seed=0, coverage_target=0.05)
+    assert ended >= 3
 
 
 @pytest.mark.parametrize("env_id", IDS)
