@@ -14,7 +14,7 @@ import gymnasium as gym
 import numpy as np
 
 from agents.base import Explorer
-from agents.steering import _clip, avoidance_turn, sector_min, wheels, wrap_angle
+from agents.steering import avoidance_turn, clip, sector_min, wheels, wrap_angle
 
 __all__ = ["RandomWalkExplorer", "WallFollowerExplorer"]
 
@@ -105,11 +105,11 @@ class RandomWalkExplorer(Explorer):
         if away != 0.0:
             self._target = theta  # follow where avoidance takes us rather than fight it
         error = wrap_angle(self._target - theta)
-        slow = _clip(
+        slow = clip(
             (front - self.stop_distance) / (self.safe_distance - self.stop_distance), 0.0, 1.0
         )
         forward = self.speed * float(slow) * max(0.0, math.cos(error))
-        turn = float(_clip(self.turn_gain * error + 2.0 * away, -1.0, 1.0))
+        turn = float(clip(self.turn_gain * error + 2.0 * away, -1.0, 1.0))
         return wheels(forward, turn)
 
 
@@ -195,5 +195,5 @@ class WallFollowerExplorer(Explorer):
         error = wall - self.distance  # positive: too far from the wall, turn towards it
         change = 0.0 if self._last_error is None else error - self._last_error
         self._last_error = error
-        turn = float(_clip(self.sign * (self.gain * error + self.damping * change), -0.8, 0.8))
+        turn = float(clip(self.sign * (self.gain * error + self.damping * change), -0.8, 0.8))
         return wheels(self.speed * (1.0 - 0.5 * abs(turn)), turn)

@@ -17,6 +17,7 @@ from occgrid_env.robot import wrap_angle
 
 __all__ = [
     "avoidance_turn",
+    "clip",
     "drive",
     "free_heading",
     "free_travel",
@@ -32,7 +33,7 @@ def _offsets(angles: np.ndarray, center: float) -> np.ndarray:
     return wrap_angle(np.asarray(angles) - center)
 
 
-def _clip(value: float, low: float, high: float) -> float:
+def clip(value: float, low: float, high: float) -> float:
     """``float(np.clip(value, low, high))`` for one number, without numpy's call (about
     10 us a call): the same value, NaN and the sign of zero included."""
     return min(max(value, low), high)
@@ -117,7 +118,7 @@ def avoidance_turn(
         push = ahead
     elif ahead > 0:
         push += math.copysign(ahead, push)
-    return _clip(push, -1.0, 1.0)
+    return clip(push, -1.0, 1.0)
 
 
 def free_travel(
@@ -307,7 +308,7 @@ def heading_to_wheels(
         ``float32`` (left, right) wheel speeds in [-1, 1].
     """
     err = wrap_angle(heading_error)
-    turn = float(_clip(turn_gain * err, -1.0, 1.0))
+    turn = float(clip(turn_gain * err, -1.0, 1.0))
     if abs(err) >= turn_in_place:
         forward = 0.0
     else:
