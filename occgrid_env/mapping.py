@@ -649,6 +649,9 @@ class BeamModel:
         from ``true_poses[i]``, counting reachable new cells, as two calls of
         :meth:`scan_into` per robot would (the grids end bit for bit the same).
 
+        Grids that keep change logs (:meth:`OccupancyGrid.track_changes`) are refused:
+        the pass does not inform them.
+
         Args:
             batch: The robots' grids; row ``i`` is robot ``which[i]`` of it.
             which: Robots of ``batch``, each at most once.
@@ -690,6 +693,11 @@ class BeamModel:
         placed: list[float] = []
         grids, masks = batch.grids, batch.masks
         for k, pose, true_pose in zip(which, poses, true_poses, strict=True):
+            if grids[k]._change_logs or masks[k]._change_logs:
+                raise ValueError(
+                    f"robot {k}'s grids keep change logs, which scan_into_batch does not "
+                    "inform: update them with scan_into"
+                )
             for grid, (x, y, theta) in ((grids[k], pose), (masks[k], true_pose)):
                 inv = 1.0 / grid.resolution
                 placed += (
@@ -884,20 +892,24 @@ class ScanBatch:
         """Bind robot ``k`` (robot ``k`` may be new only once robots ``0 .. k - 1`` are).
 
         Raises:
-            ValueError: If ``reachable`` is not a C-contiguous bool array of the mask's shape,
-                or the grid's settings differ from robot 0's (one pass uses one prior and
-                clamp).
+            ValueError: If ``k`` is out of range or comes before a lower robot, the grid,
+                the mask and ``reachable`` (C-contiguous bool) differ in shape, or the grid's
+                settings differ from robot 0's (one pass uses one prior and clamp).
         """
-        if not (
-            reachable.dtype == np.bool_
-            and reachable.shape == mask.shape
-            and reachable.flags.c_contiguous
-        ):
-            raise ValueError(f"reachable must be a C-contiguous bool mask of shape {mask.shape}")
-        if self.grids and grid.config != self.grids[0].config:
-            raise ValueError("every robot's belief grid must have the same grid settings")
+        if not 0 <= k < self.n:
+            raise ValueError(f"robot {k} is not one of this batch's {self.n}")
         if k > len(self.grids):
             raise ValueError(f"set robot {len(self.grids)} before robot {k}")
+        if grid.shape != mask.shape:
+            raise ValueError(f"the mask's shape {mask.shape} must be the grid's {grid.shape}")
+        if not (
+            reachable.dtype == np.bool_
+            and reachable.shape == grid.shape
+            and reachable.flags.c_contiguous
+        ):
+            raise ValueError(f"reachable must be a C-contiguous bool mask of shape {grid.shape}")
+        if self.grids and grid.config != self.grids[0].config:
+            raise ValueError("every robot's belief grid must have the same grid settings")
         arrays = (grid.log_odds, grid._scan_max, grid.explored, mask.explored, reachable)
         if k == len(self.grids):
             self.grids.append(grid)

@@ -272,15 +272,29 @@ def test_a_batch_of_scans_equals_each_robot_scanned_alone() -> None:
 
 def test_a_scan_batch_rejects_what_one_pass_cannot_update() -> None:
     grid = OccupancyGrid((10, 10), 0.01, (0.0, 0.0), GridConfig())
+    mask = OccupancyGrid((10, 10), 0.01, (0.0, 0.0), GridConfig())
+    free = np.ones((10, 10), dtype=bool)
     batch = ScanBatch(2)
     with pytest.raises(ValueError, match="C-contiguous bool mask of shape"):
-        batch.set(0, grid, grid, np.ones((10, 10)))
+        batch.set(0, grid, mask, np.ones((10, 10)))
+    with pytest.raises(ValueError, match="C-contiguous bool mask of shape"):
+        batch.set(0, grid, mask, np.ones((20, 20), dtype=bool)[::2, ::2])
+    with pytest.raises(ValueError, match="must be the grid's"):
+        batch.set(0, grid, OccupancyGrid((10, 11), 0.01, (0.0, 0.0), GridConfig()), free)
     with pytest.raises(ValueError, match="before robot 1"):
-        batch.set(1, grid, grid, np.ones((10, 10), dtype=bool))
-    batch.set(0, grid, grid, np.ones((10, 10), dtype=bool))
+        batch.set(1, grid, mask, free)
+    with pytest.raises(ValueError, match="not one of this batch's 2"):
+        batch.set(2, grid, mask, free)
+    batch.set(0, grid, mask, free)
     other = OccupancyGrid((10, 10), 0.01, (0.0, 0.0), GridConfig(eps=0.2))
     with pytest.raises(ValueError, match="same grid settings"):
-        batch.set(1, other, other, np.ones((10, 10), dtype=bool))
+        batch.set(1, other, mask, free)
+    model = BeamModel(np.arange(24) * (2 * np.pi / 24), ROBOT_RADIUS, 0.15, GridConfig())
+    grid.track_changes()
+    with pytest.raises(ValueError, match="change logs"):
+        model.scan_into_batch(
+            batch, [0], [(0.05, 0.05, 0.0)], [(0.05, 0.05, 0.0)], np.zeros((1, 24))
+        )
 
 
 def test_a_pickled_model_scans_alike_in_a_process_with_no_blocks_built(
