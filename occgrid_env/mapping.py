@@ -499,6 +499,22 @@ class BeamModel:
         same = (ranges.dtype.str, ranges.tobytes())
         if same == self._last_scan:
             return starts, lengths
+        self._look_up_blocks(kernels.block_keys, ranges, keys, starts, lengths)
+        self._last_scan = same
+        return starts, lengths
+
+    def _look_up_blocks(
+        self,
+        kernel: Any,
+        ranges: np.ndarray,
+        keys: np.ndarray,
+        starts: np.ndarray,
+        lengths: np.ndarray,
+    ) -> None:
+        """Fill ``keys``, ``starts``, ``lengths`` for ``ranges`` with ``kernel``
+        (:func:`~occgrid_env.kernels.block_keys` for one scan, ``block_keys_rows`` for one
+        per row), building the blocks not built yet; grow the placement scratch to the
+        longest possible scan."""
         blocks = self._blocks
         args = (
             self._lut_scale,
@@ -510,18 +526,16 @@ class BeamModel:
             starts,
             lengths,
         )
-        if kernels.block_keys(ranges, *args):
+        if kernel(ranges, *args):
             with blocks.lock:
                 for key in np.unique(keys[starts < 0]).tolist():
                     if blocks.start[key] < 0:  # another model may have built it meanwhile
                         blocks.store(key, self._build_block(key))
-            kernels.block_keys(ranges, *args)
+            kernel(ranges, *args)
         if self._cells.size < self.n_beams * blocks.widest:
             # Placement scratch, as long as the longest possible scan of the blocks so far.
             self._cells = np.empty(self.n_beams * blocks.widest, dtype=np.intp)
             self._values = np.empty(self.n_beams * blocks.widest)
-        self._last_scan = same
-        return starts, lengths
 
     def readings(self, ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The informed samples of one scan: robot-frame points ``(2, n)`` and ``logit(p)``.
@@ -667,28 +681,10 @@ class BeamModel:
         rows = len(which)
         if ranges.shape != (rows, self.n_beams):
             raise ValueError(f"ranges must have shape ({rows}, {self.n_beams}), got {ranges.shape}")
-        blocks = self._blocks
         keys, starts, lengths, counts = self._batch_scratch(rows)
-        args = (
-            self._lut_scale,
-            self._lut.shape[0],
-            self.max_range,
-            blocks.start,
-            blocks.length,
-            keys,
-            starts,
-            lengths,
-        )
-        if kernels.block_keys_rows(ranges, *args):
-            with blocks.lock:
-                for key in np.unique(keys[starts < 0]).tolist():
-                    if blocks.start[key] < 0:
-                        blocks.store(key, self._build_block(key))
-            kernels.block_keys_rows(ranges, *args)
+        self._look_up_blocks(kernels.block_keys_rows, ranges, keys, starts, lengths)
+        blocks = self._blocks
         longest = self.n_beams * blocks.widest
-        if self._cells.size < longest:
-            self._cells = np.empty(longest, dtype=np.intp)
-            self._values = np.empty(longest)
         # What scan_into computes for its kernel, per robot and grid, in the same float ops.
         placed: list[float] = []
         grids, masks = batch.grids, batch.masks
