@@ -246,6 +246,7 @@ def integrate_scans(
     clamp_max: np.float32,
     out_cells: np.ndarray,
     out_values: np.ndarray,
+    placed: np.ndarray,
     new_belief: np.ndarray,
     new_truth: np.ndarray,
     counts: np.ndarray,
@@ -261,7 +262,11 @@ def integrate_scans(
     scan maximum scratch and 2-D explored flags, the mask's explored flags, and the 2-D
     reachable cells. The newly explored cells go one robot after the other
     into ``new_belief`` and ``new_truth``; ``counts[i]`` gets how many of each and how many
-    of them ``reachable`` marks: (belief new, belief reachable, truth new, truth reachable).
+    of them ``reachable`` marks: (belief new, belief reachable, truth new, truth reachable),
+    then how many samples fell inside the belief grid and inside the mask. Those samples'
+    cells go to ``placed`` (2-D, a row of at least the longest scan per robot and grid: row
+    ``2 i`` the belief grid's, ``2 i + 1`` the mask's), for change logs to read.
+    ``out_cells`` / ``out_values`` are scratch as long as the longest scan.
     """
     at_belief = 0
     at_truth = 0
@@ -285,6 +290,8 @@ def integrate_scans(
             out_values,
         )
         cells = out_cells[:n]
+        placed[2 * i, :n] = cells
+        counts[i, 4] = n
         fuse_scan(
             log_odds.reshape(-1), scan_max, cells, out_values[:n], prior, clamp_min, clamp_max
         )
@@ -310,6 +317,8 @@ def integrate_scans(
             out_cells,
             out_values,
         )
+        placed[2 * i + 1, :n] = out_cells[:n]
+        counts[i, 5] = n
         fresh = new_truth[at_truth:]
         n_new = mark_explored(truth.reshape(-1), out_cells[:n], fresh)
         counts[i, 2] = n_new

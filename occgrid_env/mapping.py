@@ -663,8 +663,8 @@ class BeamModel:
         from ``true_poses[i]``, counting reachable new cells, as two calls of
         :meth:`scan_into` per robot would (the grids end bit for bit the same).
 
-        Grids that keep change logs (:meth:`OccupancyGrid.track_changes`) are refused:
-        the pass does not inform them.
+        Change logs (:meth:`OccupancyGrid.track_changes`) learn of the cells each scan
+        touched, as after :meth:`scan_into`.
 
         Args:
             batch: The robots' grids; row ``i`` is robot ``which[i]`` of it.
@@ -689,11 +689,6 @@ class BeamModel:
         placed: list[float] = []
         grids, masks = batch.grids, batch.masks
         for k, pose, true_pose in zip(which, poses, true_poses, strict=True):
-            if grids[k]._change_logs or masks[k]._change_logs:
-                raise ValueError(
-                    f"robot {k}'s grids keep change logs, which scan_into_batch does not "
-                    "inform: update them with scan_into"
-                )
             for grid, (x, y, theta) in ((grids[k], pose), (masks[k], true_pose)):
                 inv = 1.0 / grid.resolution
                 placed += (
@@ -704,6 +699,7 @@ class BeamModel:
                 )
         new_belief = np.empty(rows * longest, dtype=np.intp)
         new_truth = np.empty(rows * longest, dtype=np.intp)
+        placed_cells = np.empty((2 * rows, longest), dtype=np.intp)
         if rows:
             first = grids[which[0]]
             pool = blocks.pool
@@ -721,16 +717,21 @@ class BeamModel:
                 first._clamp_max32,
                 self._cells,
                 self._values,
+                placed_cells,
                 new_belief,
                 new_truth,
                 counts,
             )
         at_belief = at_truth = 0
         out = counts.tolist()
-        for k, (n_belief, reachable_belief, n_truth, reachable_truth), row in zip(
+        for k, (n_belief, reachable_belief, n_truth, reachable_truth, n_in, n_in_mask), row in zip(
             which, out, range(rows), strict=True
         ):
             grid, mask = grids[k], masks[k]
+            if grid._change_logs:
+                grid._note_changes(placed_cells[2 * row, :n_in])
+            if mask._change_logs:
+                mask._note_changes(placed_cells[2 * row + 1, :n_in_mask])
             grid.n_explored += n_belief
             grid.last_new_cells = new_belief[at_belief : at_belief + n_belief].copy()
             mask.n_explored += n_truth
@@ -741,7 +742,7 @@ class BeamModel:
         return out
 
     def _batch_scratch(self, rows: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Block keys, offsets, lengths ``(rows, n_beams)`` and counts ``(rows, 4)`` scratch."""
+        """Block keys, offsets, lengths ``(rows, n_beams)`` and counts ``(rows, 6)`` scratch."""
         scratch = self._batch.get(rows)
         if scratch is None:
             shape = (rows, self.n_beams)
@@ -749,7 +750,7 @@ class BeamModel:
                 np.empty(shape, dtype=np.intp),
                 np.empty(shape, dtype=np.intp),
                 np.empty(shape, dtype=np.intp),
-                np.empty((rows, 4), dtype=np.int64),
+                np.empty((rows, 6), dtype=np.int64),
             )
         return scratch
 

@@ -247,9 +247,8 @@ class OccGridVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray])
 
         Each sub-env reads its scan (its own noise draws, in order) and decays its grid as
         alone; then :meth:`BeamModel.scan_into_batch` updates every belief grid and true-pose
-        mask at once. Grids that keep change logs (an explorer's incremental views) take
-        the single env's path, which informs them, and so do fewer than
-        ``_LEAST_BATCHED_SCANS`` sub-envs.
+        mask at once. Fewer than ``_LEAST_BATCHED_SCANS`` sub-envs take the single env's
+        path.
         """
         envs = self.envs
         model = envs[0].beam_model
@@ -263,7 +262,7 @@ class OccGridVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray])
             env = envs[k]
             ranges[i] = env._read_scan(fractions[k])
             grid, mask, reachable = env.grid, env.true_pose_explored, env.truth.reachable
-            if grid._change_logs or mask._change_logs or env.beam_model is not model:
+            if env.beam_model is not model:
                 together = False
             elif not batch.holds(k, grid, mask, reachable):
                 batch.set(k, grid, mask, reachable)

@@ -244,6 +244,9 @@ def test_a_batch_of_scans_equals_each_robot_scanned_alone() -> None:
     batch = ScanBatch(len(shapes))
     for k, (grid, mask, reachable) in enumerate(batched):
         batch.set(k, grid, mask, reachable)
+    # Change logs (an incremental view's) on robot 0's belief grid and robot 2's mask.
+    logs = [(batched[0][0].track_changes(), alone[0][0].track_changes())]
+    logs.append((batched[2][1].track_changes(), alone[2][1].track_changes()))
     for step in range(40):
         which = [2, 0] if step % 3 else [0, 1, 2]  # a subset, in any order
         shape = (len(which), 24)
@@ -261,6 +264,12 @@ def test_a_batch_of_scans_equals_each_robot_scanned_alone() -> None:
             new, covered = model.scan_into(grid, poses[row], r, True, reachable)
             _, newly = model.scan_into(mask, true_poses[row], r, False, reachable)
             assert counts[row] == [new, covered, newly]
+        for a_log, b_log in logs:
+            assert a_log.everything == b_log.everything
+            assert a_log.cells.size > 0 or step == 0  # robots 0 and 2 scan on every step
+            np.testing.assert_array_equal(np.sort(a_log.cells), np.sort(b_log.cells))
+            a_log.clear()
+            b_log.clear()
     for (a, am, _), (b, bm, _) in zip(batched, alone, strict=True):
         for x, y in ((a, b), (am, bm)):
             np.testing.assert_array_equal(x.log_odds, y.log_odds)
@@ -289,12 +298,6 @@ def test_a_scan_batch_rejects_what_one_pass_cannot_update() -> None:
     other = OccupancyGrid((10, 10), 0.01, (0.0, 0.0), GridConfig(eps=0.2))
     with pytest.raises(ValueError, match="same grid settings"):
         batch.set(1, other, mask, free)
-    model = BeamModel(np.arange(24) * (2 * np.pi / 24), ROBOT_RADIUS, 0.15, GridConfig())
-    grid.track_changes()
-    with pytest.raises(ValueError, match="change logs"):
-        model.scan_into_batch(
-            batch, [0], [(0.05, 0.05, 0.0)], [(0.05, 0.05, 0.0)], np.zeros((1, 24))
-        )
 
 
 def test_a_pickled_model_scans_alike_in_a_process_with_no_blocks_built(
