@@ -41,10 +41,12 @@ from occgrid_env.raycast import GeometryPack, cast_ring
 
 __all__ = ["OccGridVectorEnv"]
 
-#: Fewer sub-envs stepping than this update their grids one by one: the batched pass's
-#: fixed cost (two compiled calls' dispatch, its scratch) outweighs what it saves per robot
-#: below 3 (measured per robot step, both paths in turn in one process: 0.88x at 1, 0.93x
-#: at 2, 1.15x at 4, 1.11x at 8, 1.19x at 64).
+#: Fewer sub-envs stepping than this update their grids one by one (the single env's
+#: path): below 3 the batched pass gains nothing measurable, its fixed cost (two compiled
+#: calls' dispatch, its scratch) against what it saves per robot. Measured per robot step
+#: with scripts/bench_vec_scans.py (both paths in turn in one process, which sets this to
+#: choose the path): 0.92-1.08x at N = 1, 0.93-1.07x at 2, 1.06x at 3, 1.05-1.15x at 4,
+#: 1.09-1.11x at 8, 1.15-1.19x at 64.
 _LEAST_BATCHED_SCANS = 3
 
 
