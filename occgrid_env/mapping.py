@@ -874,6 +874,14 @@ class ScanBatch:
         self._reachable: list[np.ndarray] = []
         self.arrays: Any = List()
 
+    def __getstate__(self) -> dict[str, Any]:
+        # A typed list does not pickle, and a copy's robots have grids of their own: a
+        # copy starts empty, to be bound again (the vector env binds every robot then).
+        return {"n": self.n}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__init__(state["n"])  # type: ignore[misc]
+
     def holds(
         self, k: int, grid: OccupancyGrid, mask: OccupancyGrid, reachable: np.ndarray
     ) -> bool:

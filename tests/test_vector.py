@@ -94,6 +94,29 @@ def test_replay_with_map_observations_and_noise(n: int) -> None:
     )
 
 
+@pytest.mark.parametrize("how", ["pickle", "deepcopy"])
+def test_a_copy_of_a_stepped_vector_env_steps_on_alike(how: str) -> None:
+    import copy
+    import pickle
+
+    venv = make_vec("OccGrid-Maze-v0", 3)
+    venv.reset(seed=5)
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        venv.step(rng.uniform(-1.0, 1.0, (3, 2)).astype(np.float32))
+    clone = pickle.loads(pickle.dumps(venv)) if how == "pickle" else copy.deepcopy(venv)
+    for _ in range(5):
+        actions = rng.uniform(-1.0, 1.0, (3, 2)).astype(np.float32)
+        obs, rewards, *_ = venv.step(actions)
+        clone_obs, clone_rewards, *_ = clone.step(actions)
+        np.testing.assert_array_equal(rewards, clone_rewards)
+        for key in obs:
+            np.testing.assert_array_equal(obs[key], clone_obs[key])
+    for k in range(3):  # each copy updated its own grids
+        assert_grids_equal(clone.envs[k], venv.envs[k])
+        assert clone.envs[k].grid is not venv.envs[k].grid
+
+
 def test_termination_resets_in_the_same_step() -> None:
     ended = replay("OccGrid-Tiny-v0", 3, 80, seed=0, coverage_target=0.05)
     assert ended >= 3
