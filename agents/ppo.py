@@ -39,6 +39,7 @@ import torch as th
 from gymnasium import spaces
 from gymnasium.wrappers import FilterObservation, OrderEnforcing, PassiveEnvChecker, TimeLimit
 from stable_baselines3 import PPO
+from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.save_util import json_to_data
 from stable_baselines3.common.vec_env import VecNormalize
@@ -86,8 +87,8 @@ class ActionRepeat(gym.Wrapper[Any, Any, Any, Any]):
     The observations of the held steps but the last are thrown away, so the occgrid env is
     told not to compute them (``skip_next_observation``) when every wrapper between this one
     and the env is known to leave observations alone or to filter them statelessly
-    (``TimeLimit``, ``OrderEnforcing``, ``PassiveEnvChecker``, ``FilterObservation``,
-    :class:`DiscreteWheels`); if such a step ends the episode, its
+    (``TimeLimit``, ``OrderEnforcing``, ``PassiveEnvChecker``, SB3's ``Monitor``,
+    ``FilterObservation``, :class:`DiscreteWheels`); if such a step ends the episode, its
     observation is computed then from the unchanged state. The observations returned are
     the same as without skipping.
 
@@ -149,7 +150,9 @@ def _switch_training_mode_only_on_change(policy: Any) -> None:
 
 
 #: Wrappers whose ``step`` returns the wrapped env's observation as it is.
-_PASS_THROUGH: tuple[type, ...] = (TimeLimit, OrderEnforcing, PassiveEnvChecker)
+#: Wrappers that hand observations on untouched (SB3's Monitor reads only rewards, ends and
+#: infos: rl-zoo3 and make_vec_env put it right over the env, under the ``env_wrapper`` list).
+_PASS_THROUGH: tuple[type, ...] = (TimeLimit, OrderEnforcing, PassiveEnvChecker, Monitor)
 
 
 def _observation_filters(env: gym.Env[Any, Any]) -> list[FilterObservation] | None:

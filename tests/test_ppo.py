@@ -678,6 +678,44 @@ def _zoo_stack(env_id: str, zoo: dict[str, Any]) -> Any:
     return stack
 
 
+def test_action_repeat_skips_observations_in_rl_zoo3s_own_stack() -> None:
+    """rl-zoo3's dummy/subproc path: the env_wrapper list over SB3's Monitor over the env."""
+    import importlib
+
+    from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
+
+    zoo = yaml.safe_load((ROOT / "configs" / "rl_zoo3_ppo.yml").read_text())["OccGrid-Random-v0"]
+
+    def wrap(env: Any) -> Any:
+        for entry in zoo["env_wrapper"]:
+            name, kwargs = next(iter(entry.items())) if isinstance(entry, dict) else (entry, {})
+            module, cls = name.rsplit(".", 1)
+            env = getattr(importlib.import_module(module), cls)(env, **kwargs)
+        return env
+
+    spec = gym.spec("OccGrid-Random-v0")
+    venv = sb3_make_vec_env(
+        lambda **kw: spec.make(**kw), n_envs=1, env_kwargs=zoo["env_kwargs"], wrapper_class=wrap
+    )
+    env: Any = venv.envs[0]
+    while not isinstance(env, ppo_module.ActionRepeat):
+        env = env.env
+    assert env.repeat > 1 and env._filters is not None  # the skipping path
+    computed = []
+    observe = env.unwrapped._observation
+
+    def counting(*args: Any) -> dict:
+        computed.append(1)
+        return observe(*args)
+
+    env.unwrapped._observation = counting
+    venv.reset()
+    for _ in range(5):
+        venv.step(np.array([0]))
+    assert len(computed) == 1 + 5  # the reset's, then one per decision
+    venv.close()
+
+
 @pytest.mark.parametrize(
     ("env_id", "name"),
     [("OccGrid-Random-v0", "ppo_random.yaml"), ("OccGrid-Tiny-v0", "ppo_tiny.yaml")],
