@@ -438,11 +438,14 @@ class BeamModel:
         self._values = np.empty(0)
         # scan_into_batch's scratch per number of robots.
         self._batch: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._batch_cell_scratch: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def __getstate__(self) -> dict[str, Any]:
         # The last scan's block offsets belong to this process's pool: look them up again.
         state = self.__dict__.copy()
         state["_last_scan"] = None
+        # scan_into_batch's scratch (megabytes at 64 robots) is made again when needed.
+        state["_batch"], state["_batch_cell_scratch"] = {}, {}
         return state
 
     def exact_profile(self, ranges: np.ndarray) -> np.ndarray:
@@ -684,7 +687,7 @@ class BeamModel:
         keys, starts, lengths, counts = self._batch_scratch(rows)
         self._look_up_blocks(kernels.block_keys_rows, ranges, keys, starts, lengths)
         blocks = self._blocks
-        longest = self.n_beams * blocks.widest
+        new_belief, new_truth, placed_cells = self._batch_cells(rows)
         # What scan_into computes for its kernel, per robot and grid, in the same float ops.
         placed: list[float] = []
         grids, masks = batch.grids, batch.masks
@@ -697,9 +700,6 @@ class BeamModel:
                     (x - grid.origin[0]) * inv,
                     (y - grid.origin[1]) * inv,
                 )
-        new_belief = np.empty(rows * longest, dtype=np.intp)
-        new_truth = np.empty(rows * longest, dtype=np.intp)
-        placed_cells = np.empty((2 * rows, longest), dtype=np.intp)
         if rows:
             first = grids[which[0]]
             pool = blocks.pool
@@ -740,6 +740,21 @@ class BeamModel:
             at_truth += n_truth
             out[row] = [n_belief, reachable_belief, reachable_truth]
         return out
+
+    def _batch_cells(self, rows: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Scratch for ``rows`` scans' cells, each as long as the longest possible scan:
+        the new cells of the belief grids and of the masks one after the other, and the
+        placed cells per robot and grid ``(2 * rows, longest)``. Kept between calls (a few MB
+        at 64 robots, which a fresh allocation per step would fault in anew)."""
+        longest = self.n_beams * self._blocks.widest
+        cells = self._batch_cell_scratch.get(rows)
+        if cells is None or cells[2].shape[1] < longest:
+            cells = self._batch_cell_scratch[rows] = (
+                np.empty(rows * longest, dtype=np.intp),
+                np.empty(rows * longest, dtype=np.intp),
+                np.empty((2 * rows, longest), dtype=np.intp),
+            )
+        return cells
 
     def _batch_scratch(self, rows: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Block keys, offsets, lengths ``(rows, n_beams)`` and counts ``(rows, 6)`` scratch."""
