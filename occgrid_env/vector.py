@@ -253,22 +253,19 @@ class OccGridVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray])
         path.
         """
         envs = self.envs
-        model = envs[0].beam_model
+        model = envs[0].beam_model  # every sub-env's (shared since __init__)
         batch = self._scans
         if len(batch.grids) < self.num_envs:  # the first step: every sub-env, in order
             for k, env in enumerate(envs):
                 batch.set(k, env.grid, env.true_pose_explored, env.truth.reachable)
         ranges = np.empty((len(index), model.n_beams), dtype=np.float32)
-        together = True
         for i, k in enumerate(index):
             env = envs[k]
             ranges[i] = env._read_scan(fractions[k])
             grid, mask, reachable = env.grid, env.true_pose_explored, env.truth.reachable
-            if env.beam_model is not model:
-                together = False
-            elif not batch.holds(k, grid, mask, reachable):
+            if not batch.holds(k, grid, mask, reachable):
                 batch.set(k, grid, mask, reachable)
-        if not together or len(index) < _LEAST_BATCHED_SCANS:
+        if len(index) < _LEAST_BATCHED_SCANS:
             return [envs[k]._integrate_scan(ranges[i]) for i, k in enumerate(index)]
         poses = [tuple(envs[k].odometry.pose.tolist()) for k in index]
         true_poses = [envs[k].physics.pose for k in index]
