@@ -1,13 +1,12 @@
 """rl-zoo3's own env stack, with and without skipping the observations an action repeat holds.
 
 Builds the env stack that rl-zoo3's ``dummy`` path makes from an entry of
-``configs/rl_zoo3_ppo.yml`` (SB3's ``make_vec_env``: the registered env, SB3's Monitor, then
-the entry's ``env_wrapper`` list, here with ``ActionRepeat``), twice: as shipped, where
-``ActionRepeat`` tells the env not to build the observations of its held steps, and with
-that switched off (every step's observation computed). Both step with the same random
-discrete actions in turns of ``--turn`` decisions; CPU time (time.process_time) is summed
-per variant, the first turn of each being a warm-up. rl_zoo3 itself is not imported (it
-patches gymnasium's TimeLimit on import).
+``configs/rl_zoo3_ppo.yml`` (:func:`agents.training.zoo.conf_vec_env`: the registered env,
+SB3's Monitor, then the entry's ``env_wrapper`` list, here with ``ActionRepeat``), twice:
+as shipped, where ``ActionRepeat`` tells the env not to build the observations of its held
+steps, and with that switched off (every step's observation computed). Both step with the
+same random discrete actions in turns of ``--turn`` decisions; CPU time
+(time.process_time) is summed per variant, the first turn of each being a warm-up.
 
 Usage: python scripts/bench_zoo_stack.py [--env-id OccGrid-Random-v0] [--n-envs 2]
        [--turns 10] [--turn 50]
@@ -16,42 +15,23 @@ Usage: python scripts/bench_zoo_stack.py [--env-id OccGrid-Random-v0] [--n-envs 
 from __future__ import annotations
 
 import argparse
-import importlib
 import time
 from pathlib import Path
-from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import yaml
-from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import occgrid_env  # noqa: F401  (registers the ids)
 from agents.ppo import ActionRepeat
+from agents.training.zoo import conf_vec_env
 
 CONF = Path(__file__).resolve().parents[1] / "configs" / "rl_zoo3_ppo.yml"
 
 
 def build(env_id: str, n_envs: int, skip: bool) -> DummyVecEnv:
     """rl-zoo3's stack of ``env_id``'s entry; ``skip=False`` computes every observation."""
-    zoo = yaml.safe_load(CONF.read_text())[env_id]
-
-    def wrap(env: Any) -> Any:
-        for entry in zoo["env_wrapper"]:
-            name, kwargs = next(iter(entry.items())) if isinstance(entry, dict) else (entry, {})
-            module, cls = name.rsplit(".", 1)
-            env = getattr(importlib.import_module(module), cls)(env, **kwargs)
-        return env
-
-    spec = gym.spec(env_id)
-    venv = make_vec_env(
-        lambda **kw: spec.make(**kw),
-        n_envs=n_envs,
-        env_kwargs=zoo["env_kwargs"],
-        wrapper_class=wrap,
-    )
-    assert isinstance(venv, DummyVecEnv)
+    venv = conf_vec_env(env_id, yaml.safe_load(CONF.read_text())[env_id], n_envs)
     for env in venv.envs:
         while not isinstance(env, ActionRepeat):
             env = env.env  # type: ignore[attr-defined]

@@ -654,25 +654,10 @@ def test_env_and_agents_packages_stay_torch_free() -> None:
 
 def _zoo_stack(env_id: str, zoo: dict[str, Any]) -> Any:
     """The wrapper stack rl-zoo3 2.9's create_envs builds from a conf entry, as read by
-    agents.training.zoo (SB3's make_vec_env of spec.make, the env_wrapper list over the
-    Monitor; without importing rl_zoo3, which patches gymnasium's TimeLimit on import)."""
-    import importlib
+    agents.training.zoo."""
+    from agents.training.zoo import conf_vec_env, read_stack
 
-    from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
-
-    from agents.training.zoo import read_stack
-
-    def wrap(env: Any) -> Any:
-        for entry in zoo["env_wrapper"]:
-            name, kwargs = next(iter(entry.items())) if isinstance(entry, dict) else (entry, {})
-            module, cls = name.rsplit(".", 1)
-            env = getattr(importlib.import_module(module), cls)(env, **kwargs)
-        return env
-
-    spec = gym.spec(env_id)
-    venv = sb3_make_vec_env(
-        lambda **kw: spec.make(**kw), n_envs=1, env_kwargs=zoo["env_kwargs"], wrapper_class=wrap
-    )
+    venv = conf_vec_env(env_id, zoo)
     stack = read_stack(venv.envs[0])
     venv.close()
     return stack
@@ -680,23 +665,10 @@ def _zoo_stack(env_id: str, zoo: dict[str, Any]) -> Any:
 
 def test_action_repeat_skips_observations_in_rl_zoo3s_own_stack() -> None:
     """rl-zoo3's dummy/subproc path: the env_wrapper list over SB3's Monitor over the env."""
-    import importlib
-
-    from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
+    from agents.training.zoo import conf_vec_env
 
     zoo = yaml.safe_load((ROOT / "configs" / "rl_zoo3_ppo.yml").read_text())["OccGrid-Random-v0"]
-
-    def wrap(env: Any) -> Any:
-        for entry in zoo["env_wrapper"]:
-            name, kwargs = next(iter(entry.items())) if isinstance(entry, dict) else (entry, {})
-            module, cls = name.rsplit(".", 1)
-            env = getattr(importlib.import_module(module), cls)(env, **kwargs)
-        return env
-
-    spec = gym.spec("OccGrid-Random-v0")
-    venv = sb3_make_vec_env(
-        lambda **kw: spec.make(**kw), n_envs=1, env_kwargs=zoo["env_kwargs"], wrapper_class=wrap
-    )
+    venv = conf_vec_env("OccGrid-Random-v0", zoo)
     env: Any = venv.envs[0]
     while not isinstance(env, ppo_module.ActionRepeat):
         env = env.env

@@ -39,13 +39,14 @@ import argparse
 import os
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 from gymnasium.wrappers import FilterObservation, OrderEnforcing, PassiveEnvChecker
 from stable_baselines3.common.monitor import Monitor, ResultsWriter
+from stable_baselines3.common.vec_env import DummyVecEnv
 from stable_baselines3.common.vec_env.base_vec_env import (
     VecEnv,
     VecEnvObs,
@@ -59,7 +60,7 @@ from agents.training.vector import OccGridVecEnv, SubprocOccGridVecEnv
 from occgrid_env.config import ConfigError
 from occgrid_env.env import OccGridEnv
 
-__all__ = ["ZooStack", "ZooVecEnv", "main", "read_stack"]
+__all__ = ["ZooStack", "ZooVecEnv", "conf_vec_env", "main", "read_stack"]
 
 
 def _is_time_limit(wrapper: gym.Env[Any, Any]) -> bool:
@@ -95,6 +96,36 @@ class ZooStack:
         self.episode_lengths = "decisions"
         self.monitor_file: str | None = None
         self.info_keywords: tuple[str, ...] = ()
+
+
+def conf_vec_env(env_id: str, entry: Mapping[str, Any], n_envs: int = 1) -> DummyVecEnv:
+    """The envs rl-zoo3 2.9's ``create_envs`` builds from a conf file entry with ``--vec-env
+    dummy``: SB3's ``make_vec_env`` of the registered env with the entry's ``env_kwargs``
+    (its Monitor innermost), the entry's ``env_wrapper`` list applied over it in order (each
+    ``"module.Class"`` or ``{"module.Class": kwargs}``, as rl-zoo3's ``get_wrapper_class``
+    reads them). Built without importing rl_zoo3, which patches gymnasium's TimeLimit on
+    import; for tests and benchmarks of that stack.
+    """
+    import importlib
+
+    from stable_baselines3.common.env_util import make_vec_env
+
+    def wrap(env: gym.Env[Any, Any]) -> gym.Env[Any, Any]:
+        for item in entry.get("env_wrapper") or ():
+            name, kwargs = next(iter(item.items())) if isinstance(item, dict) else (item, {})
+            module, cls = name.rsplit(".", 1)
+            env = getattr(importlib.import_module(module), cls)(env, **kwargs)
+        return env
+
+    spec = gym.spec(env_id)
+    venv = make_vec_env(
+        lambda **kw: spec.make(**kw),
+        n_envs=n_envs,
+        env_kwargs=entry.get("env_kwargs") or {},
+        wrapper_class=wrap,
+    )
+    assert isinstance(venv, DummyVecEnv)
+    return venv
 
 
 def read_stack(env: gym.Env[Any, Any]) -> ZooStack:
