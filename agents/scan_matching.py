@@ -795,6 +795,87 @@ def _cost_terms(
     return f[1, 1, 1]
 
 
+@njit(cache=True, nogil=True)
+def _match_scan(
+    field: np.ndarray,
+    x0: float,
+    y0: float,
+    res: float,
+    outside: float,
+    px: np.ndarray,
+    py: np.ndarray,
+    state: np.ndarray,
+    cov: np.ndarray,
+    tiny_cov: np.ndarray,
+    window_xy: tuple[float, float],
+    window_theta: tuple[float, float],
+    step_xy: float,
+    step_t: float,
+    weight: float,
+    levels: int,
+    iterations: int,
+    low: float,
+    high: float,
+) -> None:
+    """One scan's match into the filter, in place: :meth:`CorrelativeMapper._match`'s work.
+
+    The search window from the predicted pose's covariance, :func:`correlative_search`
+    around the prediction with the covariance's inverse as the prior, then ``iterations``
+    Kalman updates, each relinearising :func:`cost_terms` at the pose the one before gave,
+    each from the prediction. The same float operations as those functions called one by
+    one (``np.linalg.solve(a, I)`` is ``np.linalg.inv(a)``'s own LAPACK call).
+    """
+    pose_cov = cov[:3, :3].copy()
+    prior_info = np.linalg.solve(pose_cov + tiny_cov, np.eye(3))
+    sd_xy = 3.0 * max(math.sqrt(pose_cov[0, 0]), math.sqrt(pose_cov[1, 1]))
+    sd_theta = 3.0 * math.sqrt(pose_cov[2, 2])
+    half_xy = min(max(sd_xy, window_xy[0]), window_xy[1])
+    half_t = min(max(sd_theta, window_theta[0]), window_theta[1])
+    mx, my, mt = state[0], state[1], state[2]
+    coarse = 2 ** (levels - 1)
+    level_xy, level_t = step_xy * coarse, step_t * coarse
+    n_xy = max(1, int(math.ceil(half_xy / level_xy)))
+    n_t = max(0, int(math.ceil(half_t / level_t)))
+    cx, cy, ct = mx, my, mt
+    for level in range(levels):
+        cx, cy, ct, _ = _search_level(
+            field,
+            x0,
+            y0,
+            res,
+            outside,
+            px,
+            py,
+            weight,
+            cx,
+            cy,
+            ct,
+            level_xy,
+            level_t,
+            n_xy,
+            n_t,
+            mx,
+            my,
+            mt,
+            prior_info,
+        )
+        if level < levels - 1:
+            level_xy, level_t = 0.5 * level_xy, 0.5 * level_t
+            n_xy, n_t = 2, (2 if n_t > 0 else 0)
+    predicted_state, predicted_cov = state.copy(), cov.copy()
+    at = np.array([cx, cy, ct])
+    hess = np.empty((3, 3))
+    grad = np.empty(3)
+    for _ in range(iterations):
+        state[:] = predicted_state
+        cov[:, :] = predicted_cov
+        _cost_terms(
+            field, x0, y0, res, outside, px, py, at[0], at[1], at[2], step_xy, step_t, hess, grad
+        )
+        _filter_update(state, cov, at.copy(), weight * hess, weight * grad, low, high)
+        at = state[:3].copy()
+
+
 # ------------------------------------------------------------------------ filter
 
 
@@ -1260,38 +1341,41 @@ class CorrelativeMapper(EchoMapper):
         return pose.copy()
 
     def _match(self, points: np.ndarray) -> None:
-        """Correct the filter's pose with the scan's robot-frame echo points."""
+        """Correct the filter's pose with the scan's robot-frame echo points.
+
+        A window three standard deviations of the predicted pose wide (within the
+        configured bounds) is searched coarse to fine with the prediction as the prior
+        (:func:`correlative_search`); then an iterated Kalman update relinearises the
+        scan's cost (:func:`cost_terms`) at the updated pose, each time from the
+        prediction. One compiled call (:func:`_match_scan`).
+        """
         cfg = self.config
-        assert self.filter is not None
+        filt = self.filter
+        assert filt is not None
         if len(points) < cfg.min_echoes or self.field.n_points < cfg.min_support:
             return
-        predicted = self.filter.pose
-        cov = self.filter.pose_cov
-        prior_info = np.linalg.inv(cov + _TINY_COV)
-        sd_xy = 3.0 * max(math.sqrt(cov[0, 0]), math.sqrt(cov[1, 1]))
-        sd_theta = 3.0 * math.sqrt(cov[2, 2])
-        (xy_low, xy_high), (theta_low, theta_high) = cfg.window_xy, cfg.window_theta
-        window = (min(max(sd_xy, xy_low), xy_high), min(max(sd_theta, theta_low), theta_high))
-        weight = 0.5 / cfg.point_sigma**2
-        best, _ = correlative_search(
-            self.field,
-            points,
-            predicted,
-            prior_info,
-            window,
-            (cfg.step_xy, cfg.step_theta),
-            weight,
-            cfg.levels,
+        field = self.field
+        low, high = filt.config.scale_bounds
+        _match_scan(
+            field.values,
+            *field.origin,
+            field.resolution,
+            field.cap,
+            np.ascontiguousarray(points[:, 0]),
+            np.ascontiguousarray(points[:, 1]),
+            filt.state,
+            filt.cov,
+            _TINY_COV,
+            (float(cfg.window_xy[0]), float(cfg.window_xy[1])),
+            (float(cfg.window_theta[0]), float(cfg.window_theta[1])),
+            float(cfg.step_xy),
+            float(cfg.step_theta),
+            0.5 / cfg.point_sigma**2,
+            int(cfg.levels),
+            int(cfg.iterations),
+            float(low),
+            float(high),
         )
-        # Iterated Kalman update: relinearise the scan's cost at the updated pose, each
-        # time from the prediction.
-        state, covariance = self.filter.state.copy(), self.filter.cov.copy()
-        at = best
-        for _ in range(cfg.iterations):
-            self.filter.state, self.filter.cov = state.copy(), covariance.copy()
-            hess, grad, _ = cost_terms(self.field, points, at, (cfg.step_xy, cfg.step_theta))
-            self.filter.update(at, weight * hess, weight * grad)
-            at = self.filter.pose
         self.matched = True
 
     # ------------------------------------------------------------ matching
