@@ -20,6 +20,7 @@ from agents.scan_matching import (
     correlative_search,
     cost_terms,
 )
+from occgrid_env.mapping import OccupancyGrid
 from occgrid_env.robot import wrap_angle
 
 
@@ -74,6 +75,53 @@ def test_correlative_search_and_refinement_recover_an_offset_pose() -> None:
     refined = best - np.linalg.solve(hess, grad)
     assert np.hypot(*(refined[:2] - true[:2])) < 0.001
     assert abs(refined[2] - true[2]) < math.radians(0.75)
+
+
+def _match_step_by_step(mapper: CorrelativeMapper, points: np.ndarray) -> None:
+    """What ``CorrelativeMapper._match`` does, as separate calls (the compiled pass's oracle)."""
+    cfg, filt = mapper.config, mapper.filter
+    assert filt is not None
+    cov = filt.pose_cov
+    prior_info = np.linalg.inv(cov + np.diag([1e-10, 1e-10, 1e-10]))
+    sd_xy = 3.0 * max(math.sqrt(cov[0, 0]), math.sqrt(cov[1, 1]))
+    sd_theta = 3.0 * math.sqrt(cov[2, 2])
+    (xy_low, xy_high), (t_low, t_high) = cfg.window_xy, cfg.window_theta
+    window = (min(max(sd_xy, xy_low), xy_high), min(max(sd_theta, t_low), t_high))
+    weight = 0.5 / cfg.point_sigma**2
+    steps = (cfg.step_xy, cfg.step_theta)
+    at, _ = correlative_search(
+        mapper.field, points, filt.pose, prior_info, window, steps, weight, cfg.levels
+    )
+    state, covariance = filt.state.copy(), filt.cov.copy()
+    for _ in range(cfg.iterations):
+        filt.state, filt.cov = state.copy(), covariance.copy()
+        hess, grad, _ = cost_terms(mapper.field, points, at, steps)
+        filt.update(at, weight * hess, weight * grad)
+        at = filt.pose
+
+
+@pytest.mark.parametrize("sigma", [0.002, 0.02])
+def test_compiled_match_equals_the_search_and_updates_called_one_by_one(sigma: float) -> None:
+    true = np.array([0.45, 0.52, 0.1])
+    points = _points_seen_from(true)
+    config = CorrelativeConfig(min_support=0)
+    mappers = []
+    for _ in range(2):
+        mapper = CorrelativeMapper(
+            OccupancyGrid((160, 160), 0.005, (0.0, 0.0)), np.zeros(1), 0.0, 0.15, config
+        )
+        mapper.field = _corner_field()
+        mapper.filter = CalibratingFilter(true + [0.006, -0.004, 0.02])
+        mapper.filter.cov[:3, :3] += np.diag([sigma**2, sigma**2, (10 * sigma) ** 2])
+        mappers.append(mapper)
+    mappers[0]._match(points)
+    _match_step_by_step(mappers[1], points)
+    assert mappers[0].matched
+    np.testing.assert_array_equal(mappers[0].filter.state, mappers[1].filter.state)
+    np.testing.assert_array_equal(mappers[0].filter.cov, mappers[1].filter.cov)
+    # A wide prior lets the scan put the pose right; a tight one still moves it towards it.
+    error = np.hypot(*(mappers[0].filter.state[:2] - true[:2]))
+    assert error < (0.003 if sigma > 0.01 else 0.9 * math.hypot(0.006, 0.004))
 
 
 def test_a_strong_prior_keeps_the_prediction() -> None:
