@@ -149,6 +149,80 @@ def _switch_training_mode_only_on_change(policy: Any) -> None:
     policy.set_training_mode = set_training_mode
 
 
+def _predict_without_sb3s_checks(policy: Any) -> bool:
+    """Give ``policy.predict`` a shorter path from a Dict of Box observations to the action.
+
+    SB3's ``predict`` spends more than a quarter of a decision of the shipped policy around
+    its networks (4.8 -> 3.4 ms per decision, 200 decisions of a maze drive, the same
+    actions): ``obs_to_tensor`` deep-copies the observation and asks ``is_image_space`` of
+    every key, and ``extract_features`` asks it again in ``preprocess_obs``. Here both are
+    worked out once, from the policy's observation space, and set on the policy instance:
+
+    * ``obs_to_tensor``: each key's array as a tensor shaped ``(-1, *space.shape)``, and
+      whether it was vectorised; an array of another shape goes to SB3's own (which
+      transposes channel-last images or raises);
+    * ``_predict``: ``get_distribution``'s steps (the same modules, in the same order, on
+      the same preprocessing: images ``/ 255`` where ``normalize_images``, else ``float``),
+      then the distribution's ``get_actions``, so sampled actions draw the same numbers too.
+
+    Only for an ``ActorCriticPolicy`` whose ``_predict``, ``get_distribution`` and
+    ``obs_to_tensor`` are SB3's and whose observation space is a Dict of Box spaces (what
+    ``occgrid-train`` builds); any other policy keeps SB3's path.
+
+    Returns:
+        Whether the shorter path was set.
+    """
+    from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
+    from stable_baselines3.common.preprocessing import is_image_space
+
+    space = policy.observation_space
+    if not (
+        isinstance(policy, ActorCriticPolicy)
+        and type(policy)._predict is ActorCriticPolicy._predict
+        and type(policy).get_distribution is ActorCriticPolicy.get_distribution
+        and type(policy).obs_to_tensor is BasePolicy.obs_to_tensor
+        and isinstance(space, spaces.Dict)
+        and all(isinstance(sub, spaces.Box) for sub in space.spaces.values())
+    ):
+        return False
+    shapes = {key: tuple(sub.shape or ()) for key, sub in space.spaces.items()}
+    scaled = {
+        key: bool(policy.normalize_images and is_image_space(sub))
+        for key, sub in space.spaces.items()
+    }
+    sb3_obs_to_tensor = policy.obs_to_tensor
+    extractor, mlp = policy.pi_features_extractor, policy.mlp_extractor
+
+    def obs_to_tensor(observation: Any) -> tuple[Any, bool]:
+        if not isinstance(observation, dict) or observation.keys() != shapes.keys():
+            return sb3_obs_to_tensor(observation)
+        tensors, vectorized = {}, False
+        for key, shape in shapes.items():
+            array = np.asarray(observation[key])
+            if array.shape != shape:
+                if array.shape[1:] != shape:
+                    return sb3_obs_to_tensor(observation)
+                vectorized = True
+            if not array.flags.writeable:
+                array = array.copy()
+            tensors[key] = th.as_tensor(array.reshape((-1, *shape)), device=policy.device)
+        return tensors, vectorized
+
+    def _predict(observation: dict[str, th.Tensor], deterministic: bool = False) -> th.Tensor:
+        preprocessed = {
+            key: tensor.float() / 255.0 if scaled[key] else tensor.float()
+            for key, tensor in observation.items()
+        }
+        latent = mlp.forward_actor(extractor(preprocessed))
+        distribution = policy._get_action_dist_from_latent(latent)
+        return distribution.get_actions(deterministic=deterministic)  # type: ignore[no-any-return]
+
+    target: Any = policy  # instance attributes over the class's methods
+    target.obs_to_tensor = obs_to_tensor
+    target._predict = _predict
+    return True
+
+
 #: Wrappers whose ``step`` returns the wrapped env's observation as it is.
 #: Wrappers that hand observations on untouched (SB3's Monitor reads only rewards, ends and
 #: infos: rl-zoo3 and make_vec_env put it right over the env, under the ``env_wrapper`` list).
@@ -634,6 +708,7 @@ class PPOExplorer(Explorer):
         # A recurrent policy's (LSTM) state, carried from one decision to the next.
         self.recurrent = not isinstance(self.model, PPO)
         _switch_training_mode_only_on_change(self.model.policy)
+        _predict_without_sb3s_checks(self.model.policy)
         self._state: Any = None
         self._episode_start = True
         self.stall_recovery = bool(stall_recovery)

@@ -644,6 +644,39 @@ def test_make_explorer_without_path_loads_the_shipped_policy() -> None:
     assert size < 5_000_000
 
 
+@pytest.mark.parametrize("deterministic", [True, False])
+def test_the_shorter_predict_path_gives_sb3s_actions(deterministic: bool) -> None:
+    """The explorer's policy skips SB3's per-call checks; SB3's own predict agrees with it."""
+    import torch as th
+
+    env = gym.make("OccGrid-Maze-v0", **ppo_module.PPOExplorer.env_kwargs())
+    explorer = agents.make_explorer("ppo", env, deterministic=deterministic, stall_recovery=False)
+    assert isinstance(explorer, ppo_module.PPOExplorer)
+    assert "_predict" in vars(explorer.model.policy)  # the shorter path is the one in use
+    sb3 = ppo_module.load_policy(ppo_module.DEFAULT_POLICY)
+    assert "_predict" not in vars(sb3.policy)
+    obs, _ = env.reset(seed=1)
+    seen, chosen = [], []
+    for _ in range(40):
+        seen.append(explorer.policy_observation(obs))
+        th.manual_seed(len(seen))
+        action, _ = explorer.model.predict(seen[-1], deterministic=deterministic)
+        chosen.append(int(action))
+        obs, *_ = env.step(explorer.wheel_actions[int(action)])  # type: ignore[index]
+    for k, (policy_obs, action) in enumerate(zip(seen, chosen, strict=True)):
+        th.manual_seed(k + 1)
+        expected, _ = sb3.predict(policy_obs, deterministic=deterministic)
+        assert int(expected) == action
+    assert len(set(chosen)) > 1
+    batch = {key: np.stack([o[key] for o in seen[:5]]) for key in seen[0]}
+    np.testing.assert_array_equal(  # a batch of observations, as SB3 takes it
+        explorer.model.predict(batch, deterministic=True)[0],
+        sb3.predict(batch, deterministic=True)[0],
+    )
+    with pytest.raises(ValueError, match="shape"):  # a wrong shape still fails as in SB3
+        explorer.model.predict({**seen[0], "sonar": np.zeros(5, np.float32)})
+
+
 def test_env_and_agents_packages_stay_torch_free() -> None:
     code = "import sys, occgrid_env, agents, agents.base; assert 'torch' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
