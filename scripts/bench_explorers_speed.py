@@ -12,7 +12,9 @@ script prints each episode's length, final coverage and a digest of its actions:
 digests mean the two checkouts took the same decisions at every step.
 
 An explorer may carry the benchmark's ``@KEY=VALUE`` options
-(``frontier@mapper_kind=scan_matching``); a ``--baseline`` checkout must know them too.
+(``frontier@mapper_kind=scan_matching``); a ``--baseline`` checkout must know them too. The
+env gets the observations the explorer reads (``ppo``: its policy's map images), and torch
+runs one thread, as in the benchmark's workers.
 
 Usage: python scripts/bench_explorers_speed.py [--explorers value_iteration frontier]
        [--worlds maze office] [--seeds 0] [--sim-time 300] [--chunk 100] [--baseline DIR]
@@ -34,7 +36,7 @@ from baseline_worker import start_worker
 
 import occgrid_env  # noqa: F401  (registers the ids)
 from agents import make_explorer
-from agents.bench.runs import parse_explorer
+from agents.bench.runs import explorer_env_kwargs, parse_explorer
 
 
 @dataclass
@@ -55,15 +57,18 @@ class Episode:
 
     def start(self) -> None:
         """Build the env and the explorer and reset both (not timed)."""
+        spec = parse_explorer(self.explorer)
         env = gym.make(
             "OccGrid-v0",
             world=self.world,
             coverage_target=0.99,
             max_episode_steps=self.max_steps,
             disable_env_checker=True,
+            **explorer_env_kwargs(spec),  # what the explorer reads (a policy's map images)
         )
-        spec = parse_explorer(self.explorer)
         explorer = make_explorer(spec.name, env, **spec.kwargs)
+        if "torch" in sys.modules:  # as the benchmark's workers: one thread per process
+            sys.modules["torch"].set_num_threads(1)
         obs, info = env.reset(seed=self.seed)
         env.action_space.seed(self.seed)
         explorer.reset(seed=self.seed)
