@@ -51,6 +51,33 @@ def test_field_holds_squared_distance_to_segments_not_to_their_ends() -> None:
     assert field.values[0, 0] == pytest.approx(field.cap)  # seen free, far from every wall
 
 
+def test_field_stamps_every_cell_within_reach_of_a_segment_and_no_other() -> None:
+    """The row-walk stamping against the squared distance of every cell to every segment."""
+    field = LikelihoodField((90, 110), 0.0025, (0.1, 0.2), reach=0.03, unknown_distance=0.003)
+    rng = np.random.default_rng(5)
+    a = rng.uniform([0.1, 0.2], [0.375, 0.425], size=(40, 2))
+    b = a + rng.uniform(-0.04, 0.04, size=(40, 2))
+    b[:6] = a[:6]  # lone points
+    b[6:12, 1] = a[6:12, 1]  # along a row
+    b[12:18, 0] = a[12:18, 0]  # along a column
+    a[18:20] = [[0.09, 0.21], [0.2, 0.44]]  # ends outside the field
+    field.insert_segments(a[:, 0], a[:, 1], b[:, 0], b[:, 1])
+    rows, cols = field.shape
+    px = field.origin[0] + (np.arange(cols) + 0.5) * field.resolution
+    py = field.origin[1] + (np.arange(rows) + 0.5) * field.resolution
+    dx0 = px[None, :] - a[:, 0, None, None]
+    dy0 = py[:, None] - a[:, 1, None, None]
+    e = b - a
+    length2 = (e**2).sum(axis=1)[:, None, None]
+    t = np.where(length2 > 0, (dx0 * e[:, 0, None, None] + dy0 * e[:, 1, None, None]), 0.0)
+    t = np.clip(np.divide(t, length2, out=np.zeros_like(t), where=length2 > 0), 0.0, 1.0)
+    dx = np.where(length2 > 0, dx0 - t * e[:, 0, None, None], dx0)
+    dy = np.where(length2 > 0, dy0 - t * e[:, 1, None, None], dy0)
+    expected = np.minimum((dx * dx + dy * dy).min(axis=0), field.cap)
+    np.testing.assert_array_equal(field.hits, expected)
+    assert np.count_nonzero(field.hits < field.cap) > 1000  # the segments left their marks
+
+
 def test_unknown_space_costs_the_unknown_distance_at_most() -> None:
     field = LikelihoodField((40, 40), 0.01, (0.0, 0.0), reach=0.03, unknown_distance=0.004)
     assert np.all(field.values == pytest.approx(0.004**2))
