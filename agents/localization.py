@@ -32,7 +32,6 @@ from agents.kernels import (
     echo_cells,
     match_pass,
     match_passes,
-    near_in_box,
     scan_scores,
     stamp_near,
 )
@@ -292,30 +291,6 @@ class ScanMatchingMapper(EchoMapper):
             weight,
             float(self.config.hit_cap),
         )
-
-    #: The reach of the near mask kept echo by echo (the explorers' ``near_echoes`` calls).
-    _NEAR_REACH = 1
-
-    def near_echoes(self, box: tuple[slice, slice] | None = None, reach: int = 1) -> np.ndarray:
-        """Cells within ``reach`` cells of an echo point (in ``box`` if given).
-
-        :meth:`~agents.scan_matching.EchoMapper.near_echoes`' mask (a maximum filter of
-        :attr:`hits` over the box), read from a mask that each echo updates as it joins
-        instead of filtering the box on every call; only the box's border cells, where the
-        filter of the box alone cannot see echoes just outside it, are redone.
-        """
-        if reach != self._NEAR_REACH:
-            return super().near_echoes(box, reach)
-        if box is None:
-            return self._near.copy()
-        rows, cols = self._near.shape
-        r0, r1, r_step = box[0].indices(rows)
-        c0, c1, c_step = box[1].indices(cols)
-        if r_step != 1 or c_step != 1 or r0 >= r1 or c0 >= c1:
-            return super().near_echoes(box, reach)
-        out = self._near[r0:r1, c0:c1].copy()
-        near_in_box(self.hits, out, r0, c0, reach)
-        return out
 
     def match(
         self, predicted: np.ndarray, ranges: np.ndarray, step: np.ndarray | None = None

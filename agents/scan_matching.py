@@ -42,6 +42,7 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
+from agents.kernels import near_in_box
 from occgrid_env.mapping import BeamModel, OccupancyGrid
 from occgrid_env.robot import wrap_angle
 
@@ -426,6 +427,8 @@ def _insert_echoes(
     c: float,
     s: float,
     hits: np.ndarray,
+    near: np.ndarray,
+    near_reach: int,
     map_x0: float,
     map_y0: float,
     map_inv: float,
@@ -446,8 +449,9 @@ def _insert_echoes(
     ``points``: robot-frame echo points ``(n, 2)`` of the beams ``echo`` (ascending), seen
     from pose ``(x, y)`` with heading cosine ``c`` and sine ``s``; their world coordinates
     are written to ``xs``, ``ys``. The same as ``OccupancyGrid.flat_cells`` and
-    ``np.add.at`` into ``hits``, then :meth:`LikelihoodField.insert` of the points with the
-    segments :func:`_neighbour_pairs` joins.
+    ``np.add.at`` into ``hits`` (and ``agents.kernels.stamp_near`` of those cells into
+    ``near``, ``near_reach`` cells around), then :meth:`LikelihoodField.insert` of the
+    points with the segments :func:`_neighbour_pairs` joins.
     """
     m = points.shape[0]
     rows, cols = hits.shape
@@ -458,6 +462,9 @@ def _insert_echoes(
         row = int(math.floor((ys[k] - map_y0) * map_inv))
         if 0 <= col < cols and 0 <= row < rows:
             hits[row, col] += 1.0
+            for rr in range(max(0, row - near_reach), min(rows, row + near_reach + 1)):
+                for cc in range(max(0, col - near_reach), min(cols, col + near_reach + 1)):
+                    near[rr, cc] = True
     joined = _neighbour_pairs(echo, points, n_beams, max_gap)
     _stamp_points(
         xs,
@@ -1170,14 +1177,20 @@ class CorrelativeConfig:
 class EchoMapper:
     """What both own-map mappers share: their echo points and the cells near them.
 
-    A subclass sets ``hits`` (a per-cell count of echo points), ``angles`` (the beam
-    directions in the robot frame), ``body_radius`` and ``max_range``.
+    A subclass sets ``hits`` (a per-cell count of echo points), ``_near`` (a bool mask of
+    the cells within :attr:`_NEAR_REACH` cells of a cell with hits, kept up to date as echoes
+    join: ``agents.kernels.stamp_near``), ``angles`` (the beam directions in the robot
+    frame), ``body_radius`` and ``max_range``.
     """
 
     hits: np.ndarray
+    _near: np.ndarray
     angles: np.ndarray
     body_radius: float
     max_range: float
+
+    #: The reach of the near mask kept echo by echo (the explorers' ``near_echoes`` calls).
+    _NEAR_REACH = 1
 
     def near_echoes(self, box: tuple[slice, slice] | None = None, reach: int = 1) -> np.ndarray:
         """Cells within ``reach`` cells of an echo point (in ``box`` if given).
@@ -1186,7 +1199,22 @@ class EchoMapper:
         section 4.1), so a doorway seen from an angle is drawn narrower than it is, by up
         to that much on each side. Echo points lie on the beam's centre line only: an
         occupied cell far from every echo point is such a spill, not a wall.
+
+        The mask is ``scipy.ndimage.maximum_filter(hits[box], size=2 * reach + 1) > 0``.
+        For :attr:`_NEAR_REACH` it is read from the near mask each echo updates as it
+        joins, instead of filtering the box on every call; only the box's border cells,
+        where the filter of the box alone cannot see echoes just outside it, are redone.
         """
+        if reach == self._NEAR_REACH:
+            if box is None:
+                return self._near.copy()
+            rows, cols = self._near.shape
+            r0, r1, r_step = box[0].indices(rows)
+            c0, c1, c_step = box[1].indices(cols)
+            if r_step == 1 and c_step == 1 and r0 < r1 and c0 < c1:
+                out = self._near[r0:r1, c0:c1].copy()
+                near_in_box(self.hits, out, r0, c0, reach)
+                return out
         hits = self.hits if box is None else self.hits[box]
         return ndimage.maximum_filter(hits, size=2 * reach + 1) > 0
 
@@ -1256,6 +1284,7 @@ class CorrelativeMapper(EchoMapper):
         self.body_radius = float(body_radius)
         self.max_range = float(max_range)
         self.hits = np.zeros(like.shape, dtype=np.float32)
+        self._near = np.zeros(like.shape, dtype=bool)
         # The field's lattice: ``sub`` field cells per map cell, over the same area.
         self._sub = max(1, int(round(like.resolution / cfg.field_resolution)))
         rows, cols = like.shape
@@ -1297,6 +1326,7 @@ class CorrelativeMapper(EchoMapper):
         """Forget the map and the pose."""
         self.grid.reset()
         self.hits.fill(0.0)
+        self._near.fill(False)
         self.field.reset()
         self._free_seen.fill(False)
         self.filter = None
@@ -1427,6 +1457,8 @@ class CorrelativeMapper(EchoMapper):
                 c,
                 s,
                 self.hits,
+                self._near,
+                self._NEAR_REACH,
                 *grid.origin,
                 1.0 / grid.resolution,
                 field.hits,

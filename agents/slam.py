@@ -38,6 +38,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.linalg import spsolve
 
@@ -526,6 +527,8 @@ class LoopClosingMapper(CorrelativeMapper):
             flat, inside = self.grid.flat_cells(x, y)
             np.add.at(self.hits.reshape(-1), flat[inside], 1.0)
             self.field.insert(x, y, np.concatenate(pairs))
+        reach = self._NEAR_REACH
+        self._near[:] = ndimage.maximum_filter(self.hits, size=2 * reach + 1) > 0
         free = self._known_free((slice(None), slice(None)))
         rows, cols = np.indices(free.shape).reshape(2, -1)
         self.field.set_known_free_blocks(rows, cols, free.ravel(), self._sub)

@@ -38,7 +38,6 @@ from agents.planning import (
     four_dilation,
     obstacle_costs,
 )
-from agents.scan_matching import EchoMapper
 from agents.steering import free_heading, free_travel, wrap_angle
 
 RULES = {
@@ -469,10 +468,11 @@ def test_scan_matching_with_kernels_replays_the_numpy_matcher() -> None:
     assert mappers[0].grid.log_odds.tobytes() == mappers[1].grid.log_odds.tobytes()
 
 
-def test_near_echoes_kept_echo_by_echo_equal_the_maximum_filter() -> None:
+@pytest.mark.parametrize("mapper_kind", ["correlative", "scan_matching", "graph"])
+def test_near_echoes_kept_echo_by_echo_equal_the_maximum_filter(mapper_kind: str) -> None:
     """The mask each echo updates, cut to boxes (also through echoes), against the filter."""
     env = gym.make("OccGrid-Maze-v0")
-    explorer: Any = make_explorer("frontier", env)
+    explorer: Any = make_explorer("frontier", env, mapper_kind=mapper_kind)
     obs, _ = env.reset(seed=1)
     explorer.reset(seed=1)
     mapper = explorer.mapper
@@ -494,7 +494,8 @@ def test_near_echoes_kept_echo_by_echo_equal_the_maximum_filter() -> None:
         for box in boxes:
             for reach in (1, 2):
                 new = mapper.near_echoes(box, reach)
-                old = EchoMapper.near_echoes(mapper, box, reach)
+                hits = mapper.hits if box is None else mapper.hits[box]
+                old = ndimage.maximum_filter(hits, size=2 * reach + 1) > 0
                 assert new.dtype == old.dtype and np.array_equal(new, old)
             if box is not None and box[0].start > 0:
                 outside = mapper.hits[box[0].start - 1, box[1]] > 0
