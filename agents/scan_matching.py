@@ -992,6 +992,11 @@ class FilterConfig:
         curve_walk: Variance growth of the turn per metre per metre travelled (0, as
             ``scale_walk``).
         scale_bounds: The factors are kept inside this range.
+        start_factors: The distance factor, turn factor and turn per metre (rad/m) the
+            filter starts from, with ``scale_sigma`` and ``curve_sigma`` their prior standard
+            deviations: ``(1, 1, 0)`` (the nominal wheels) by default, or a calibration's
+            (Borenstein's UMBmark gives E_d and E_b, hence all three), measured once for the
+            robot before it explores.
     """
 
     distance_noise: float = 2e-5
@@ -1003,6 +1008,7 @@ class FilterConfig:
     scale_walk: float = 0.0
     curve_walk: float = 0.0
     scale_bounds: tuple[float, float] = (0.6, 1.4)
+    start_factors: tuple[float, float, float] = (1.0, 1.0, 0.0)
 
     def __post_init__(self) -> None:
         for name in (
@@ -1020,6 +1026,17 @@ class FilterConfig:
         low, high = self.scale_bounds
         if not 0 < low < 1 < high:
             raise ValueError(f"scale_bounds must satisfy 0 < low < 1 < high, got {low, high}")
+        if len(self.start_factors) != 3 or not all(map(math.isfinite, self.start_factors)):
+            raise ValueError(
+                "start_factors must be three finite numbers (distance factor, turn factor, "
+                f"turn per metre), got {self.start_factors}"
+            )
+        distance, turn, _ = self.start_factors
+        if not (low <= distance <= high and low <= turn <= high):
+            raise ValueError(
+                f"start_factors' distance and turn factors must lie in scale_bounds {low, high}, "
+                f"got {distance, turn}"
+            )
 
 
 class CalibratingFilter:
@@ -1037,7 +1054,8 @@ class CalibratingFilter:
     def __init__(self, pose: np.ndarray, config: FilterConfig | None = None) -> None:
         self.config = config or FilterConfig()
         cfg = self.config
-        self.state = np.array([pose[0], pose[1], wrap_angle(float(pose[2])), 1.0, 1.0, 0.0])
+        distance, turn, curve = (float(v) for v in cfg.start_factors)
+        self.state = np.array([pose[0], pose[1], wrap_angle(float(pose[2])), distance, turn, curve])
         self.cov = np.diag(
             [1e-10, 1e-10, 1e-10, cfg.scale_sigma**2, cfg.scale_sigma**2, cfg.curve_sigma**2]
         )

@@ -13,21 +13,31 @@ and of the matched pose (at the end and the largest along the run).
 scan_matching`` the explorers' default :class:`agents.localization.ScanMatchingMapper`;
 the explorer plans on that map.
 
+``--filter KEY=VALUE`` (repeatable; the value read as YAML) sets a field of the correlative
+mapper's :class:`agents.scan_matching.FilterConfig`, e.g. ``--filter
+start_factors=[0.915,0.99457,0.0057] --filter scale_sigma=0.002 --filter curve_sigma=0.002``
+starts the odometry calibration at the default odometry's true factors and holds it
+there (a probe of what a perfect calibration would give, not something the explorers know).
+
 Usage:
     python scripts/eval_localization.py --worlds maze,office,gen:maze:11:size=1.5 \\
-        --seeds 0 --seconds 300 --mapper correlative
+        --seeds 0 --seconds 300 --mapper correlative [--filter KEY=VALUE ...]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import time
 from typing import Any
 
+import yaml
+
 from agents import make_explorer
 from agents.bench.runs import _make_env, parse_world
 from agents.localization import MAPPER_KINDS
+from agents.scan_matching import CorrelativeConfig, CorrelativeMapper, FilterConfig
 from occgrid_env.metrics import MapAccuracy
 
 
@@ -39,13 +49,49 @@ def _scores(accuracy: MapAccuracy) -> str:
     return text + (" -" if p95 is None else f" {100 * p95:.1f}")
 
 
-def run(world: str, seed: int, seconds: float, mapper: str) -> dict[str, Any]:
+def filter_config(assignments: list[str]) -> FilterConfig | None:
+    """``KEY=VALUE`` assignments (YAML values) over the default :class:`FilterConfig`.
+
+    Raises:
+        SystemExit: naming an unknown key or a bad value, and the valid keys.
+    """
+    if not assignments:
+        return None
+    fields = [f.name for f in dataclasses.fields(FilterConfig)]
+    changes: dict[str, Any] = {}
+    for text in assignments:
+        key, sep, value = text.partition("=")
+        if not sep or key not in fields:
+            raise SystemExit(f"--filter {text!r}: expected KEY=VALUE, KEY one of {fields}")
+        parsed = yaml.safe_load(value)
+        changes[key] = tuple(parsed) if isinstance(parsed, list) else parsed
+    try:
+        return dataclasses.replace(FilterConfig(), **changes)
+    except (TypeError, ValueError) as exc:
+        raise SystemExit(f"--filter: {exc}") from exc
+
+
+def run(
+    world: str, seed: int, seconds: float, mapper: str, filt: FilterConfig | None = None
+) -> dict[str, Any]:
     """One episode; returns the figures."""
     env = _make_env(parse_world(world), seed, 1.0, int(round(seconds / 0.1)), {})
     explorer: Any = make_explorer("value_iteration", env)
     explorer.mapper_kind = mapper
     obs, info = env.reset(seed=seed)
     explorer.reset(seed=seed)
+    if filt is not None:
+        if mapper != "correlative":
+            raise SystemExit(
+                "--filter sets the correlative mapper's filter: use --mapper correlative"
+            )
+        explorer.mapper = CorrelativeMapper(
+            explorer.grid,
+            explorer.sonar_angles,
+            explorer.robot_radius,
+            explorer.max_range,
+            CorrelativeConfig(filter=filt),
+        )
     u: Any = env.unwrapped
     err_odo, err_own = [], []
     start = time.process_time()
@@ -83,14 +129,22 @@ def main() -> None:
     parser.add_argument("--seeds", default="0", help="comma-separated run seeds")
     parser.add_argument("--seconds", type=float, default=300.0, help="simulated time per run")
     parser.add_argument("--mapper", choices=MAPPER_KINDS, default="correlative")
+    parser.add_argument(
+        "--filter",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a FilterConfig field of the correlative mapper (repeatable)",
+    )
     args = parser.parse_args()
+    filt = filter_config(args.filter)
     print(
         "world seed | env grid P R F1 p95cm | own map P R F1 p95cm | odometry error end/max cm"
         " | own pose error end/max cm | coverage | cpu s"
     )
     for world in args.worlds.split(","):
         for seed in (int(s) for s in args.seeds.split(",")):
-            r = run(world, seed, args.seconds, args.mapper)
+            r = run(world, seed, args.seconds, args.mapper, filt)
             print(
                 f"{world} {seed} | {_scores(r['env'])} | {_scores(r['own'])} | "
                 f"{100 * r['odo_end']:.1f}/{100 * r['odo_max']:.1f} | "

@@ -198,6 +198,25 @@ def test_filter_config_rejects_bad_values() -> None:
         FilterConfig(turn_noise=0.0)
     with pytest.raises(ValueError, match="window_xy"):
         CorrelativeConfig(window_xy=(0.05, 0.01))
+    with pytest.raises(ValueError, match="start_factors' distance and turn"):
+        FilterConfig(start_factors=(1.5, 1.0, 0.0))
+    with pytest.raises(ValueError, match="three finite numbers"):
+        FilterConfig(start_factors=(1.0, math.nan, 0.0))
+
+
+def test_filter_starts_from_a_calibration_and_a_tight_prior_holds_it() -> None:
+    calibrated = (0.915, 0.9946, 0.0057)
+    loose = CalibratingFilter(np.zeros(3), FilterConfig(start_factors=calibrated))
+    np.testing.assert_array_equal(loose.state[3:], calibrated)
+    tight = CalibratingFilter(
+        np.zeros(3), FilterConfig(start_factors=calibrated, scale_sigma=1e-4, curve_sigma=1e-4)
+    )
+    for f in (loose, tight):
+        for _ in range(20):
+            f.predict(0.01, 0.0)  # odometry says 20 cm straight; a match says 19 cm
+        f.update(np.array([0.19, 0.0, 0.0]), np.diag([1e6, 1e6, 1e4]), np.zeros(3))
+    assert loose.state[3] == pytest.approx(0.19 / 0.2, abs=0.01)  # learned from the match
+    assert tight.state[3] == pytest.approx(0.915, abs=1e-3)  # the calibration holds
 
 
 def _drive(
