@@ -81,10 +81,6 @@ def run(
     obs, info = env.reset(seed=seed)
     explorer.reset(seed=seed)
     if filt is not None:
-        if mapper != "correlative":
-            raise SystemExit(
-                "--filter sets the correlative mapper's filter: use --mapper correlative"
-            )
         explorer.mapper = CorrelativeMapper(
             explorer.grid,
             explorer.sonar_angles,
@@ -138,6 +134,8 @@ def main() -> None:
     )
     args = parser.parse_args()
     filt = filter_config(args.filter)
+    if filt is not None and args.mapper != "correlative":
+        parser.error("--filter sets the correlative mapper's filter: use --mapper correlative")
     print(
         "world seed | env grid P R F1 p95cm | own map P R F1 p95cm | odometry error end/max cm"
         " | own pose error end/max cm | coverage | cpu s"
