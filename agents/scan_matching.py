@@ -679,6 +679,65 @@ class LikelihoodField:
         np.minimum(self.hits[box], ceiling, out=self.values[box])
 
 
+@njit(cache=True, nogil=True)
+def _coarse_to_fine(
+    field: np.ndarray,
+    x0: float,
+    y0: float,
+    res: float,
+    outside: float,
+    px: np.ndarray,
+    py: np.ndarray,
+    weight: float,
+    mx: float,
+    my: float,
+    mt: float,
+    prior_info: np.ndarray,
+    half_xy: float,
+    half_t: float,
+    step_xy: float,
+    step_t: float,
+    levels: int,
+) -> tuple[float, float, float, float]:
+    """:func:`correlative_search`'s levels: the best pose and its cost.
+
+    The coarsest level's steps are ``2 ** (levels - 1)`` finest steps and cover the window
+    ``half_xy``, ``half_t`` around the prediction ``m``; each later level halves the steps and
+    searches +-2 of them around the best candidate of the level before.
+    """
+    coarse = 2 ** (levels - 1)
+    level_xy, level_t = step_xy * coarse, step_t * coarse
+    n_xy = max(1, int(math.ceil(half_xy / level_xy)))
+    n_t = max(0, int(math.ceil(half_t / level_t)))
+    cx, cy, ct, cost = mx, my, mt, math.inf
+    for level in range(levels):
+        cx, cy, ct, cost = _search_level(
+            field,
+            x0,
+            y0,
+            res,
+            outside,
+            px,
+            py,
+            weight,
+            cx,
+            cy,
+            ct,
+            level_xy,
+            level_t,
+            n_xy,
+            n_t,
+            mx,
+            my,
+            mt,
+            prior_info,
+        )
+        if level < levels - 1:
+            level_xy, level_t = 0.5 * level_xy, 0.5 * level_t
+            n_xy, n_t = 2, (2 if n_t > 0 else 0)
+    return cx, cy, ct, cost
+
+
 def correlative_search(
     field: LikelihoodField,
     points: np.ndarray,
@@ -709,36 +768,24 @@ def correlative_search(
     py = np.ascontiguousarray(points[:, 1], dtype=np.float64)
     info = np.ascontiguousarray(prior_info, dtype=np.float64)
     mx, my, mt = (float(v) for v in predicted)
-    coarse = 2 ** (levels - 1)
-    step_xy, step_t = steps[0] * coarse, steps[1] * coarse
-    n_xy = max(1, int(math.ceil(window[0] / step_xy)))
-    n_t = max(0, int(math.ceil(window[1] / step_t)))
-    cx, cy, ct = mx, my, mt
-    cost = math.inf
-    for level in range(levels):
-        cx, cy, ct, cost = _search_level(
-            field.values,
-            *field.origin,
-            field.resolution,
-            field.cap,
-            px,
-            py,
-            weight,
-            cx,
-            cy,
-            ct,
-            step_xy,
-            step_t,
-            n_xy,
-            n_t,
-            mx,
-            my,
-            mt,
-            info,
-        )
-        if level < levels - 1:
-            step_xy, step_t = 0.5 * step_xy, 0.5 * step_t
-            n_xy, n_t = 2, (2 if n_t > 0 else 0)
+    cx, cy, ct, cost = _coarse_to_fine(
+        field.values,
+        *field.origin,
+        field.resolution,
+        field.cap,
+        px,
+        py,
+        weight,
+        mx,
+        my,
+        mt,
+        info,
+        float(window[0]),
+        float(window[1]),
+        float(steps[0]),
+        float(steps[1]),
+        int(levels),
+    )
     return np.array([cx, cy, ct]), float(cost)
 
 
@@ -838,37 +885,25 @@ def _match_scan(
     sd_theta = 3.0 * math.sqrt(pose_cov[2, 2])
     half_xy = min(max(sd_xy, window_xy[0]), window_xy[1])
     half_t = min(max(sd_theta, window_theta[0]), window_theta[1])
-    mx, my, mt = state[0], state[1], state[2]
-    coarse = 2 ** (levels - 1)
-    level_xy, level_t = step_xy * coarse, step_t * coarse
-    n_xy = max(1, int(math.ceil(half_xy / level_xy)))
-    n_t = max(0, int(math.ceil(half_t / level_t)))
-    cx, cy, ct = mx, my, mt
-    for level in range(levels):
-        cx, cy, ct, _ = _search_level(
-            field,
-            x0,
-            y0,
-            res,
-            outside,
-            px,
-            py,
-            weight,
-            cx,
-            cy,
-            ct,
-            level_xy,
-            level_t,
-            n_xy,
-            n_t,
-            mx,
-            my,
-            mt,
-            prior_info,
-        )
-        if level < levels - 1:
-            level_xy, level_t = 0.5 * level_xy, 0.5 * level_t
-            n_xy, n_t = 2, (2 if n_t > 0 else 0)
+    cx, cy, ct, _ = _coarse_to_fine(
+        field,
+        x0,
+        y0,
+        res,
+        outside,
+        px,
+        py,
+        weight,
+        state[0],
+        state[1],
+        state[2],
+        prior_info,
+        half_xy,
+        half_t,
+        step_xy,
+        step_t,
+        levels,
+    )
     predicted_state, predicted_cov = state.copy(), cov.copy()
     at = np.array([cx, cy, ct])
     hess = np.empty((3, 3))
