@@ -35,6 +35,7 @@ __all__ = [
     "refresh_obstacle_costs",
     "scan_scores",
     "stamp_near",
+    "stamp_near_cell",
     "travel_ahead",
     "travel_per_direction",
 ]
@@ -778,12 +779,18 @@ def stamp_near(flat: np.ndarray, near: np.ndarray, reach: int) -> None:
     ``scipy.ndimage.maximum_filter(hits, size=2 * reach + 1) > 0`` of the whole grid (for
     counts >= 0; the filter's ``reflect`` border adds no other cell).
     """
-    rows, cols = near.shape
+    cols = near.shape[1]
     for i in range(flat.size):
-        r, c = flat[i] // cols, flat[i] % cols
-        for rr in range(max(0, r - reach), min(rows, r + reach + 1)):
-            for cc in range(max(0, c - reach), min(cols, c + reach + 1)):
-                near[rr, cc] = True
+        stamp_near_cell(near, flat[i] // cols, flat[i] % cols, reach)
+
+
+@njit(cache=True, nogil=True)
+def stamp_near_cell(near: np.ndarray, r: int, c: int, reach: int) -> None:
+    """Set ``near`` (2-D bool) within ``reach`` cells (a square) of cell ``(r, c)``."""
+    rows, cols = near.shape
+    for rr in range(max(0, r - reach), min(rows, r + reach + 1)):
+        for cc in range(max(0, c - reach), min(cols, c + reach + 1)):
+            near[rr, cc] = True
 
 
 @njit(cache=True, nogil=True)

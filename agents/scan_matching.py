@@ -42,7 +42,7 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
-from agents.kernels import near_in_box
+from agents.kernels import near_in_box, stamp_near_cell
 from occgrid_env.mapping import BeamModel, OccupancyGrid
 from occgrid_env.robot import wrap_angle
 
@@ -449,7 +449,7 @@ def _insert_echoes(
     ``points``: robot-frame echo points ``(n, 2)`` of the beams ``echo`` (ascending), seen
     from pose ``(x, y)`` with heading cosine ``c`` and sine ``s``; their world coordinates
     are written to ``xs``, ``ys``. The same as ``OccupancyGrid.flat_cells`` and
-    ``np.add.at`` into ``hits`` (and ``agents.kernels.stamp_near`` of those cells into
+    ``np.add.at`` into ``hits`` (and ``agents.kernels.stamp_near_cell`` of each into
     ``near``, ``near_reach`` cells around), then :meth:`LikelihoodField.insert` of the
     points with the segments :func:`_neighbour_pairs` joins.
     """
@@ -462,9 +462,7 @@ def _insert_echoes(
         row = int(math.floor((ys[k] - map_y0) * map_inv))
         if 0 <= col < cols and 0 <= row < rows:
             hits[row, col] += 1.0
-            for rr in range(max(0, row - near_reach), min(rows, row + near_reach + 1)):
-                for cc in range(max(0, col - near_reach), min(cols, col + near_reach + 1)):
-                    near[rr, cc] = True
+            stamp_near_cell(near, row, col, near_reach)
     joined = _neighbour_pairs(echo, points, n_beams, max_gap)
     _stamp_points(
         xs,
