@@ -37,7 +37,13 @@ from agents.kernels import (
 )
 from agents.planning import ObstacleCosts
 from agents.revisit import Revisits, note_view
-from agents.scan_matching import CorrelativeMapper, EchoMapper, compose, relative
+from agents.scan_matching import (
+    CorrelativeConfig,
+    CorrelativeMapper,
+    EchoMapper,
+    compose,
+    relative,
+)
 from occgrid_env.mapping import BeamModel, OccupancyGrid
 from occgrid_env.robot import wrap_angle
 
@@ -548,19 +554,29 @@ def check_mapper_kind(kind: object) -> None:
         raise ValueError(f"unknown mapper_kind {kind!r}; valid: {', '.join(MAPPER_KINDS)}")
 
 
-def build_own_mapper(kind: str, explorer: Explorer) -> OwnMapper:
+def build_own_mapper(
+    kind: str, explorer: Explorer, matcher: CorrelativeConfig | None = None
+) -> OwnMapper:
     """A new own mapper of ``kind`` (see :data:`MAPPER_KINDS`) for ``explorer``'s robot.
 
     The mapper's grid has the shape, resolution and sensor model of the env's grid; it is
     built only from what the robot knows (its sonar geometry, its own size).
 
+    Args:
+        kind: The mapper kind.
+        explorer: The explorer whose robot the mapper serves.
+        matcher: Settings of a ``"correlative"`` mapper (None: the defaults).
+
     Raises:
-        ValueError: for an unknown kind, naming the valid ones.
+        ValueError: for an unknown kind, naming the valid ones, or ``matcher`` with another
+            kind (``"graph"`` takes its front end's in ``LoopClosingConfig.front``).
     """
     check_mapper_kind(kind)
     args = (explorer.grid, explorer.sonar_angles, explorer.robot_radius, explorer.max_range)
     if kind == "correlative":
-        return CorrelativeMapper(*args)
+        return CorrelativeMapper(*args, matcher)
+    if matcher is not None:
+        raise ValueError(f"matcher settings are for mapper_kind 'correlative', not {kind!r}")
     if kind == "graph":
         from agents.slam import LoopClosingMapper
 

@@ -36,8 +36,8 @@ import yaml
 
 from agents import make_explorer
 from agents.bench.runs import _make_env, parse_world
-from agents.localization import MAPPER_KINDS
-from agents.scan_matching import CorrelativeConfig, CorrelativeMapper, FilterConfig
+from agents.localization import MAPPER_KINDS, build_own_mapper
+from agents.scan_matching import CorrelativeConfig, FilterConfig
 from occgrid_env.metrics import MapAccuracy
 
 
@@ -81,13 +81,7 @@ def run(
     obs, info = env.reset(seed=seed)
     explorer.reset(seed=seed)
     if filt is not None:
-        explorer.mapper = CorrelativeMapper(
-            explorer.grid,
-            explorer.sonar_angles,
-            explorer.robot_radius,
-            explorer.max_range,
-            CorrelativeConfig(filter=filt),
-        )
+        explorer.mapper = build_own_mapper(mapper, explorer, CorrelativeConfig(filter=filt))
     u: Any = env.unwrapped
     err_odo, err_own = [], []
     start = time.process_time()

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from agents import make_explorer
-from agents.localization import ScanMatchingMapper
+from agents.localization import ScanMatchingMapper, build_own_mapper
 from agents.scan_matching import (
     CalibratingFilter,
     CorrelativeConfig,
@@ -304,6 +304,13 @@ def test_explorers_take_the_correlative_mapper_by_mapper_kind() -> None:
     older = make_explorer("frontier", env, mapper_kind="scan_matching")
     older.reset(0)
     assert isinstance(older.mapper, ScanMatchingMapper)
+    # Matcher settings go to a correlative mapper, and to no other kind.
+    tuned = CorrelativeConfig(filter=FilterConfig(start_factors=(0.95, 1.0, 0.0)))
+    mapper = build_own_mapper("correlative", explorer, tuned)
+    assert isinstance(mapper, CorrelativeMapper) and mapper.config is tuned
+    for kind in ("scan_matching", "graph"):
+        with pytest.raises(ValueError, match=f"for mapper_kind 'correlative', not '{kind}'"):
+            build_own_mapper(kind, explorer, tuned)
 
 
 def test_erode_square_is_scipys_binary_erosion() -> None:
