@@ -254,19 +254,22 @@ class OccGridVectorEnv(VectorEnv[dict[str, np.ndarray], np.ndarray, np.ndarray])
         """
         envs = self.envs
         model = envs[0].beam_model  # every sub-env's (shared since __init__)
-        batch = self._scans
-        if len(batch.grids) < self.num_envs:  # the first step: every sub-env, in order
-            for k, env in enumerate(envs):
-                batch.set(k, env.grid, env.true_pose_explored, env.truth.reachable)
         ranges = np.empty((len(index), model.n_beams), dtype=np.float32)
         for i, k in enumerate(index):
+            ranges[i] = envs[k]._read_scan(fractions[k])
+        if len(index) < _LEAST_BATCHED_SCANS:
+            return [envs[k]._integrate_scan(ranges[i]) for i, k in enumerate(index)]
+        # Bound on the first batched pass only: numba compiles the typed list's methods in
+        # each process on first use (about 0.5 s each), which fewer robots never need.
+        batch = self._scans
+        if len(batch.grids) < self.num_envs:  # every sub-env, in order
+            for k, env in enumerate(envs):
+                batch.set(k, env.grid, env.true_pose_explored, env.truth.reachable)
+        for k in index:  # a sub-env reset since it was bound has new grids
             env = envs[k]
-            ranges[i] = env._read_scan(fractions[k])
             grid, mask, reachable = env.grid, env.true_pose_explored, env.truth.reachable
             if not batch.holds(k, grid, mask, reachable):
                 batch.set(k, grid, mask, reachable)
-        if len(index) < _LEAST_BATCHED_SCANS:
-            return [envs[k]._integrate_scan(ranges[i]) for i, k in enumerate(index)]
         poses = [tuple(envs[k].odometry.pose.tolist()) for k in index]
         true_poses = [envs[k].physics.pose for k in index]
         counts = model.scan_into_batch(batch, index, poses, true_poses, ranges)
