@@ -128,6 +128,38 @@ def test_train_runs_on_the_vector_env(tmp_path: Path, vec_env: str, cls: type) -
     assert venv is not None and isinstance(venv.unwrapped, cls)
 
 
+def test_train_keeps_the_configs_torch_threads(tmp_path: Path) -> None:
+    """Envs built in the training process (DummyVecEnv, the evaluation env) leave torch's
+    thread count at the config's ``torch_threads``; only SubprocVecEnv children go to one."""
+    import torch as th
+
+    from agents.training.train import train
+
+    overrides = {
+        "out_dir": str(tmp_path),
+        "total_timesteps": 128,
+        "eval_freq": 64,
+        "n_eval_episodes": 1,
+        "checkpoint_freq": 0,
+        "vec_env": "dummy",
+        "torch_threads": 2,
+        "progress_bar": False,
+        "verbose": 0,
+        "ppo": {"n_steps": 64, "batch_size": 64, "n_epochs": 1},
+    }
+    before = th.get_num_threads()
+    try:
+        train(load_train_config("configs/ppo_tiny.yaml", overrides))
+        assert th.get_num_threads() == 2
+        config = load_train_config("configs/ppo_tiny.yaml", {**overrides, "vec_env": "subproc"})
+        _, kwargs, _ = config.stage_env_kwargs(0)
+        th.set_num_threads(2)
+        make_vec_env(config, kwargs, n_envs=1, vec_env="dummy").close()
+        assert th.get_num_threads() == 2
+    finally:
+        th.set_num_threads(before)
+
+
 # ------------------------------------------------------------------ worker processes
 
 

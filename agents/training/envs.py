@@ -51,6 +51,10 @@ class EnvFactory:
         max_episode_steps: Episode length, or None for the registered one.
         action_repeat: Env steps per action.
         wheel_actions: Discrete wheel commands (wrap in DiscreteWheels), or None.
+        one_torch_thread: Set torch to one thread first: for a worker process of its own (a
+            SubprocVecEnv's), where parallel torch threads would fight the training process
+            over the cores. False for envs built in the training process, whose thread count
+            is the config's ``torch_threads``.
     """
 
     env_id: str
@@ -59,10 +63,12 @@ class EnvFactory:
     max_episode_steps: int | None = None
     action_repeat: int = 1
     wheel_actions: tuple[tuple[float, float], ...] | None = None
+    one_torch_thread: bool = False
 
     def __call__(self) -> gym.Env[Any, Any]:
         """Build the env: make, keep the keys, reward source, action repeat, Monitor."""
-        th.set_num_threads(1)  # every process: parallel torch threads fight over the cores
+        if self.one_torch_thread:
+            th.set_num_threads(1)
         kwargs = dict(self.env_kwargs)
         if self.max_episode_steps is not None:
             kwargs["max_episode_steps"] = self.max_episode_steps
@@ -146,7 +152,7 @@ def make_vec_env(
         return OccGridVecEnv(config.env_id, n, env_kwargs, *wrappers)
     if kind == "subproc_vector":
         return SubprocOccGridVecEnv(config.env_id, n, env_kwargs, *wrappers, n_workers=workers)
-    factory = EnvFactory(config.env_id, env_kwargs, *wrappers)
+    factory = EnvFactory(config.env_id, env_kwargs, *wrappers, one_torch_thread=kind == "subproc")
     fns: list[Callable[[], gym.Env[Any, Any]]] = [factory] * n
     return SubprocVecEnv(fns) if kind == "subproc" else DummyVecEnv(fns)
 
