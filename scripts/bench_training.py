@@ -8,6 +8,11 @@ kind, PPO hyperparameters and the CNN policy):
 * ``learn``: ``PPO.learn`` end to end, split into rollout collection (policy inference + env
   steps) and the gradient phase.
 
+Each path is warmed up first, untimed (a tenth of the vec env's steps, one rollout and its
+update of ``learn``), so that first-use work (numba's typed lists, oneDNN's choice of
+convolution kernels, the sensor model's sample blocks) lands in no row: the rows are the
+rates of a long training run.
+
 The vec env and learn rows are measured for each ``--paths`` entry in turn in the same run
 (``dummy``: SB3's DummyVecEnv of wrapped single envs, the path before the vector env;
 ``vector``: :class:`agents.training.vector.OccGridVecEnv` over one vector env;
@@ -27,6 +32,7 @@ Usage::
     python scripts/bench_training.py                                  # configs/ppo_random.yaml
     python scripts/bench_training.py configs/ppo_random.yaml --steps 8192 --paths dummy vector
     python scripts/bench_training.py --wall --paths vector subproc_vector   # worker processes
+    python scripts/bench_training.py --paths dummy vector vector dummy      # ABBA, averaged
 """
 
 from __future__ import annotations
@@ -92,11 +98,13 @@ def raw_env_rate(factory: EnvFactory, steps: int, seed: int) -> float:
 
 
 def vec_env_rate(venv: Any, steps: int, clock: Callable[[], float]) -> float:
-    """Env steps per second of a vec env with random actions."""
+    """Env steps per second of a vec env with random actions (after an untimed tenth)."""
     venv.reset()
     n = venv.num_envs
     venv.action_space.seed(0)
     actions = [np.array([venv.action_space.sample() for _ in range(n)]) for _ in range(64)]
+    for i in range(max(steps // n // 10, 1)):  # warm-up: first-use work of this path
+        venv.step(actions[i % 64])
     start = clock()
     for i in range(max(steps // n, 1)):
         venv.step(actions[i % 64])
@@ -118,7 +126,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
 
-    end_to_end: dict[str, float] = {}
+    end_to_end: dict[str, list[float]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         overrides = parse_set(args.set)
         overrides.update(out_dir=tmp, progress_bar=False, verbose=0, eval_freq=0)
@@ -148,17 +156,19 @@ def main(argv: Sequence[str] | None = None) -> int:
             venv = normalize_vec_env(make_vec_env(config, env_kwargs, vec_env=path), config)
             vec = vec_env_rate(venv, args.env_steps // k, clock) * k
             model = build_model(config, venv)
+            model.learn(total_timesteps=rollout)  # warm-up, untimed: oneDNN's kernel choice
+            warm = model.num_timesteps
             timer = PhaseTimer(clock)
             start = clock()
-            model.learn(total_timesteps=steps, callback=timer)
+            model.learn(total_timesteps=steps, callback=timer, reset_num_timesteps=False)
             seconds = clock() - start
             venv.close()
-            trained = model.num_timesteps * k  # env steps
+            trained = (model.num_timesteps - warm) * k  # env steps
             kind = type(venv.venv).__name__
             if isinstance(venv.venv, SubprocOccGridVecEnv):
                 kind += f" of {len(venv.venv.workers)} workers"
             unit = "wall" if wall else "CPU"
-            end_to_end[path] = trained / seconds
+            end_to_end.setdefault(path, []).append(trained / seconds)
             gradient = seconds - timer.rollout_seconds
             print(
                 f"| {path} | vec env ({config.n_envs} envs in {kind} + VecNormalize, "
@@ -176,9 +186,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 f"| {path} | - gradient phase ({gradient:.1f} s, {config.ppo.n_epochs} epochs) | "
                 f"{trained / gradient:,.0f} | {unit} |"
             )
-    first = args.paths[0]
-    for path in args.paths[1:]:
-        print(f"learn end to end, {path} / {first}: {end_to_end[path] / end_to_end[first]:.2f}x")
+    paths = list(end_to_end)  # a path given twice (ABBA) is averaged
+    mean = {path: float(np.mean(rates)) for path, rates in end_to_end.items()}
+    for path in paths[1:]:
+        print(f"learn end to end, {path} / {paths[0]}: {mean[path] / mean[paths[0]]:.2f}x")
     return 0
 
 
