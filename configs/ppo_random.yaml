@@ -49,6 +49,7 @@ n_envs: 2
 # scripts/bench_training.py measured learn 1.09x the dummy path's env steps per CPU s here,
 # and 0.97x per wall s in a later run on a loaded machine (README: within the run-to-run
 # noise); worker processes (vec_env: subproc_vector) were 0.92x on these 2 shared cores.
+# On a faster idle machine, each path warmed up: 0.88x per CPU s, 1.04x per wall s (README).
 # Earlier, 1 process with 2 envs trained faster than 2 subprocesses (2 shared cores).
 vec_env: vector
 ppo:

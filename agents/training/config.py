@@ -170,7 +170,10 @@ class TrainConfig:
         out_dir: Where checkpoints, best and final models, TensorBoard logs and the config go.
         progress_bar: Show a tqdm/rich progress bar during ``learn``.
         device: Torch device.
-        torch_threads: Torch threads in each process (1 is fastest with several envs).
+        torch_threads: Torch threads of the training process (worker processes of envs run
+            one each). 1 suits runs side by side (``--seeds --jobs``); a run alone on 2 cores
+            with its envs in this process (``dummy``, ``vector``) learned about 1.25x
+            faster by the wall clock with 2 (README, Performance).
         verbose: stable-baselines3 verbosity (0, 1, 2).
     """
 
