@@ -485,6 +485,39 @@ def test_bad_spec_file_and_world_time(tmp_path: Path) -> None:
         _sweep(tmp_path / "out", world_times={"tiny": -1.0})
 
 
+def test_groups_pool_explorers_in_the_summary_and_bad_groups_fail_before_any_run(
+    tmp_path: Path,
+) -> None:
+    argv = ["--explorers", "random,wall_follower", "--worlds", "tiny", "--seeds", "2"]
+    argv += ["--max-sim-time", "2", "--jobs", "1", "--quiet", "--no-plots"]
+    out = tmp_path / "grouped"
+    group = ["--group", "reactive=random, wall_follower"]
+    assert bench.main([*argv, *group, "--out", str(out)]) == 0
+    summary = (out / "summary.md").read_text()
+    assert "| group `reactive` (`random`, `wall_follower`) | 4 (1) |" in summary
+    assert json.loads((out / "sweep.json").read_text())["groups"] == {
+        "reactive": ["random", "wall_follower"]
+    }
+    for bad in (
+        ["--group", "reactive=random,ppo"],  # not in the sweep
+        ["--group", "random=random,wall_follower"],  # an explorer's label
+        ["--group", "reactive"],  # no labels
+        ["--group", "r=random,random"],  # twice
+        ["--group", "r=random", "--group", "r=wall_follower"],
+    ):
+        fresh = tmp_path / "bad"
+        assert bench.main([*argv, *bad, "--out", str(fresh)]) == 2, bad
+        assert not (fresh / "runs").exists() or not any((fresh / "runs").iterdir())
+    with pytest.raises(BenchSpecError, match="'ppo' is none of the sweep's explorers"):
+        bench.sweep.check_groups({"g": ["ppo"]}, ["random", "wall_follower"])
+    spec = tmp_path / "bench.yaml"
+    spec.write_text("explorers: [random]\ngroups: {g: random}\n")
+    from agents.bench.cli import load_spec_file
+
+    with pytest.raises(BenchSpecError, match="'groups' must map group names to lists"):
+        load_spec_file(spec)
+
+
 def test_unreadable_run_file_is_rerun_with_a_warning(tmp_path: Path) -> None:
     first = _sweep(tmp_path, explorers=["random"], seeds=2, plots=False)
     npz = tmp_path / "runs" / "random__tiny__1.npz"

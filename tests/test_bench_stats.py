@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from agents.bench.report import summary_markdown
+from agents.bench.report import pooled_records, summary_markdown
 from agents.bench.stats import aggregate, iqm, stratified_bootstrap, time_to_level
 
 
@@ -87,3 +87,24 @@ def test_summary_has_the_aggregate_table() -> None:
     poor = next(line for line in table.splitlines() if line.startswith("| `poor`"))
     assert "| 8 (2) |" in good and good.endswith("| 8/8 |")
     assert poor.endswith("| 0/8 |") and "10.0 [10.0, 10.0]" in poor  # 600 s at the budget
+
+
+def test_summary_pools_a_groups_explorers_as_one() -> None:
+    records = _records()
+    for r in records:
+        r.update({"coverage_target": 0.99, "auc": r["coverage_final"]})
+    groups = {"recipe": ["good", "poor"]}
+    pooled = pooled_records(records, groups)
+    assert len(pooled) == 16 and {r["explorer"] for r in pooled} == {"recipe"}
+    assert {r["explorer"] for r in records} == {"good", "poor"}  # copies, not relabelled
+    text = summary_markdown(records, groups=groups)
+    table = text.split("## Aggregate over worlds and seeds: IQM [95 % CI]")[1].split("## ")[0]
+    row = next(line for line in table.splitlines() if line.startswith("| group `recipe`"))
+    assert row.startswith("| group `recipe` (`good`, `poor`) | 16 (2) |")
+    assert row.endswith("| 8/16 |")
+    expected = aggregate(pooled, lambda r: r["coverage_final"])["recipe"]
+    assert expected.text(100.0, 1) in row
+    # Pooled, the IQM lies between the two explorers' own (half the runs are each).
+    own = aggregate(records, lambda r: r["coverage_final"])
+    assert own["poor"].estimate < expected.estimate < own["good"].estimate
+    assert "group" not in summary_markdown(records).split("## Aggregate")[1].split("## ")[0]

@@ -61,6 +61,7 @@ SPEC_KEYS = (
     "max_sim_time_s",
     "coverage_target",
     "env",
+    "groups",
 )
 
 
@@ -80,6 +81,7 @@ def load_spec_file(path: str | Path) -> dict[str, Any]:
         seeds: 3
         max_sim_time_s: 600
         env: {sonar: {noise_std: 0.0}}            # env config overrides for every run
+        groups: {recipe: [ppo-s0, ppo-s1]}        # explorer labels aggregated as one too
 
     Returns:
         The values, with ``explorers`` parsed into explorer specs.
@@ -119,6 +121,12 @@ def load_spec_file(path: str | Path) -> dict[str, Any]:
         raise BenchSpecError(f"{where}: 'worlds' must list world spec strings")
     if "env" in values and not isinstance(values["env"], dict):
         raise BenchSpecError(f"{where}: 'env' must map env config sections to their keys")
+    groups = values.get("groups", {})
+    if not (
+        isinstance(groups, dict)
+        and all(isinstance(v, list) and all(isinstance(m, str) for m in v) for v in groups.values())
+    ):
+        raise BenchSpecError(f"{where}: 'groups' must map group names to lists of explorer labels")
     times = values.get("world_times", {})
     if not isinstance(times, dict):
         raise BenchSpecError(f"{where}: 'world_times' must map world specs to seconds")
@@ -145,6 +153,21 @@ def _world_times(items: Sequence[str] | None) -> dict[str, float]:
                 f"--world-time {item!r} must be WORLD=SECONDS (e.g. maze=1320)"
             ) from None
     return times
+
+
+def _groups(items: Sequence[str] | None) -> dict[str, list[str]]:
+    groups: dict[str, list[str]] = {}
+    for item in items or []:
+        name, eq, labels = item.partition("=")
+        members = [m.strip() for m in labels.split(",") if m.strip()]
+        if not eq or not name.strip() or not members:
+            raise BenchSpecError(
+                f"--group {item!r} must be NAME=LABEL,LABEL,... (explorer labels of the sweep)"
+            )
+        if name.strip() in groups:
+            raise BenchSpecError(f"--group {name.strip()!r} is given twice")
+        groups[name.strip()] = members
+    return groups
 
 
 def _options(parser: argparse.ArgumentParser, defaults: dict[str, Any]) -> None:
@@ -187,6 +210,13 @@ def _options(parser: argparse.ArgumentParser, defaults: dict[str, Any]) -> None:
         "--coverage-target",
         type=float,
         help=f"a run ends at this coverage (default {DEFAULT_COVERAGE_TARGET})",
+    )
+    parser.add_argument(
+        "--group",
+        action="append",
+        metavar="NAME=LABEL,LABEL",
+        help="also aggregate these explorers' runs as one in summary.md, repeatable (e.g. "
+        "the policies of one recipe's training seeds; labels as the explorers are written)",
     )
     parser.add_argument(
         "--env",
@@ -313,6 +343,8 @@ def _sweep(args: argparse.Namespace, command: str) -> SweepResult:
         worlds = spec.get("worlds", list(paper.PAPER_WORLDS) if is_paper else None)
     times = {str(k): v for k, v in spec.get("world_times", {}).items()}
     times.update(_world_times(args.world_time))
+    groups = {str(k): v for k, v in spec.get("groups", {}).items()}
+    groups.update(_groups(args.group))
     try:
         env = merge_mappings(
             spec.get("env", {}), parse_assignments(args.env, "--env", "sonar.noise_std=0")
@@ -346,6 +378,7 @@ def _sweep(args: argparse.Namespace, command: str) -> SweepResult:
         seed_start=pick("seed_start", "seed_start", 0),
         command=command,
         env=env,
+        groups=groups,
     )
 
 

@@ -11,7 +11,7 @@ import csv
 import json
 import math
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -151,32 +151,68 @@ def _overview(records: Sequence[dict[str, Any]]) -> list[str]:
 AGGREGATE_LEVEL = 95
 
 
-def _aggregate(records: Sequence[dict[str, Any]]) -> list[str]:
-    """Explorer: IQM and mean over all runs, with stratified bootstrap intervals."""
+def pooled_records(
+    records: Sequence[dict[str, Any]], groups: Mapping[str, Sequence[str]]
+) -> list[dict[str, Any]]:
+    """The runs of each group's explorers, relabelled with the group's name (copies).
+
+    A group pools several explorers, e.g. the policies of one recipe's training seeds, so
+    that their runs are aggregated as one: the runs of all its explorers in a world form
+    that world's stratum, as rliable pools the runs of every training seed.
+    """
+    pooled = []
+    for name, members in groups.items():
+        wanted = set(members)
+        pooled += [{**r, "explorer": name} for r in records if r["explorer"] in wanted]
+    return pooled
+
+
+def _aggregate(
+    records: Sequence[dict[str, Any]], groups: Mapping[str, Sequence[str]] | None = None
+) -> list[str]:
+    """Explorer (then each group): IQM and mean over all runs, with stratified bootstrap
+    intervals."""
     level = AGGREGATE_LEVEL
-    coverage_iqm = aggregate(records, lambda r: float(r["coverage_final"]))
-    coverage_mean = aggregate(records, lambda r: float(r["coverage_final"]), np.mean)
-    time_iqm = aggregate(records, lambda r: time_to_level(r, level))
     lines = [
         "## Aggregate over worlds and seeds: IQM [95 % CI]",
         "",
         "Interquartile mean of all runs, with 95 % intervals from a stratified bootstrap "
         "(runs resampled within each world, 2,000 resamples, seed 0; Agarwal et al. 2021). "
-        f"t{level}: a run that never reached {level} % counts at its time limit.",
+        f"t{level}: a run that never reached {level} % counts at its time limit."
+        + (
+            " A group pools the runs of its explorers (e.g. one recipe's training seeds)."
+            if groups
+            else ""
+        ),
         "",
         f"| explorer | runs (worlds) | coverage % IQM | coverage % mean | t{level} (min) IQM "
         f"| reached {level} % |",
         "|---|---:|---:|---:|---:|---:|",
     ]
-    for explorer, interval in coverage_iqm.items():
-        mine = [r for r in records if r["explorer"] == explorer]
-        worlds = len({r["world"] for r in mine})
-        reached = sum(r.get(f"t{level}_s") is not None for r in mine)
-        lines.append(
-            f"| `{explorer}` | {len(mine)} ({worlds}) | {interval.text(100.0, 1)} | "
-            f"{coverage_mean[explorer].text(100.0, 1)} | "
-            f"{time_iqm[explorer].text(1.0 / 60.0, 1)} | {reached}/{len(mine)} |"
+    sections: list[tuple[Sequence[dict[str, Any]], Callable[[str], str]]] = [
+        (records, lambda explorer: f"`{explorer}`")
+    ]
+    if groups:
+        named = dict(groups)
+        sections.append(
+            (
+                pooled_records(records, named),
+                lambda group: f"group `{group}` ({', '.join(f'`{m}`' for m in named[group])})",
+            )
         )
+    for runs, label in sections:
+        coverage_iqm = aggregate(runs, lambda r: float(r["coverage_final"]))
+        coverage_mean = aggregate(runs, lambda r: float(r["coverage_final"]), np.mean)
+        time_iqm = aggregate(runs, lambda r: time_to_level(r, level))
+        for explorer, interval in coverage_iqm.items():
+            mine = [r for r in runs if r["explorer"] == explorer]
+            worlds = len({r["world"] for r in mine})
+            reached = sum(r.get(f"t{level}_s") is not None for r in mine)
+            lines.append(
+                f"| {label(explorer)} | {len(mine)} ({worlds}) | {interval.text(100.0, 1)} | "
+                f"{coverage_mean[explorer].text(100.0, 1)} | "
+                f"{time_iqm[explorer].text(1.0 / 60.0, 1)} | {reached}/{len(mine)} |"
+            )
     lines.append("")
     return lines
 
@@ -219,12 +255,14 @@ def summary_markdown(
     records: Sequence[dict[str, Any]],
     title: str = "Benchmark",
     provenance: dict[str, Any] | None = None,
+    groups: Mapping[str, Sequence[str]] | None = None,
 ) -> str:
     """Two Markdown tables per world (coverage and time; map and pose): mean ± sample
     standard deviation over seeds per explorer, under the sweep's provenance.
 
     Times to a coverage level are averaged over the runs that reached it; ``(k/n)`` says how
-    many did, ``—`` that none did.
+    many did, ``—`` that none did. ``groups`` (name -> explorer labels) adds a row per group
+    to the aggregate table, over the pooled runs of its explorers (:func:`pooled_records`).
     """
     lines = [f"# {title}", ""]
     if provenance:
@@ -246,7 +284,7 @@ def summary_markdown(
     )
     lines.append("")
     lines += _overview(records)
-    lines += _aggregate(records)
+    lines += _aggregate(records, groups)
     for world in _ordered([r["world"] for r in records]):
         runs = [r for r in records if r["world"] == world]
         seeds = sorted({r["seed"] for r in runs})
@@ -551,6 +589,7 @@ def write_report(
     title: str = "Benchmark",
     provenance: dict[str, Any] | None = None,
     draw: Callable[[Callable[[FigureJob], None], Sequence[FigureJob]], Any] | None = None,
+    groups: Mapping[str, Sequence[str]] | None = None,
 ) -> list[Path]:
     """Write every output of a sweep into ``out`` and return the paths written.
 
@@ -566,9 +605,10 @@ def write_report(
             e.g. the sweep's :meth:`agents.bench.sweep.Workers.run_all`, which draws them in
             its worker processes side by side (each figure is one matplotlib job). None:
             one after the other in this process.
+        groups: Explorers to pool in ``summary.md``'s aggregate table (name -> labels).
     """
     write_results(out, records)
-    _atomic_text(out / "summary.md", summary_markdown(records, title, provenance))
+    _atomic_text(out / "summary.md", summary_markdown(records, title, provenance, groups))
     written = [out / "results.json", out / "results.csv", out / "summary.md"]
     if not plots or not records:
         return written

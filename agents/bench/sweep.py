@@ -64,6 +64,7 @@ __all__ = [
     "SweepResult",
     "Workers",
     "check_backend",
+    "check_groups",
     "default_explorers",
     "execute",
     "load_records",
@@ -263,6 +264,39 @@ def _unique(specs: list[Any]) -> list[Any]:
 
 
 # ------------------------------------------------------------------------------ run files
+
+
+def check_groups(
+    groups: Mapping[str, Sequence[str]], explorers: Sequence[str]
+) -> dict[str, list[str]]:
+    """``groups`` as plain lists, checked against the sweep's explorer labels.
+
+    Raises:
+        BenchSpecError: For an empty or repeated name, a name that is an explorer's label, a
+            group with no explorers or one listed twice, or a label that is none of the
+            sweep's explorers (naming the valid ones).
+    """
+    out: dict[str, list[str]] = {}
+    for name, members in groups.items():
+        where = f"--group {name!r}"
+        if not isinstance(name, str) or not name.strip():
+            raise BenchSpecError(f"--group needs a name: NAME=LABEL,LABEL (got {name!r})")
+        if name in explorers:
+            raise BenchSpecError(f"{where}: the name is an explorer's label; choose another")
+        if isinstance(members, str) or not all(isinstance(m, str) for m in members):
+            raise BenchSpecError(f"{where} must list explorer labels, got {members!r}")
+        labels = list(members)
+        if not labels:
+            raise BenchSpecError(f"{where} lists no explorers")
+        if len(set(labels)) != len(labels):
+            raise BenchSpecError(f"{where} lists an explorer twice: {labels}")
+        unknown = [m for m in labels if m not in explorers]
+        if unknown:
+            raise BenchSpecError(
+                f"{where}: {unknown[0]!r} is none of the sweep's explorers ({', '.join(explorers)})"
+            )
+        out[name] = labels
+    return out
 
 
 def _run_paths(out: Path, spec: RunSpec) -> tuple[Path, Path]:
@@ -584,6 +618,7 @@ def run_sweep(
     seed_start: int = 0,
     command: str | None = None,
     env: Mapping[str, Any] | None = None,
+    groups: Mapping[str, Sequence[str]] | None = None,
 ) -> SweepResult:
     """Run (or resume) a sweep and write its outputs into ``out``.
 
@@ -608,6 +643,9 @@ def run_sweep(
             ``occgrid-bench run`` command).
         env: Env config overrides for every run (``--env``), e.g. ``{"sonar": {"noise_std":
             0.0}}``; an unknown key or a bad value fails before anything runs.
+        groups: Explorers whose runs ``summary.md`` also aggregates as one (``--group``):
+            group name -> explorer labels, e.g. the policies of one recipe's training seeds
+            (:func:`check_groups`).
 
     Raises:
         BenchSpecError: For any bad input, before anything runs.
@@ -626,9 +664,10 @@ def run_sweep(
             workers=workers,
         )
         env_overrides = check_env_overrides(env or {})
+        explorer_labels = list(dict.fromkeys(s.explorer.label for s in specs))
+        pools = check_groups(groups or {}, explorer_labels)
         out_dir = Path(out)
         (out_dir / "runs").mkdir(parents=True, exist_ok=True)
-        explorer_labels = list(dict.fromkeys(s.explorer.label for s in specs))
         world_labels = list(dict.fromkeys(s.world.label for s in specs))
         times = {s.world.label: s.max_sim_time_s for s in specs}
         if command is None:
@@ -652,6 +691,7 @@ def run_sweep(
             "max_sim_time_s_per_world": times,
             "coverage_target": float(coverage_target),
             "env": dict(env_overrides),
+            "groups": pools,
             "provenance": origin,
         }
         (out_dir / "sweep.json").write_text(json.dumps(sweep, indent=1) + "\n", encoding="utf-8")
@@ -690,6 +730,7 @@ def run_sweep(
             title=title,
             provenance=origin,
             draw=workers.run_all,
+            groups=pools,
         )
         result.wall_s = time.perf_counter() - started
         return result
