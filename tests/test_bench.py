@@ -647,7 +647,16 @@ def test_compare_exits_non_zero_on_a_regression(
     assert bench.main([*argv, "--compare", str(tmp_path / "absent.json")]) == 2
 
 
-@pytest.mark.parametrize("name", ["classic.yaml", "ppo_eval.yaml", "ppo_validation.yaml"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "classic.yaml",
+        "ppo_eval.yaml",
+        "ppo_validation.yaml",
+        "ppo_heldout.yaml",
+        "ppo_seeds_heldout.yaml",
+    ],
+)
 def test_shipped_spec_files_parse(name: str) -> None:
     from agents.bench.cli import load_spec_file
 
@@ -662,6 +671,8 @@ def test_shipped_spec_files_parse(name: str) -> None:
         validate=False,
     )
     assert len(runs) == len(spec["explorers"]) * len(spec["worlds"]) * spec["seeds"]
+    labels = list(dict.fromkeys(run.explorer.label for run in runs))
+    assert bench.sweep.check_groups(spec.get("groups", {}), labels) == spec.get("groups", {})
     for world, seconds in spec.get("world_times", {}).items():
         assert {r.max_sim_time_s for r in runs if r.world.label == world} == {float(seconds)}
 

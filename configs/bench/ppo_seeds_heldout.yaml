@@ -1,0 +1,35 @@
+# The shipped recipe's training seeds on their own (deterministic, no stall recovery) against
+# value iteration, on the held-out layouts and budgets of ppo_heldout.yaml. Train them first:
+#   occgrid-train configs/ppo_random.yaml --seeds 0 1 2 --jobs 2 --out runs/ppo_seeds
+#   occgrid-bench run --spec configs/bench/ppo_seeds_heldout.yaml --out out/ppo_seeds --jobs 2
+# summary.md's aggregate table has a row per seed's final model and one over the three
+# pooled (group "recipe"), with stratified bootstrap intervals.
+explorers:
+  - {name: ppo, path: runs/ppo_seeds/seed_0/final_model.zip, label: ppo-seed0,
+     options: {stall_recovery: false}}
+  - {name: ppo, path: runs/ppo_seeds/seed_1/final_model.zip, label: ppo-seed1,
+     options: {stall_recovery: false}}
+  - {name: ppo, path: runs/ppo_seeds/seed_2/final_model.zip, label: ppo-seed2,
+     options: {stall_recovery: false}}
+  - ppo@stall_recovery=false     # the shipped policy, argmax actions only
+  - value_iteration
+groups:
+  recipe: [ppo-seed0, ppo-seed1, ppo-seed2]
+worlds:
+  - maze
+  - office
+  - "gen:mixed"
+  - "gen:mixed:size=1.5"
+  - "gen:maze:size=1.5"
+  - occgrid_env/maps/example.yaml
+  - assets/paper/heldout/ring.yaml
+world_times:
+  maze: 1320
+  office: 1200
+  "gen:mixed": 300
+  "gen:mixed:size=1.5": 600
+  "gen:maze:size=1.5": 600
+  occgrid_env/maps/example.yaml: 600
+  assets/paper/heldout/ring.yaml: 600
+seeds: 5
+seed_start: 7000000
