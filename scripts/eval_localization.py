@@ -27,17 +27,15 @@ Usage:
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import time
 from typing import Any
-
-import yaml
 
 from agents import make_explorer
 from agents.bench.runs import _make_env, parse_world
 from agents.localization import MAPPER_KINDS, build_own_mapper
 from agents.scan_matching import CorrelativeConfig, FilterConfig
+from occgrid_env.config import ConfigError, build_dataclass, parse_assignments
 from occgrid_env.metrics import MapAccuracy
 
 
@@ -50,24 +48,18 @@ def _scores(accuracy: MapAccuracy) -> str:
 
 
 def filter_config(assignments: list[str]) -> FilterConfig | None:
-    """``KEY=VALUE`` assignments (YAML values) over the default :class:`FilterConfig`.
+    """``KEY=VALUE`` assignments (YAML values) over the default :class:`FilterConfig`,
+    through the configs' strict loader (``occgrid_env.config.build_dataclass``).
 
     Raises:
         SystemExit: naming an unknown key or a bad value, and the valid keys.
     """
     if not assignments:
         return None
-    fields = [f.name for f in dataclasses.fields(FilterConfig)]
-    changes: dict[str, Any] = {}
-    for text in assignments:
-        key, sep, value = text.partition("=")
-        if not sep or key not in fields:
-            raise SystemExit(f"--filter {text!r}: expected KEY=VALUE, KEY one of {fields}")
-        parsed = yaml.safe_load(value)
-        changes[key] = tuple(parsed) if isinstance(parsed, list) else parsed
     try:
-        return dataclasses.replace(FilterConfig(), **changes)
-    except (TypeError, ValueError) as exc:
+        changes = parse_assignments(assignments, "--filter", "scale_sigma=0.002")
+        return build_dataclass(FilterConfig, changes, label="filter config")
+    except (ConfigError, ValueError) as exc:  # FilterConfig's own checks raise ValueError
         raise SystemExit(f"--filter: {exc}") from exc
 
 
