@@ -753,9 +753,12 @@ class PPOExplorer(Explorer):
                     f"does not provide{how}; env keys: {', '.join(env_space.spaces)}"
                 )
             if env_space.spaces[key].shape != space.shape:
+                hint = ""
+                if key == "ego_map" and space.shape is not None:
+                    hint = f" (build the env with ego_map_frontier={space.shape[0] == 3})"
                 raise ValueError(
                     f"PPO model {str(self.path)!r} needs observation {key!r} of shape "
-                    f"{space.shape}, the env gives {env_space.spaces[key].shape}"
+                    f"{space.shape}, the env gives {env_space.spaces[key].shape}{hint}"
                 )
         observers = map_observers(env.unwrapped.config)  # type: ignore[attr-defined]
         self._own_views = {k: v for k, v in observers.items() if k in self.observation_keys}
@@ -788,7 +791,12 @@ class PPOExplorer(Explorer):
         """
         space = policy_observation_space(path if path is not None else DEFAULT_POLICY)
         keys = set(space.spaces) if isinstance(space, spaces.Dict) else set()
-        return {flag: key in keys for key, flag in MAP_OBSERVATION_FLAGS.items()}
+        needs: dict[str, Any] = {flag: key in keys for key, flag in MAP_OBSERVATION_FLAGS.items()}
+        if "ego_map" in keys:
+            assert isinstance(space, spaces.Dict)
+            ego = space.spaces["ego_map"].shape
+            needs["ego_map_frontier"] = ego is not None and ego[0] == 3
+        return needs
 
     def reset(self, seed: int | None = None) -> None:
         """Start a new episode; seeds torch's sampling (stochastic actions, recoveries)."""

@@ -507,6 +507,10 @@ class EnvConfig:
         ego_map_size: Side of the ``ego_map`` view in pixels (>= 36 for SB3's CNN).
         ego_map_pitch: Pixel side of ``ego_map`` (m), rounded to a whole number of grid cells;
             the default 64 x 5 cm view spans 3.2 m, so a 1.5 m world is in sight from anywhere.
+        ego_map_frontier: Give ``ego_map`` a third channel, the distance along known free
+            pixels to the nearest frontier of the belief (see
+            :func:`occgrid_env.observations.frontier_distance_bytes`); needs
+            ``observe_ego_map``.
     """
 
     world: WorldConfig = field(default_factory=WorldConfig)
@@ -523,6 +527,7 @@ class EnvConfig:
     observe_ego_map: bool = False
     ego_map_size: int = 64
     ego_map_pitch: float = 0.05
+    ego_map_frontier: bool = False
 
     def __post_init__(self) -> None:
         for name, section in _SECTIONS.items():
@@ -534,8 +539,14 @@ class EnvConfig:
             self.coverage_target,
             "in (0, 1]",
         )
-        for name in ("observe_map", "observe_local_map", "observe_ego_map"):
+        for name in ("observe_map", "observe_local_map", "observe_ego_map", "ego_map_frontier"):
             _flag(name, getattr(self, name))
+        check_value(
+            self.observe_ego_map or not self.ego_map_frontier,
+            "ego_map_frontier",
+            self.ego_map_frontier,
+            "false unless observe_ego_map is true (it is a channel of ego_map)",
+        )
         for name in ("local_map_size", "map_obs_size", "ego_map_size"):
             value = getattr(self, name)
             check_value(

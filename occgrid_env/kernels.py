@@ -24,7 +24,9 @@ __all__ = [
     "block_max_update",
     "count_true",
     "egocentric_gather",
+    "egocentric_gather_bytes",
     "finish_ranges",
+    "frontier_distances",
     "fuse_scan",
     "integrate_scan",
     "integrate_scans",
@@ -171,6 +173,77 @@ def egocentric_gather(
             else:
                 out_log_odds[i, j] = 0.0
                 out_explored[i, j] = 0
+
+
+@njit(cache=True, nogil=True)
+def egocentric_gather_bytes(
+    values: np.ndarray,
+    origin_x: float,
+    origin_y: float,
+    inv_res: float,
+    x: float,
+    y: float,
+    c: float,
+    s: float,
+    offsets: np.ndarray,
+    outside: int,
+    out: np.ndarray,
+) -> None:
+    """:func:`egocentric_gather` of one uint8 image; pixels off the grid read ``outside``."""
+    rows, cols = values.shape
+    for i in range(offsets.size):
+        ax, ay = x + c * offsets[i], y + s * offsets[i]
+        for j in range(offsets.size):
+            col = math.floor((ax - s * offsets[j] - origin_x) * inv_res)
+            row = math.floor((ay + c * offsets[j] - origin_y) * inv_res)
+            if 0 <= col < cols and 0 <= row < rows:
+                out[i, j] = values[row, col]
+            else:
+                out[i, j] = outside
+
+
+@njit(cache=True, nogil=True)
+def frontier_distances(log_odds: np.ndarray, explored: np.ndarray, out: np.ndarray) -> int:
+    """Steps from every cell to the nearest frontier along explored free cells (BFS).
+
+    A cell is free when explored with log-odds <= 0; a frontier is an unexplored cell with a
+    free 4-neighbour (distance 0). Paths go between 4-neighbouring free cells. ``out``
+    (int32, the grid's shape) gets each cell's number of steps, -1 where no frontier is
+    reachable (occupied and unexplored non-frontier cells, and free cells walled off from
+    every frontier). Returns the number of frontier cells.
+    """
+    rows, cols = log_odds.shape
+    n = rows * cols
+    queue = np.empty(n, dtype=np.int64)
+    head = 0
+    tail = 0
+    for r in range(rows):
+        for c in range(cols):
+            out[r, c] = -1
+            if explored[r, c]:
+                continue
+            for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1)):
+                rr, cc = r + dr, c + dc
+                if 0 <= rr < rows and 0 <= cc < cols:
+                    if explored[rr, cc] and log_odds[rr, cc] <= 0.0:
+                        out[r, c] = 0
+                        queue[tail] = r * cols + c
+                        tail += 1
+                        break
+    frontiers = tail
+    while head < tail:
+        i = queue[head]
+        head += 1
+        r, c = i // cols, i % cols
+        d = out[r, c] + 1
+        for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1)):
+            rr, cc = r + dr, c + dc
+            if 0 <= rr < rows and 0 <= cc < cols and out[rr, cc] < 0:
+                if explored[rr, cc] and log_odds[rr, cc] <= 0.0:
+                    out[rr, cc] = d
+                    queue[tail] = rr * cols + cc
+                    tail += 1
+    return frontiers
 
 
 @njit(cache=True, nogil=True)

@@ -5,6 +5,10 @@ probability (unexplored cells read 0.5, i.e. 127), channel 1 the explored mask. 
 has a third channel marking the estimated robot position. An egocentric crop is either at the
 grid's resolution (``local_map``) or coarser (``ego_map``: each pixel shows the most occupied
 cell under it, explored if any is), so one image can span the whole world around the robot.
+``ego_map`` can have a third channel (``ego_map_frontier``): how far the nearest frontier is
+along known free space from each pixel (:func:`frontier_distance_bytes`), a map of where to go
+read off the belief only, which a memoryless policy cannot work out from the two images in a
+maze whose unexplored part lies around several corners.
 """
 
 from __future__ import annotations
@@ -18,10 +22,70 @@ from occgrid_env import kernels
 from occgrid_env.config import EnvConfig
 from occgrid_env.mapping import ChangeLog, OccupancyGrid, decay_toward
 
-__all__ = ["BlockMaxView", "GlobalMapObservation", "LocalMapObservation", "map_observers"]
+__all__ = [
+    "FRONTIER_METRES_PER_LEVEL",
+    "FRONTIER_ROBOT_LEVEL",
+    "BlockMaxView",
+    "GlobalMapObservation",
+    "LocalMapObservation",
+    "frontier_distance_bytes",
+    "map_observers",
+]
 
 #: Above this many decays since the last update a whole new max-pool is cheaper (and equal).
 _MAX_PENDING_DECAYS = 8
+
+#: Path length to the nearest frontier per level of the ``ego_map_frontier`` channel (m).
+FRONTIER_METRES_PER_LEVEL = 0.02
+#: The level of a cell as far from a frontier as the robot: nearer cells read less.
+FRONTIER_ROBOT_LEVEL = 128
+
+
+def frontier_distance_bytes(
+    log_odds: np.ndarray,
+    explored: np.ndarray,
+    pitch: float,
+    origin: tuple[float, float],
+    position: tuple[float, float],
+) -> np.ndarray:
+    """How much nearer to a frontier each cell of a grid is than the robot, as uint8.
+
+    A frontier is an unexplored cell beside an explored free one (log-odds <= 0); paths step
+    between 4-neighbouring explored free cells, ``pitch`` metres a step
+    (:func:`~occgrid_env.kernels.frontier_distances`). Each cell reads
+    ``FRONTIER_ROBOT_LEVEL + (d_cell - d_robot) / FRONTIER_METRES_PER_LEVEL`` rounded down
+    and clipped to 0..254 (``d_robot``: the path length from the robot's cell, or the least
+    of its 8 neighbours' where the robot's own cell is not free, else 0), so the robot's
+    cell reads 128, cells up to 2.5 m nearer a frontier down to 0 and the descent to the
+    nearest frontier is steep wherever the robot is. 255 marks cells with no frontier in
+    reach: walls, unexplored cells off the frontier, free space walled off from every
+    frontier, everything once nothing is left to explore. It is computed from the belief
+    only: no ground truth.
+
+    Args:
+        log_odds: The (pooled) belief's log-odds, float32 (rows, cols).
+        explored: Its explored mask, bool, same shape.
+        pitch: The side of a cell of these arrays (m).
+        origin: World (x, y) of the grid's lower left corner (m).
+        position: The robot's (x, y) (m).
+    """
+    steps = np.empty(log_odds.shape, dtype=np.int32)
+    kernels.frontier_distances(log_odds, explored, steps)
+    row = math.floor((position[1] - origin[1]) / pitch)
+    col = math.floor((position[0] - origin[0]) / pitch)
+    rows, cols = steps.shape
+    if 0 <= row < rows and 0 <= col < cols and steps[row, col] >= 0:
+        reference = float(steps[row, col])
+    else:
+        around = steps[max(row - 1, 0) : max(row + 2, 0), max(col - 1, 0) : max(col + 2, 0)]
+        reachable = around[around >= 0]
+        reference = float(reachable.min()) if reachable.size else 0.0
+    levels = np.floor(
+        FRONTIER_ROBOT_LEVEL + (steps - reference) * (pitch / FRONTIER_METRES_PER_LEVEL)
+    )
+    out = np.clip(levels, 0, 254).astype(np.uint8)
+    out[steps < 0] = 255
+    return out
 
 
 class BlockMaxView:
@@ -91,16 +155,24 @@ class LocalMapObservation:
             changed (:class:`BlockMaxView`) instead of pooling it whole on every call; the
             image is the same bit for bit. Writes to ``grid.log_odds`` that bypass the
             grid's methods need ``grid.changed_everywhere()`` then.
+        frontier: Add channel 2, :func:`frontier_distance_bytes` of the (pooled) grid,
+            computed anew at each call; pixels off the grid read 255.
     """
 
-    channels = 2
-
-    def __init__(self, size: int, cells_per_pixel: int = 1, incremental: bool = True) -> None:
+    def __init__(
+        self,
+        size: int,
+        cells_per_pixel: int = 1,
+        incremental: bool = True,
+        frontier: bool = False,
+    ) -> None:
         if cells_per_pixel < 1:
             raise ValueError(f"cells_per_pixel must be an integer >= 1, got {cells_per_pixel}")
         self.size = size
         self.cells_per_pixel = cells_per_pixel
         self.incremental = incremental
+        self.frontier = frontier
+        self.channels = 3 if frontier else 2
         self._view: BlockMaxView | None = None
         # Pixel centres in pixels from the robot: rows ahead (at the top), columns left.
         self._offsets = size / 2 - np.arange(size) - 0.5
@@ -134,11 +206,9 @@ class LocalMapObservation:
             log_odds, explored, pitch = pooled, pooled_explored, pitch * k
         n = self.size
         gathered = np.empty((n, n), dtype=np.float32)
-        out = np.empty((2, n, n), dtype=np.uint8)
+        out = np.empty((self.channels, n, n), dtype=np.uint8)
         theta = float(pose[2])
-        kernels.egocentric_gather(
-            log_odds,
-            explored,
+        frame = (
             grid.origin[0],
             grid.origin[1],
             1.0 / pitch,
@@ -147,9 +217,13 @@ class LocalMapObservation:
             math.cos(theta) * pitch,
             math.sin(theta) * pitch,
             self._offsets,
-            gathered,
-            out[1],
         )
+        kernels.egocentric_gather(log_odds, explored, *frame, gathered, out[1])
+        if self.frontier:
+            distances = frontier_distance_bytes(
+                log_odds, explored, pitch, grid.origin, (float(pose[0]), float(pose[1]))
+            )
+            kernels.egocentric_gather_bytes(distances, *frame, 255, out[2])
         # p = 1 / (1 + exp(-L)) through one vectorised tanh (outside the grid L = 0: 127).
         np.tanh(np.multiply(gathered, 0.5, out=gathered), out=gathered)
         kernels.occupancy_bytes(gathered, out[0])
@@ -238,5 +312,7 @@ def map_observers(config: EnvConfig) -> dict[str, LocalMapObservation | GlobalMa
     return {
         "map": GlobalMapObservation(config.map_obs_size),
         "local_map": LocalMapObservation(config.local_map_size),
-        "ego_map": LocalMapObservation(config.ego_map_size, pitch),
+        "ego_map": LocalMapObservation(
+            config.ego_map_size, pitch, frontier=config.ego_map_frontier
+        ),
     }
