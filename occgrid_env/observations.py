@@ -73,7 +73,7 @@ def frontier_distance_bytes(
     kernels.frontier_distances(log_odds, explored, steps)
     row = math.floor((position[1] - origin[1]) / pitch)
     col = math.floor((position[0] - origin[0]) / pitch)
-    rows, cols = steps.shape
+    rows, cols = log_odds.shape[0], log_odds.shape[1]
     if 0 <= row < rows and 0 <= col < cols and steps[row, col] >= 0:
         reference = float(steps[row, col])
     else:
