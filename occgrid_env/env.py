@@ -97,6 +97,7 @@ class OccGridEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     | ``map`` | (3, S, S) | uint8 | if ``observe_map``: occupancy, explored, robot |
     | ``local_map`` | (2, L, L) | uint8 | if ``observe_local_map``: egocentric, heading up |
     | ``ego_map`` | (2, E, E) | uint8 | if ``observe_ego_map``: the same, coarser and wider |
+    |             | (3, E, E) |       | with ``ego_map_frontier``: + path to the frontier |
 
     ## Rewards
     Named terms, weighted by the ``reward`` config and reported in ``info["rewards"]``:

@@ -1114,3 +1114,25 @@ def test_shipped_policy_loads_from_plain_arrays() -> None:
     explorer = agents.make_explorer("ppo", env)
     obs, _ = env.reset(seed=0)
     assert explorer.act(obs).shape == (2,)
+
+
+@pytest.mark.parametrize("channels", [2, 3])
+def test_env_kwargs_ask_for_the_frontier_channel_a_policy_was_trained_with(
+    monkeypatch: pytest.MonkeyPatch, channels: int
+) -> None:
+    space = gym.spaces.Dict(
+        {
+            "sonar": gym.spaces.Box(0, 1, (24,), np.float32),
+            "ego_map": gym.spaces.Box(0, 255, (channels, 64, 64), np.uint8),
+        }
+    )
+    monkeypatch.setattr(ppo_module, "policy_observation_space", lambda path: space)
+    needs = ppo_module.PPOExplorer.env_kwargs(path="any.zip")
+    assert needs == {
+        "observe_map": False,
+        "observe_local_map": False,
+        "observe_ego_map": True,
+        "ego_map_frontier": channels == 3,
+    }
+    env = gym.make("OccGrid-Maze-v0", **needs)
+    assert env.observation_space["ego_map"].shape == (channels, 64, 64)
