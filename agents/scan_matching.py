@@ -43,6 +43,7 @@ from numba import njit
 from scipy import ndimage
 
 from agents.kernels import near_in_box, stamp_near_cell
+from agents.wall_heading import WallHeading, WallHeadingConfig
 from occgrid_env.mapping import BeamModel, OccupancyGrid
 from occgrid_env.robot import wrap_angle
 
@@ -1190,6 +1191,8 @@ class CorrelativeConfig:
         min_echoes: Scans with fewer echoes are not matched (the prediction is kept).
         min_support: Matching starts once the field holds this many echo points.
         filter: The odometry calibration filter's noise and priors.
+        wall_heading: The heading measurement from walls that meet at right angles, where
+            the scans show that they do (:mod:`agents.wall_heading`).
     """
 
     point_sigma: float = 0.01
@@ -1208,6 +1211,7 @@ class CorrelativeConfig:
     min_echoes: int = 3
     min_support: int = 10
     filter: FilterConfig = dataclass_field(default_factory=FilterConfig)
+    wall_heading: WallHeadingConfig = dataclass_field(default_factory=WallHeadingConfig)
 
     def __post_init__(self) -> None:
         for name in ("point_sigma", "field_resolution", "reach", "step_xy", "step_theta"):
@@ -1299,9 +1303,11 @@ class CorrelativeMapper(EchoMapper):
     scan's echo points are matched against the field of all earlier echo points by a
     coarse-to-fine correlative search over a window three standard deviations wide
     (:func:`~agents.scan_matching.correlative_search`) and refined by Gauss-Newton; the
-    match corrects the pose and, through their correlation, the odometry factors. The scan
-    is then drawn with the paper's sensor model at the corrected pose into :attr:`grid`
-    and its echoes join the field.
+    match corrects the pose and, through their correlation, the odometry factors. Where the
+    walls meet at right angles (learnt from the first scans), the directions of the scan's
+    pieces of wall then measure the heading (:class:`~agents.wall_heading.WallHeading`). The
+    scan is then drawn with the paper's sensor model at the corrected pose into
+    :attr:`grid` and its echoes join the field.
 
     Args:
         like: A grid whose lattice and settings the map copies (the env's belief grid).
@@ -1318,6 +1324,7 @@ class CorrelativeMapper(EchoMapper):
         hits: Echo points per map cell.
         correction: Corrected minus odometry pose of the last step (dx, dy, dtheta).
         matched: Whether the last scan was matched (else the prediction was kept).
+        wall_heading: What the walls' directions taught (:class:`WallHeading`).
     """
 
     def __init__(
@@ -1372,6 +1379,7 @@ class CorrelativeMapper(EchoMapper):
         self.matched = False
         self._odometry: np.ndarray | None = None
         self._last_echo: np.ndarray | None = None
+        self.wall_heading = WallHeading(cfg.wall_heading)
 
     def reset(self) -> None:
         """Forget the map and the pose."""
@@ -1386,6 +1394,7 @@ class CorrelativeMapper(EchoMapper):
         self.matched = False
         self._odometry = None
         self._last_echo = None
+        self.wall_heading.reset()
 
     @property
     def scale(self) -> tuple[float, float, float]:
@@ -1412,6 +1421,7 @@ class CorrelativeMapper(EchoMapper):
             distance = math.copysign(math.hypot(raw[0], raw[1]), raw[0])
             self.filter.predict(distance, float(raw[2]))
             self._match(points)
+            self._measure_heading(ranges, points)
         self._odometry = odometry_pose
         pose = self.filter.pose
         self.pose = pose
@@ -1458,6 +1468,24 @@ class CorrelativeMapper(EchoMapper):
             float(high),
         )
         self.matched = True
+
+    def _measure_heading(self, ranges: np.ndarray, points: np.ndarray) -> None:
+        """Fuse the heading the scan's pieces of wall give, if the walls are rectilinear."""
+        filt = self.filter
+        assert filt is not None
+        if len(points) < 2 or not self.config.wall_heading.enabled:
+            return
+        pairs = self._segments(ranges, points)
+        found = self.wall_heading.measure(
+            float(filt.state[2]), float(filt.cov[2, 2]), points[pairs[:, 1]] - points[pairs[:, 0]]
+        )
+        if found is None:
+            return
+        error, variance = found
+        # The cost (theta - (theta_now - error))^2 / (2 variance) as a quadratic in the pose.
+        hessian = np.diag([0.0, 0.0, 1.0 / variance])
+        gradient = np.array([0.0, 0.0, error / variance])
+        filt.update(filt.state[:3].copy(), hessian, gradient)
 
     # ------------------------------------------------------------ matching
 

@@ -13,28 +13,36 @@ and of the matched pose (at the end and the largest along the run).
 scan_matching`` the explorers' default :class:`agents.localization.ScanMatchingMapper`;
 the explorer plans on that map.
 
-``--filter KEY=VALUE`` (repeatable; the value read as YAML) sets a field of the correlative
-mapper's :class:`agents.scan_matching.FilterConfig`, e.g. ``--filter
-start_factors=[0.915,0.99457,0.0057] --filter scale_sigma=0.002 --filter curve_sigma=0.002``
-starts the odometry calibration at the default odometry's true factors and holds it
-there (a probe of what a perfect calibration would give, not something the explorers know).
+``--matcher KEY=VALUE`` (repeatable; dotted keys, the value read as YAML) sets a field of
+the correlative mapper's :class:`agents.scan_matching.CorrelativeConfig`, e.g. ``--matcher
+wall_heading.enabled=false`` leaves out the heading from rectilinear walls
+(:mod:`agents.wall_heading`); ``--filter KEY=VALUE`` is ``--matcher filter.KEY=VALUE``, e.g.
+``--filter start_factors=[0.915,0.99457,0.0057] --filter scale_sigma=0.002 --filter
+curve_sigma=0.002`` starts the odometry calibration at the default odometry's true factors
+and holds it there (a probe of what a perfect calibration would give, not something the
+explorers know). ``--jobs N`` runs N episodes side by side (one process each); the runs and
+their figures do not depend on it. The last line sums up: the mean and least own-map F1,
+how many runs reach F1 >= 0.85, and the mean and largest own position errors.
 
 Usage:
     python scripts/eval_localization.py --worlds maze,office,gen:maze:11:size=1.5 \\
-        --seeds 0 --seconds 300 --mapper correlative [--filter KEY=VALUE ...]
+        --seeds 0 --seconds 300 --mapper correlative [--matcher KEY=VALUE ...] [--jobs 2]
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import statistics
 import time
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import nullcontext
 from typing import Any
 
 from agents import make_explorer
 from agents.bench.runs import _make_env, parse_world
 from agents.localization import MAPPER_KINDS, build_own_mapper
-from agents.scan_matching import CorrelativeConfig, FilterConfig
+from agents.scan_matching import CorrelativeConfig
 from occgrid_env.config import ConfigError, build_dataclass, parse_assignments
 from occgrid_env.metrics import MapAccuracy
 
@@ -47,24 +55,29 @@ def _scores(accuracy: MapAccuracy) -> str:
     return text + (" -" if p95 is None else f" {100 * p95:.1f}")
 
 
-def filter_config(assignments: list[str]) -> FilterConfig | None:
-    """``KEY=VALUE`` assignments (YAML values) over the default :class:`FilterConfig`,
-    through the configs' strict loader (``occgrid_env.config.build_dataclass``).
+def matcher_config(matcher: list[str], filters: list[str]) -> CorrelativeConfig | None:
+    """``KEY=VALUE`` assignments (YAML values; ``--filter`` ones under ``filter.``) over the
+    default :class:`CorrelativeConfig`, through the configs' strict loader
+    (``occgrid_env.config.build_dataclass``).
 
     Raises:
         SystemExit: naming an unknown key or a bad value, and the valid keys.
     """
-    if not assignments:
+    if not matcher and not filters:
         return None
     try:
-        changes = parse_assignments(assignments, "--filter", "scale_sigma=0.002")
-        return build_dataclass(FilterConfig, changes, label="filter config")
-    except (ConfigError, ValueError) as exc:  # FilterConfig's own checks raise ValueError
-        raise SystemExit(f"--filter: {exc}") from exc
+        changes = parse_assignments(
+            [*matcher, *(f"filter.{item}" for item in filters)],
+            "--matcher",
+            "wall_heading.enabled=false",
+        )
+        return build_dataclass(CorrelativeConfig, changes, label="matcher config")
+    except (ConfigError, ValueError) as exc:  # the configs' own checks raise ValueError
+        raise SystemExit(f"--matcher/--filter: {exc}") from exc
 
 
 def run(
-    world: str, seed: int, seconds: float, mapper: str, filt: FilterConfig | None = None
+    world: str, seed: int, seconds: float, mapper: str, matcher: CorrelativeConfig | None = None
 ) -> dict[str, Any]:
     """One episode; returns the figures."""
     env = _make_env(parse_world(world), seed, 1.0, int(round(seconds / 0.1)), {})
@@ -72,8 +85,8 @@ def run(
     explorer.mapper_kind = mapper
     obs, info = env.reset(seed=seed)
     explorer.reset(seed=seed)
-    if filt is not None:
-        explorer.mapper = build_own_mapper(mapper, explorer, CorrelativeConfig(filter=filt))
+    if matcher is not None:
+        explorer.mapper = build_own_mapper(mapper, explorer, matcher)
     u: Any = env.unwrapped
     err_odo, err_own = [], []
     start = time.process_time()
@@ -102,8 +115,12 @@ def run(
     return result
 
 
+def _run_job(job: tuple[str, int, float, str, CorrelativeConfig | None]) -> dict[str, Any]:
+    return run(*job)
+
+
 def main() -> None:
-    """Parse arguments, run, print one line per run."""
+    """Parse arguments, run, print one line per run and a summary."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--worlds", default="maze,office,gen:maze:11:size=1.5,gen:rooms:12:size=1.5"
@@ -112,23 +129,42 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=300.0, help="simulated time per run")
     parser.add_argument("--mapper", choices=MAPPER_KINDS, default="correlative")
     parser.add_argument(
+        "--matcher",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a CorrelativeConfig field of the correlative mapper (repeatable, dotted keys)",
+    )
+    parser.add_argument(
         "--filter",
         action="append",
         default=[],
         metavar="KEY=VALUE",
         help="a FilterConfig field of the correlative mapper (repeatable)",
     )
+    parser.add_argument("--jobs", type=int, default=1, help="episodes run side by side")
     args = parser.parse_args()
-    filt = filter_config(args.filter)
-    if filt is not None and args.mapper != "correlative":
-        parser.error("--filter sets the correlative mapper's filter: use --mapper correlative")
+    if args.jobs < 1:
+        parser.error(f"--jobs must be >= 1, got {args.jobs}")
+    matcher = matcher_config(args.matcher, args.filter)
+    if matcher is not None and args.mapper != "correlative":
+        parser.error(
+            "--matcher and --filter set the correlative mapper's: use --mapper correlative"
+        )
+    jobs = [
+        (world, int(seed), args.seconds, args.mapper, matcher)
+        for world in args.worlds.split(",")
+        for seed in args.seeds.split(",")
+    ]
     print(
         "world seed | env grid P R F1 p95cm | own map P R F1 p95cm | odometry error end/max cm"
         " | own pose error end/max cm | coverage | cpu s"
     )
-    for world in args.worlds.split(","):
-        for seed in (int(s) for s in args.seeds.split(",")):
-            r = run(world, seed, args.seconds, args.mapper, filt)
+    with ProcessPoolExecutor(args.jobs) if args.jobs > 1 else nullcontext() as pool:
+        results = pool.map(_run_job, jobs) if pool is not None else map(_run_job, jobs)
+        rows = []
+        for (world, seed, *_), r in zip(jobs, results, strict=True):
+            rows.append(r)
             print(
                 f"{world} {seed} | {_scores(r['env'])} | {_scores(r['own'])} | "
                 f"{100 * r['odo_end']:.1f}/{100 * r['odo_max']:.1f} | "
@@ -136,6 +172,16 @@ def main() -> None:
                 f"{r['coverage']:.2f} | {r['cpu_s']:.1f}",
                 flush=True,
             )
+    f1 = [r["own"].occ_f1 or 0.0 for r in rows]
+    end = [100 * r["own_end"] for r in rows]
+    most = [100 * r["own_max"] for r in rows]
+    print(
+        f"{len(rows)} runs | own map F1 mean {statistics.fmean(f1):.3f}, least {min(f1):.2f}, "
+        f"{sum(v >= 0.85 for v in f1)} >= 0.85 | own position error at the end: mean "
+        f"{statistics.fmean(end):.2f} cm, largest {max(end):.1f}, {sum(v < 2 for v in end)} "
+        f"< 2 cm | largest along the run: mean {statistics.fmean(most):.2f} cm, largest "
+        f"{max(most):.1f}, {sum(v < 2 for v in most)} < 2 cm"
+    )
 
 
 if __name__ == "__main__":

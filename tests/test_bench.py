@@ -655,6 +655,7 @@ def test_compare_exits_non_zero_on_a_regression(
         "ppo_validation.yaml",
         "ppo_heldout.yaml",
         "ppo_seeds_heldout.yaml",
+        "ppo_frontier_heldout.yaml",
     ],
 )
 def test_shipped_spec_files_parse(name: str) -> None:
