@@ -1057,6 +1057,11 @@ class FilterConfig:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
         if self.scale_walk < 0 or self.curve_walk < 0:
             raise ValueError("scale_walk and curve_walk must be >= 0")
+        if len(self.scale_bounds) != 2:
+            raise ValueError(
+                f"scale_bounds must be two numbers (low, high) with 0 < low < 1 < high, "
+                f"got {self.scale_bounds}"
+            )
         low, high = self.scale_bounds
         if not 0 < low < 1 < high:
             raise ValueError(f"scale_bounds must satisfy 0 < low < 1 < high, got {low, high}")
@@ -1218,6 +1223,8 @@ class CorrelativeConfig:
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
         for name in ("window_xy", "window_theta"):
+            if len(getattr(self, name)) != 2:
+                raise ValueError(f"{name} must be two numbers (least, largest)")
             low, high = getattr(self, name)
             if not 0 < low <= high:
                 raise ValueError(f"{name} must be (least, largest) with 0 < least <= largest")

@@ -202,6 +202,11 @@ def test_filter_config_rejects_bad_values() -> None:
         FilterConfig(start_factors=(1.5, 1.0, 0.0))
     with pytest.raises(ValueError, match="three finite numbers"):
         FilterConfig(start_factors=(1.0, math.nan, 0.0))
+    # One number where two belong: the field is named, not Python's unpacking error.
+    with pytest.raises(ValueError, match=r"scale_bounds must be two numbers \(low, high\)"):
+        FilterConfig(scale_bounds=(0.5,))  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match=r"window_theta must be two numbers"):
+        CorrelativeConfig(window_theta=(0.1, 0.2, 0.3))  # type: ignore[arg-type]
 
 
 def test_filter_starts_from_a_calibration_and_a_tight_prior_holds_it() -> None:
