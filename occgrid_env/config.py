@@ -507,8 +507,9 @@ class EnvConfig:
         ego_map_size: Side of the ``ego_map`` view in pixels (>= 36 for SB3's CNN).
         ego_map_pitch: Pixel side of ``ego_map`` (m), rounded to a whole number of grid cells;
             the default 64 x 5 cm view spans 3.2 m, so a 1.5 m world is in sight from anywhere.
-        ego_map_frontier: Give ``ego_map`` a third channel, the distance along known free
-            pixels to the nearest frontier of the belief (see
+        ego_map_frontier: Give ``ego_map`` a third channel: how much nearer to the belief's
+            nearest frontier, along known free pixels, each pixel is than the robot (128 at
+            the robot, 255 where no frontier is in reach; see
             :func:`occgrid_env.observations.frontier_distance_bytes`); needs
             ``observe_ego_map``.
     """
