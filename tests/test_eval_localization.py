@@ -1,0 +1,45 @@
+"""scripts/eval_localization.py's options: matcher settings through the strict loader."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "eval_localization.py"
+
+
+@pytest.fixture(scope="module")
+def script():
+    spec = importlib.util.spec_from_file_location("eval_localization", SCRIPT)
+    assert spec and spec.loader
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_matcher_and_filter_assignments_build_one_config(script) -> None:
+    assert script.matcher_config([], []) is None
+    config = script.matcher_config(
+        ["wall_heading.enabled=false", "window_xy=[0.01, 0.06]"], ["scale_sigma=0.002"]
+    )
+    assert config.wall_heading.enabled is False
+    assert config.window_xy == (0.01, 0.06)
+    assert config.filter.scale_sigma == 0.002
+    assert config.wall_heading.gate == pytest.approx(math.radians(8.0))  # the rest: defaults
+
+
+@pytest.mark.parametrize(
+    ("matcher", "filters", "named"),
+    [
+        (["wall_heading.enabld=false"], [], "wall_heading.enabld.*valid keys in wall_heading"),
+        (["wall_heading.sigma=-1"], [], "sigma must be a finite angle"),
+        ([], ["scale_sigma=zero"], "scale_sigma"),
+        (["window_xy"], [], "KEY=VALUE"),
+    ],
+)
+def test_bad_assignments_exit_naming_the_key(script, matcher, filters, named) -> None:
+    with pytest.raises(SystemExit, match=named):
+        script.matcher_config(matcher, filters)
