@@ -656,6 +656,7 @@ def test_compare_exits_non_zero_on_a_regression(
         "ppo_heldout.yaml",
         "ppo_seeds_heldout.yaml",
         "ppo_frontier_heldout.yaml",
+        "ppo_frontier_own_map.yaml",
     ],
 )
 def test_shipped_spec_files_parse(name: str) -> None:
