@@ -20,7 +20,9 @@ wall_heading.enabled=false`` leaves out the heading from rectilinear walls
 ``--filter start_factors=[0.915,0.99457,0.0057] --filter scale_sigma=0.002 --filter
 curve_sigma=0.002`` starts the odometry calibration at the default odometry's true factors
 and holds it there (a probe of what a perfect calibration would give, not something the
-explorers know). ``--jobs N`` runs N episodes side by side (one process each); the runs and
+explorers know). ``--env SECTION.KEY=VALUE`` overrides the env's config for every run (e.g.
+``--env odometry.travel_noise_std=0``: the odometry's systematic errors only, a probe).
+``--jobs N`` runs N episodes side by side (one process each); the runs and
 their figures do not depend on it. The last line sums up: the mean and least own-map F1,
 how many runs reach F1 >= 0.85, and the mean and largest own position errors.
 
@@ -43,7 +45,7 @@ from agents import make_explorer
 from agents.bench.runs import _make_env, parse_world
 from agents.localization import MAPPER_KINDS, build_own_mapper
 from agents.scan_matching import CorrelativeConfig
-from occgrid_env.config import ConfigError, build_dataclass, parse_assignments
+from occgrid_env.config import ConfigError, build_dataclass, make_config, parse_assignments
 from occgrid_env.metrics import MapAccuracy
 
 
@@ -77,10 +79,16 @@ def matcher_config(matcher: list[str], filters: list[str]) -> CorrelativeConfig 
 
 
 def run(
-    world: str, seed: int, seconds: float, mapper: str, matcher: CorrelativeConfig | None = None
+    world: str,
+    seed: int,
+    seconds: float,
+    mapper: str,
+    matcher: CorrelativeConfig | None = None,
+    env_overrides: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """One episode; returns the figures."""
-    env = _make_env(parse_world(world), seed, 1.0, int(round(seconds / 0.1)), {})
+    """One episode; returns the figures (``env_overrides``: nested env config keys)."""
+    steps = int(round(seconds / 0.1))
+    env = _make_env(parse_world(world), seed, 1.0, steps, env_overrides or {})
     explorer: Any = make_explorer("value_iteration", env)
     explorer.mapper_kind = mapper
     obs, info = env.reset(seed=seed)
@@ -115,7 +123,9 @@ def run(
     return result
 
 
-def _run_job(job: tuple[str, int, float, str, CorrelativeConfig | None]) -> dict[str, Any]:
+def _run_job(
+    job: tuple[str, int, float, str, CorrelativeConfig | None, dict[str, Any]],
+) -> dict[str, Any]:
     return run(*job)
 
 
@@ -142,17 +152,29 @@ def main() -> None:
         metavar="KEY=VALUE",
         help="a FilterConfig field of the correlative mapper (repeatable)",
     )
+    parser.add_argument(
+        "--env",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="an env config key for every run (repeatable), e.g. odometry.travel_noise_std=0",
+    )
     parser.add_argument("--jobs", type=int, default=1, help="episodes run side by side")
     args = parser.parse_args()
     if args.jobs < 1:
         parser.error(f"--jobs must be >= 1, got {args.jobs}")
     matcher = matcher_config(args.matcher, args.filter)
+    try:
+        env_overrides = parse_assignments(args.env, "--env", "odometry.travel_noise_std=0")
+        make_config(**env_overrides)  # checked before any run
+    except (ConfigError, ValueError) as exc:
+        parser.error(str(exc))
     if matcher is not None and args.mapper != "correlative":
         parser.error(
             "--matcher and --filter set the correlative mapper's: use --mapper correlative"
         )
     jobs = [
-        (world, int(seed), args.seconds, args.mapper, matcher)
+        (world, int(seed), args.seconds, args.mapper, matcher, env_overrides)
         for world in args.worlds.split(",")
         for seed in args.seeds.split(",")
     ]
