@@ -6,6 +6,10 @@
 # the belief grid (ego_map_frontier; occgrid_env.observations.frontier_distance_bytes),
 # computed from what the robot has sensed, never from the true map. Every other key, and the
 # reasons for it in ppo_random.yaml's comments, is that config's, but for out_dir.
+# Measured (at 0af2146, 3 seeds side by side, 86.7 min on 2 cores; README, "A map of where
+# to go, tried"): training coverage 96.0 +- 2.6 %, but deterministic on the held-out spec
+# (configs/bench/ppo_frontier_heldout.yaml) 92.7 % pooled, 71 of 105 runs to 95 %, against
+# 95.4 % and 83 of 105 for ppo_random.yaml's three seeds: not better; off by default.
 env_id: OccGrid-Random-v0
 env_kwargs:
   observe_local_map: true
