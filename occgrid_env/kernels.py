@@ -140,6 +140,25 @@ def block_max(
             out_explored[pr, pc] = seen
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _pixel_cell(
+    ax: float,
+    ay: float,
+    c: float,
+    s: float,
+    offset: float,
+    origin_x: float,
+    origin_y: float,
+    inv_res: float,
+) -> tuple[int, int]:
+    """Grid (row, col) under the pixel ``offset`` columns left of the row point ``(ax, ay)``:
+    the one sampling rule of :func:`egocentric_gather` and :func:`egocentric_gather_bytes`, so
+    every channel of an egocentric image reads the same cells."""
+    col = math.floor((ax - s * offset - origin_x) * inv_res)
+    row = math.floor((ay + c * offset - origin_y) * inv_res)
+    return row, col
+
+
 @njit(cache=True, nogil=True)
 def egocentric_gather(
     log_odds: np.ndarray,
@@ -165,8 +184,7 @@ def egocentric_gather(
     for i in range(offsets.size):
         ax, ay = x + c * offsets[i], y + s * offsets[i]
         for j in range(offsets.size):
-            col = math.floor((ax - s * offsets[j] - origin_x) * inv_res)
-            row = math.floor((ay + c * offsets[j] - origin_y) * inv_res)
+            row, col = _pixel_cell(ax, ay, c, s, offsets[j], origin_x, origin_y, inv_res)
             if 0 <= col < cols and 0 <= row < rows:
                 out_log_odds[i, j] = log_odds[row, col]
                 out_explored[i, j] = 255 if explored[row, col] else 0
@@ -194,8 +212,7 @@ def egocentric_gather_bytes(
     for i in range(offsets.size):
         ax, ay = x + c * offsets[i], y + s * offsets[i]
         for j in range(offsets.size):
-            col = math.floor((ax - s * offsets[j] - origin_x) * inv_res)
-            row = math.floor((ay + c * offsets[j] - origin_y) * inv_res)
+            row, col = _pixel_cell(ax, ay, c, s, offsets[j], origin_x, origin_y, inv_res)
             if 0 <= col < cols and 0 <= row < rows:
                 out[i, j] = values[row, col]
             else:
