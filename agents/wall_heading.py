@@ -159,21 +159,20 @@ class WallHeading:
         if not cfg.enabled or len(pieces) == 0 or (self.decided and self.direction is None):
             return None
         angles = heading + np.arctan2(pieces[:, 1], pieces[:, 0])
+        quad = np.array([np.cos(4 * angles).sum(), np.sin(4 * angles).sum()])
         if not self.decided:
-            self._resultant += (np.cos(4 * angles).sum(), np.sin(4 * angles).sum())
+            self._resultant += quad
             self._seen += len(angles)
         if self.direction is None:
             if len(angles) >= cfg.min_pieces:  # the first direction: this scan's
-                rough = 0.25 * math.atan2(np.sin(4 * angles).sum(), np.cos(4 * angles).sum())
-                off = _off_axis(angles, rough)
-                off = off[np.abs(off) < cfg.gate]
+                rough = 0.25 * math.atan2(quad[1], quad[0])
+                off = self._near_axes(angles, rough)
                 if off.size >= cfg.min_pieces:
                     self.direction = rough + float(np.median(off))
                     self.direction_var = heading_var + cfg.sigma**2 / off.size
             self._decide()
             return None
-        off = _off_axis(angles, self.direction)
-        off = off[np.abs(off) < cfg.gate]
+        off = self._near_axes(angles, self.direction)
         rectilinear = self._decide()
         if off.size < cfg.min_pieces or self.direction is None:
             return None
@@ -195,8 +194,8 @@ class WallHeading:
                 self.direction = None
         return self.rectilinear
 
-
-def _off_axis(angles: np.ndarray, direction: float) -> np.ndarray:
-    """Each angle's difference from the nearest of ``direction + k * 90 deg`` (rad)."""
-    off = np.mod(angles - direction + 0.5 * QUARTER_TURN, QUARTER_TURN)
-    return off - 0.5 * QUARTER_TURN
+    def _near_axes(self, angles: np.ndarray, direction: float) -> np.ndarray:
+        """The angles' differences from the nearest of ``direction + k * 90 deg`` (rad),
+        those within the gate only."""
+        off = np.mod(angles - direction + 0.5 * QUARTER_TURN, QUARTER_TURN) - 0.5 * QUARTER_TURN
+        return off[np.abs(off) < self.config.gate]

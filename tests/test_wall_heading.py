@@ -3,16 +3,12 @@
 from __future__ import annotations
 
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from test_scan_matching import _drive  # tests/ is on sys.path (pytest's prepend import mode)
 
 from agents.wall_heading import WallHeading, WallHeadingConfig
-
-sys.path.insert(0, str(Path(__file__).parent))
-from test_scan_matching import _drive  # noqa: E402
 
 DEG = math.pi / 180
 
