@@ -89,6 +89,22 @@ def test_summary_has_the_aggregate_table() -> None:
     assert poor.endswith("| 0/8 |") and "10.0 [10.0, 10.0]" in poor  # 600 s at the budget
 
 
+def test_summary_gives_the_mean_time_to_95_beside_its_iqm() -> None:
+    # Three runs reach 95 % after 1 min, one never does (600 s at its budget): the IQM of
+    # the time trims that run, the mean ("95 % no later on average") does not.
+    records = [_record("late", "maze", seed, 0.99, 60.0) for seed in range(3)]
+    records.append(_record("late", "maze", 3, 0.80, None))
+    for r in records:
+        r.update({"coverage_target": 0.99, "auc": r["coverage_final"]})
+    table = summary_markdown(records).split("## Aggregate over worlds")[1].split("## ")[0]
+    header = next(line for line in table.splitlines() if line.startswith("| explorer"))
+    row = next(line for line in table.splitlines() if line.startswith("| `late`"))
+    cells = dict(zip(header.split(" | "), row.split(" | "), strict=True))
+    assert cells["t95 (min) IQM"].startswith("1.0 [")
+    assert cells["t95 (min) mean"].startswith("3.2 [")  # (3 x 60 + 600) / 4 s = 3.25 min
+    assert row.endswith("| 3/4 |")
+
+
 def test_summary_pools_a_groups_explorers_as_one() -> None:
     records = _records()
     for r in records:

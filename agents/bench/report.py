@@ -186,8 +186,8 @@ def _aggregate(
         ),
         "",
         f"| explorer | runs (worlds) | coverage % IQM | coverage % mean | t{level} (min) IQM "
-        f"| reached {level} % |",
-        "|---|---:|---:|---:|---:|---:|",
+        f"| t{level} (min) mean | reached {level} % |",
+        "|---|---:|---:|---:|---:|---:|---:|",
     ]
     sections: list[tuple[Sequence[dict[str, Any]], Callable[[str], str]]] = [
         (records, lambda explorer: f"`{explorer}`")
@@ -204,6 +204,7 @@ def _aggregate(
         coverage_iqm = aggregate(runs, lambda r: float(r["coverage_final"]))
         coverage_mean = aggregate(runs, lambda r: float(r["coverage_final"]), np.mean)
         time_iqm = aggregate(runs, lambda r: time_to_level(r, level))
+        time_mean = aggregate(runs, lambda r: time_to_level(r, level), np.mean)
         for explorer, interval in coverage_iqm.items():
             mine = [r for r in runs if r["explorer"] == explorer]
             worlds = len({r["world"] for r in mine})
@@ -211,7 +212,8 @@ def _aggregate(
             lines.append(
                 f"| {label(explorer)} | {len(mine)} ({worlds}) | {interval.text(100.0, 1)} | "
                 f"{coverage_mean[explorer].text(100.0, 1)} | "
-                f"{time_iqm[explorer].text(1.0 / 60.0, 1)} | {reached}/{len(mine)} |"
+                f"{time_iqm[explorer].text(1.0 / 60.0, 1)} | "
+                f"{time_mean[explorer].text(1.0 / 60.0, 1)} | {reached}/{len(mine)} |"
             )
     lines.append("")
     return lines
