@@ -647,22 +647,14 @@ def test_compare_exits_non_zero_on_a_regression(
     assert bench.main([*argv, "--compare", str(tmp_path / "absent.json")]) == 2
 
 
-@pytest.mark.parametrize(
-    "name",
-    [
-        "classic.yaml",
-        "ppo_eval.yaml",
-        "ppo_validation.yaml",
-        "ppo_heldout.yaml",
-        "ppo_seeds_heldout.yaml",
-        "ppo_frontier_heldout.yaml",
-        "ppo_frontier_own_map.yaml",
-    ],
-)
+SPECS = Path(__file__).resolve().parents[1] / "configs" / "bench"
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in SPECS.glob("*.yaml")), ids=str)
 def test_shipped_spec_files_parse(name: str) -> None:
     from agents.bench.cli import load_spec_file
 
-    spec = load_spec_file(Path(__file__).resolve().parents[1] / "configs" / "bench" / name)
+    spec = load_spec_file(SPECS / name)
     runs = bench.sweep.plan_sweep(
         spec["explorers"],
         spec["worlds"],

@@ -509,7 +509,7 @@ def test_reward_and_world_parameters_come_from_the_yaml(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(
-    "name", ["ppo_tiny.yaml", "ppo_random.yaml", "ppo_finetune_maze.yaml", "ppo_recurrent.yaml"]
+    "name", sorted(p.name for p in (ROOT / "configs").glob("ppo_*.yaml")), ids=str
 )
 def test_shipped_configs_load(name: str) -> None:
     from agents.training.train import validate
