@@ -52,6 +52,7 @@ from occgrid_env.observations import map_observers
 
 __all__ = [
     "DEFAULT_POLICY",
+    "MODEL_MAPPER",
     "ActionRepeat",
     "DiscreteWheels",
     "NormalizeStats",
@@ -62,6 +63,7 @@ __all__ = [
     "load_vecnormalize",
     "policy_observation_space",
     "save_vecnormalize",
+    "saved_mapper_kind",
     "vecnormalize_path_for",
 ]
 
@@ -616,6 +618,22 @@ def load_policy(path: str | os.PathLike[str], device: str = "cpu") -> OnPolicyAl
         ) from exc
 
 
+#: ``PPOExplorer(mapper_kind=MODEL_MAPPER)``: the own map the model says it acts on.
+MODEL_MAPPER = "model"
+
+
+def saved_mapper_kind(model: Any, path: str | os.PathLike[str] = "model") -> str | None:
+    """The own mapper ``model`` was trained to act on (``occgrid-train``'s
+    ``explorer_mapper_kind``, saved as ``model.mapper_kind``); None if it names none."""
+    kind = getattr(model, "mapper_kind", None)
+    if kind is not None:
+        try:
+            check_mapper_kind(kind)
+        except ValueError as exc:
+            raise ValueError(f"PPO model {str(path)!r} saves {exc}") from None
+    return kind
+
+
 class PPOExplorer(Explorer):
     """An explorer driven by a trained stable-baselines3 PPO policy.
 
@@ -643,14 +661,16 @@ class PPOExplorer(Explorer):
             ``[left, right]`` wheel speeds of each; None takes those saved in the model
             (``occgrid-train`` saves them; pass them for an rl-zoo3 model).
         device: Torch device for inference.
-        mapper_kind: None (the default): the policy sees the env's observations, as in
-            training: map images of the env's grid, which is drawn at the dead-reckoned
-            pose, and that pose. ``"correlative"``, ``"scan_matching"`` or ``"graph"``: the
-            explorer keeps its own map from the sonar and the odometry, as the planning
-            explorers do (:func:`agents.localization.build_own_mapper`), and the policy
-            sees the same images of that map around the corrected pose, and that pose in
-            its ``odometry`` key (the last odometry increment stays the wheels'). The map
-            is updated on every env step, the held ones included.
+        mapper_kind: ``"model"`` (the default): the one the model was trained to act on,
+            saved in it by ``occgrid-train`` from the config's ``explorer_mapper_kind``
+            (None for a model that does not say, e.g. rl-zoo3's). None: the policy sees the
+            env's observations: map images of the env's grid, which is drawn at the
+            dead-reckoned pose, and that pose. ``"correlative"``, ``"scan_matching"`` or
+            ``"graph"``: the explorer keeps its own map from the sonar and the odometry, as
+            the planning explorers do (:func:`agents.localization.build_own_mapper`), and
+            the policy sees the same images of that map around the corrected pose, and that
+            pose in its ``odometry`` key (the last odometry increment stays the wheels').
+            The map is updated on every env step, the held ones included.
 
     Raises:
         FileNotFoundError: if the model or its statistics are missing, naming the path.
@@ -670,15 +690,17 @@ class PPOExplorer(Explorer):
         wheel_actions: Any = None,
         stall_recovery: bool = True,
         device: str = "cpu",
-        mapper_kind: str | None = None,
+        mapper_kind: str | None = MODEL_MAPPER,
     ) -> None:
         super().__init__(env)
-        if mapper_kind is not None:
+        if mapper_kind is not None and mapper_kind != MODEL_MAPPER:
             check_mapper_kind(mapper_kind)
-        self.mapper_kind = mapper_kind
         self.mapper: OwnMapper | None = None
         self.path = Path(path) if path is not None else DEFAULT_POLICY
         self.model = load_policy(self.path, device=device)
+        if mapper_kind == MODEL_MAPPER:
+            mapper_kind = saved_mapper_kind(self.model, self.path)
+        self.mapper_kind: str | None = mapper_kind
         self.deterministic = deterministic
         repeat = getattr(self.model, "action_repeat", 1) if action_repeat is None else action_repeat
         if not (isinstance(repeat, int) and repeat >= 1):

@@ -44,6 +44,9 @@ action_repeat: 4
 # the maze after a minute (0.18 coverage of the maze in 22 min, the random walk 0.60): unsure
 # whether to turn left or right, a Gaussian policy's mean action is the average, standing still.
 wheel_actions: [[1.0, 1.0], [0.5, 1.0], [1.0, 0.5], [-0.5, 0.5], [0.5, -0.5]]
+# differs: saved in the model, so the PPO explorer acts on its own correlative map by default
+# (ppo:MODEL@mapper_kind=null for the env's grid). It changes nothing in training.
+explorer_mapper_kind: correlative
 observation_keys: [sonar, odometry, local_map, ego_map]
 n_envs: 2
 # Both robots in one vector env (agents.training.vector), the same rollouts as a DummyVecEnv of

@@ -600,6 +600,27 @@ def test_ppo_explorer_with_its_own_mapper_shows_the_policy_that_map_and_pose(
     assert len(seen) == 40  # tiny model: a decision per step, the map updated at each
 
 
+def test_a_model_trained_to_act_on_its_own_map_keeps_one_by_default(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="explorer_mapper_kind='slam' is invalid.*'correlative'"):
+        tiny_config(tmp_path / "bad", explorer_mapper_kind="slam")
+    config = tiny_config(tmp_path / "own", explorer_mapper_kind="correlative", total_timesteps=256)
+    train(config)
+    model = tmp_path / "own" / "final_model.zip"
+    env = tiny_env(max_episode_steps=60)
+    explorer = agents.make_explorer("ppo", env, path=model)
+    assert explorer.mapper_kind == "correlative"
+    obs, _ = env.reset(seed=1)
+    explorer.reset(seed=1)
+    explorer.act(obs)
+    assert explorer.own_map is not None and explorer.own_map is not env.unwrapped.grid  # type: ignore[attr-defined]
+    # Asked for, the env's grid or another mapper still.
+    assert agents.make_explorer("ppo", env, path=model, mapper_kind=None).mapper_kind is None
+    graph = agents.make_explorer("ppo", env, path=model, mapper_kind="graph")
+    assert graph.mapper_kind == "graph"
+    # A model that names none (the tiny run of the fixture, an rl-zoo3 model): the env's grid.
+    assert ppo_module.saved_mapper_kind(object()) is None
+
+
 @pytest.mark.parametrize("mapper_kind", [None, "correlative"])
 def test_skipping_the_images_a_policy_will_not_read_changes_no_action(
     mapper_kind: str | None,

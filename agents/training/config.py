@@ -14,6 +14,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from agents.localization import MAPPER_KINDS
 from agents.ppo import check_wheel_actions
 from occgrid_env.config import (
     ConfigError,
@@ -133,6 +134,12 @@ class TrainConfig:
         wheel_actions: ``[[left, right], ...]``: the policy chooses among these wheel
             commands (:class:`agents.ppo.DiscreteWheels`, saved in the model) instead of
             setting both wheel speeds; None (the default) for continuous wheel speeds.
+        explorer_mapper_kind: The own map the policy is meant to act on, saved in the
+            model: :class:`~agents.ppo.PPOExplorer` keeps that mapper by default
+            (``"correlative"``, ``"scan_matching"`` or ``"graph"``, see
+            :data:`agents.localization.MAPPER_KINDS`) and shows the policy its images
+            instead of the env's grid. None (the default): the env's grid, as in training.
+            Training itself always sees the env's grid.
         observation_keys: The observation keys the policy sees; at least one map key
             (``local_map`` or ``map``), which goes to the CNN.
         n_envs: Parallel envs.
@@ -182,6 +189,7 @@ class TrainConfig:
     max_episode_steps: int | None = None
     action_repeat: int = 1
     wheel_actions: tuple[tuple[float, float], ...] | None = None
+    explorer_mapper_kind: str | None = None
     observation_keys: tuple[str, ...] = ("sonar", "local_map")
     n_envs: int = 2
     vec_env: str = "auto"
@@ -234,6 +242,12 @@ class TrainConfig:
             except ValueError as exc:
                 raise ConfigError(f"wheel_actions: {exc}") from None
             object.__setattr__(self, "wheel_actions", table)
+        check_value(
+            self.explorer_mapper_kind is None or self.explorer_mapper_kind in MAPPER_KINDS,
+            "explorer_mapper_kind",
+            self.explorer_mapper_kind,
+            "null (the env's grid) or one of " + ", ".join(f"'{k}'" for k in MAPPER_KINDS),
+        )
         check_value(
             self.vec_env in VEC_ENVS,
             "vec_env",
