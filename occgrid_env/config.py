@@ -23,6 +23,7 @@ import yaml
 
 from occgrid_env.khepera import ROBOT_RADIUS
 from occgrid_env.worlds import MAX_WORLD_CELLS
+from occgrid_env.yaml_text import parse_yaml
 
 __all__ = [
     "ConfigError",
@@ -795,7 +796,7 @@ def load_yaml(path: str | os.PathLike[str]) -> dict[str, Any]:
     """Read a YAML config file into a dict, with the file named in every error."""
     try:
         with open(path, encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
+            data = parse_yaml(fh)
     except FileNotFoundError:
         raise ConfigError(f"config file {os.fspath(path)!r} does not exist") from None
     except yaml.YAMLError as exc:
@@ -845,7 +846,7 @@ def parse_assignments(
         if not sep or not all(parts):
             raise ConfigError(f"{option} {item!r} must look like KEY=VALUE (e.g. {example})")
         try:
-            value = yaml.safe_load(raw)
+            value = parse_yaml(raw)
         except yaml.YAMLError as exc:
             raise ConfigError(f"{option} {item!r}: the value is not valid YAML: {exc}") from exc
         node = overrides

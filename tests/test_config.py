@@ -127,3 +127,19 @@ def test_sizes_that_cannot_fit_in_memory_fail_at_once_naming_the_key() -> None:
         OccGridEnv(default_world="random", world={"size": 20.0}, grid={"resolution": 0.002})
     with pytest.raises(ConfigError, match=r"grid\.resolution.*4096 x 4096"):
         OccGridEnv(default_world="maze", grid={"resolution": 0.001, "margin": 2.0})
+
+
+def test_exponents_without_a_dot_read_as_numbers(tmp_path: Path) -> None:
+    # PyYAML (YAML 1.1) reads 1e-4 as a string; the configs, overrides and map files take it
+    # as the number it is, as YAML 1.2 and yaml-cpp (ROS's map_server) do.
+    from occgrid_env.config import load_yaml, parse_assignments
+    from occgrid_env.yaml_text import parse_yaml
+
+    assert parse_yaml("[1e-4, 2E+3, -5e0, 1.5e3, 3, 1.5, '1e-4', e5]") == [
+        1e-4, 2000.0, -5.0, 1500.0, 3, 1.5, "1e-4", "e5"
+    ]  # fmt: skip
+    path = tmp_path / "env.yaml"
+    path.write_text("odometry: {travel_noise_std: 2e-3}\n")
+    assert make_config(load_yaml(path)).odometry.travel_noise_std == 2e-3
+    overrides = parse_assignments(["odometry.slip_std=1e-3"], "--set", "a.b=1")
+    assert make_config(overrides).odometry.slip_std == 1e-3

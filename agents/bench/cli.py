@@ -46,6 +46,7 @@ from agents.bench.sweep import (
     split_specs,
 )
 from occgrid_env.config import ConfigError, merge_mappings, parse_assignments
+from occgrid_env.yaml_text import parse_yaml
 
 __all__ = ["SPEC_KEYS", "build_parser", "load_spec_file", "main"]
 
@@ -92,7 +93,7 @@ def load_spec_file(path: str | Path) -> dict[str, Any]:
     """
     where = f"spec file {str(path)!r}"
     try:
-        data = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+        data = parse_yaml(Path(path).read_text(encoding="utf-8"))
     except OSError as exc:
         raise BenchSpecError(f"{where} cannot be read: {exc}") from exc
     except yaml.YAMLError as exc:

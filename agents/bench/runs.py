@@ -50,6 +50,7 @@ from occgrid_env.khepera import ROBOT_RADIUS
 from occgrid_env.metrics import MAP_ACCURACY_KEYS, map_iou, pose_error
 from occgrid_env.robot import wrap_angle
 from occgrid_env.worlds import BUILTIN_WORLDS, World, generate_world, load_world
+from occgrid_env.yaml_text import parse_yaml
 
 __all__ = [
     "COVERAGE_LEVELS",
@@ -177,7 +178,7 @@ def parse_explorer(text: str) -> ExplorerSpec:
                 "identifier (e.g. value_iteration@preset=paper)"
             )
         try:
-            kwargs[key] = yaml.safe_load(value) if value else ""
+            kwargs[key] = parse_yaml(value) if value else ""
         except yaml.YAMLError as exc:
             raise BenchSpecError(f"explorer {label!r}: option {option!r}: {exc}") from exc
     try:

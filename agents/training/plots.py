@@ -9,7 +9,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
+
+from occgrid_env.yaml_text import parse_yaml
 
 __all__ = ["EpisodeLog", "plot_training_curve", "read_episodes"]
 
@@ -40,7 +41,7 @@ def read_episodes(out_dir: str | os.PathLike[str]) -> EpisodeLog:
     out = Path(out_dir)
     with open(out / "episodes.csv", newline="", encoding="utf-8") as fh:
         rows = list(csv.DictReader(fh))
-    config = yaml.safe_load((out / "config.yaml").read_text(encoding="utf-8"))
+    config = parse_yaml((out / "config.yaml").read_text(encoding="utf-8"))
     repeat = int(config.get("action_repeat", 1))
     return EpisodeLog(
         rows,

@@ -21,6 +21,7 @@ from occgrid_env.worlds.world import (
     _finite_float,
     _is_real,
 )
+from occgrid_env.yaml_text import parse_yaml
 
 _ROS_MODES = ("trinary", "scale", "raw")
 _PIXEL_OCCUPIED = 0
@@ -128,7 +129,7 @@ def read_ros_map(
     if not path.is_file():
         raise FileNotFoundError(f"map file {where!r} not found")
     try:
-        meta = yaml.safe_load(path.read_text(encoding="utf-8"))
+        meta = parse_yaml(path.read_text(encoding="utf-8"))
     except yaml.YAMLError as exc:
         raise ValueError(f"{where}: invalid YAML: {exc}") from exc
     except UnicodeDecodeError as exc:
