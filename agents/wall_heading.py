@@ -87,6 +87,16 @@ class WallHeadingConfig:
             raise ValueError(f"min_concentration must be in [0, 1], got {self.min_concentration}")
 
 
+def _median(values: np.ndarray) -> float:
+    """``np.median`` of a short 1-D array, the same number, without its overhead (about 9
+    of the 21 us a measurement took): the middle value, or the mean of the two."""
+    ordered = np.sort(values)
+    half = ordered.size // 2
+    if ordered.size % 2:
+        return float(ordered[half])
+    return float((ordered[half - 1] + ordered[half]) / 2)
+
+
 class WallHeading:
     """Learns whether the walls are rectilinear and their direction; measures the heading.
 
@@ -159,16 +169,19 @@ class WallHeading:
         if not cfg.enabled or len(pieces) == 0 or (self.decided and self.direction is None):
             return None
         angles = heading + np.arctan2(pieces[:, 1], pieces[:, 0])
-        quad = np.array([np.cos(4 * angles).sum(), np.sin(4 * angles).sum()])
+        if not self.decided or self.direction is None:  # the 4x directions' resultant
+            four = 4 * angles
+            quad = (float(np.cos(four).sum()), float(np.sin(four).sum()))
         if not self.decided:
-            self._resultant += quad
+            self._resultant[0] += quad[0]
+            self._resultant[1] += quad[1]
             self._seen += len(angles)
         if self.direction is None:
             if len(angles) >= cfg.min_pieces:  # the first direction: this scan's
                 rough = 0.25 * math.atan2(quad[1], quad[0])
                 off = self._near_axes(angles, rough)
                 if off.size >= cfg.min_pieces:
-                    self.direction = rough + float(np.median(off))
+                    self.direction = rough + _median(off)
                     self.direction_var = heading_var + cfg.sigma**2 / off.size
             self._decide()
             return None
@@ -176,7 +189,7 @@ class WallHeading:
         rectilinear = self._decide()
         if off.size < cfg.min_pieces or self.direction is None:
             return None
-        error, noise = float(np.median(off)), cfg.sigma**2 / off.size
+        error, noise = _median(off), cfg.sigma**2 / off.size
         total = heading_var + self.direction_var + noise
         self.direction += self.direction_var / total * error
         self.direction_var -= self.direction_var**2 / total
