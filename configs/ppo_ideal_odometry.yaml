@@ -8,7 +8,14 @@
 # and the reward are the same. The policy is meant to act on its own map
 # (ppo:MODEL@mapper_kind=correlative), built from the sonar and the default noisy odometry,
 # never from the true pose. Every other key, and the reasons for it in ppo_random.yaml's
-# comments, is that config's, but for out_dir.
+# comments, is that config's, but for out_dir. (Exact odometry also makes the wheels nominal:
+# the robot drives about 9 % faster than with the default wheels.)
+# Measured (at b4de2ce, 3 seeds side by side, 76 min on 2 cores; README, "Trained on exact
+# maps, tried"): training coverage 97.1 +- 1.5 %, but deterministic on the held-out spec on its
+# own map (configs/bench/ppo_ideal_odometry_heldout.yaml) 93.0 % pooled, 82 of 105 runs to
+# 95 %, against 95.5 % and 85 of 105 for ppo_random.yaml's three seeds on their own map: not
+# better. The explorer_mapper_kind key was added after these runs (it changes no training
+# step); their models were evaluated with mapper_kind=correlative given.
 env_id: OccGrid-Random-v0
 env_kwargs:
   observe_local_map: true
