@@ -31,7 +31,7 @@ import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
@@ -56,11 +56,13 @@ __all__ = [
     "ActionRepeat",
     "DiscreteWheels",
     "NormalizeStats",
+    "OwnMapObservation",
     "PPOExplorer",
     "algorithm_of",
     "convert_vecnormalize",
     "load_policy",
     "load_vecnormalize",
+    "own_map_observation",
     "policy_observation_space",
     "save_vecnormalize",
     "saved_mapper_kind",
@@ -76,6 +78,77 @@ DEFAULT_POLICY = POLICY_DIR / "ppo_random.zip"
 STALL_DISTANCE_M = 0.02
 STALL_TIME_S = 10.0
 RECOVERY_TIME_S = 5.0
+
+
+def own_map_observation(
+    observation: dict[str, np.ndarray], mapper: OwnMapper, views: dict[str, Any]
+) -> dict[str, np.ndarray]:
+    """``observation`` with the map images and the pose of ``mapper``'s own map.
+
+    ``views`` (``occgrid_env.observations.map_observers``, the keys to replace) draw the
+    images of ``mapper.grid`` around its corrected pose; the odometry's pose becomes that pose
+    (its last increment stays the wheels').
+    """
+    assert mapper.pose is not None
+    pose = mapper.pose
+    obs = dict(observation)
+    odometry = np.asarray(observation["odometry"], dtype=np.float32).copy()
+    odometry[:3] = pose
+    obs["odometry"] = odometry
+    for key, view in views.items():
+        obs[key] = view.observe(mapper.grid, pose)
+    return obs
+
+
+class OwnMapObservation(gym.Wrapper[Any, Any, Any, Any]):
+    """The env's map images and pose replaced by those of the robot's own map.
+
+    On every step (and at reset) an own mapper of ``mapper_kind`` (as
+    ``PPOExplorer(mapper_kind=...)`` keeps one, :func:`agents.localization.build_own_mapper`)
+    takes the sonar scan and the odometry, and the observation's ``local_map`` / ``ego_map``
+    / ``map`` and odometry pose become that map's, drawn exactly as the explorer shows them to
+    its policy: a policy trained through this wrapper is trained on what it acts on. The env
+    is asked not to draw its own images (``skip_next_observation``). It reads only what the
+    robot senses; the reward and the info are the env's.
+
+    Args:
+        env: An OccGrid env (or a wrapper of one that passes its observations through).
+        mapper_kind: ``"correlative"`` (the default), ``"scan_matching"`` or ``"graph"``.
+    """
+
+    def __init__(self, env: gym.Env[Any, Any], mapper_kind: str = "correlative") -> None:
+        super().__init__(env)
+        check_mapper_kind(mapper_kind)
+        self.mapper_kind = mapper_kind
+        space = env.observation_space
+        if not isinstance(space, spaces.Dict) or not {"sonar", "odometry"} <= set(space.spaces):
+            raise ValueError(
+                "OwnMapObservation needs the env's 'sonar' and 'odometry' observation keys"
+            )
+        observers = map_observers(env.unwrapped.config)  # type: ignore[attr-defined]
+        self._views = {k: v for k, v in observers.items() if k in space.spaces}
+        self._robot = Explorer(env)  # the robot's geometry, for the mapper
+        self.mapper: OwnMapper | None = None
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        self._skip_images()
+        obs, info = self.env.reset(**kwargs)
+        self.mapper = build_own_mapper(self.mapper_kind, self._robot)
+        return self._own(obs), info
+
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        self._skip_images()
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return self._own(obs), reward, terminated, truncated, info
+
+    def _skip_images(self) -> None:
+        if self._views:
+            self.env.unwrapped.skip_next_observation(tuple(self._views))  # type: ignore[attr-defined]
+
+    def _own(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        assert self.mapper is not None
+        self.mapper.update(np.asarray(obs["odometry"][:3], dtype=np.float64), obs["sonar"])
+        return own_map_observation(obs, self.mapper, self._views)
 
 
 class ActionRepeat(gym.Wrapper[Any, Any, Any, Any]):
@@ -793,15 +866,8 @@ class PPOExplorer(Explorer):
 
     def own_observation(self, observation: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """``observation`` with the map images and pose of the own map (``mapper_kind``)."""
-        assert self.mapper is not None and self.mapper.pose is not None
-        pose = self.mapper.pose
-        obs = dict(observation)
-        odometry = np.asarray(observation["odometry"], dtype=np.float32).copy()
-        odometry[:3] = pose
-        obs["odometry"] = odometry
-        for key, view in self._own_views.items():
-            obs[key] = view.observe(self.mapper.grid, pose)
-        return obs
+        assert self.mapper is not None
+        return own_map_observation(observation, self.mapper, self._own_views)
 
     @staticmethod
     def env_kwargs(path: str | os.PathLike[str] | None = None, **_: Any) -> dict[str, Any]:

@@ -621,6 +621,57 @@ def test_a_model_trained_to_act_on_its_own_map_keeps_one_by_default(tmp_path: Pa
     assert ppo_module.saved_mapper_kind(object()) is None
 
 
+def test_own_map_observation_shows_what_the_explorer_shows_its_policy(
+    trained: tuple[Path, Any],
+) -> None:
+    model = trained[0] / "final_model.zip"
+    env = tiny_env(max_episode_steps=80)
+    wrapped = ppo_module.OwnMapObservation(tiny_env(max_episode_steps=80))
+    explorer = agents.make_explorer(
+        "ppo", env, path=model, stall_recovery=False, mapper_kind="correlative"
+    )
+    seen: list[dict[str, np.ndarray]] = []
+    original = explorer.policy_observation
+    explorer.policy_observation = lambda o: (seen.append(o), original(o))[1]  # type: ignore[method-assign]
+    obs, _ = env.reset(seed=5)
+    explorer.reset(seed=5)
+    mine, _ = wrapped.reset(seed=5)
+    for _ in range(60):
+        action = explorer.act(obs)
+        for key in ("local_map", "odometry", "sonar"):
+            np.testing.assert_array_equal(seen[-1][key], mine[key])
+        obs, *_ = env.step(action)
+        mine, *_ = wrapped.step(action)
+    assert not np.array_equal(mine["local_map"], obs["local_map"])  # not the env's own crop
+    with pytest.raises(ValueError, match="valid: scan_matching"):
+        ppo_module.OwnMapObservation(tiny_env(), "slam")
+
+
+def test_training_on_own_map_images_saves_the_mapper_the_policy_acts_on(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="vec_env='vector' is invalid.*own_map_observations"):
+        tiny_config(tmp_path / "a", own_map_observations="correlative", vec_env="vector")
+    with pytest.raises(ConfigError, match="explorer_mapper_kind='graph' is invalid"):
+        tiny_config(
+            tmp_path / "b", own_map_observations="correlative", explorer_mapper_kind="graph"
+        )
+    config = tiny_config(
+        tmp_path / "own", own_map_observations="correlative", vec_env="auto", total_timesteps=256
+    )
+    model = train(config)
+    assert model.mapper_kind == "correlative"  # type: ignore[attr-defined]
+    venv = model.get_env()
+    assert venv is not None
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    assert isinstance(venv.unwrapped, DummyVecEnv)  # "auto" picks the single envs' path
+    inner = venv.unwrapped.envs[0]
+    while not isinstance(inner, ppo_module.OwnMapObservation):
+        inner = inner.env  # type: ignore[attr-defined]
+    assert inner.mapper is not None and inner.mapper.grid is not inner.unwrapped.grid  # type: ignore[attr-defined]
+    explorer = agents.make_explorer("ppo", tiny_env(), path=tmp_path / "own" / "final_model.zip")
+    assert explorer.mapper_kind == "correlative"
+
+
 @pytest.mark.parametrize("mapper_kind", [None, "correlative"])
 def test_skipping_the_images_a_policy_will_not_read_changes_no_action(
     mapper_kind: str | None,

@@ -140,6 +140,14 @@ class TrainConfig:
             :data:`agents.localization.MAPPER_KINDS`) and shows the policy its images
             instead of the env's grid. None (the default): the env's grid, as in training.
             Training itself always sees the env's grid.
+        own_map_observations: ``"correlative"`` (or another of
+            :data:`agents.localization.MAPPER_KINDS`): the training envs' map images and
+            odometry pose come from the robot's own map of that kind
+            (:class:`agents.ppo.OwnMapObservation`), as the PPO explorer shows them to its
+            policy with that ``mapper_kind``: the policy is trained on what it acts on. It
+            is then also the model's ``explorer_mapper_kind``. Needs ``vec_env`` ``"dummy"``,
+            ``"subproc"`` or ``"auto"`` (which then picks ``"dummy"``). None (the default):
+            the env's own grid.
         observation_keys: The observation keys the policy sees; at least one map key
             (``local_map`` or ``map``), which goes to the CNN.
         n_envs: Parallel envs.
@@ -190,6 +198,7 @@ class TrainConfig:
     action_repeat: int = 1
     wheel_actions: tuple[tuple[float, float], ...] | None = None
     explorer_mapper_kind: str | None = None
+    own_map_observations: str | None = None
     observation_keys: tuple[str, ...] = ("sonar", "local_map")
     n_envs: int = 2
     vec_env: str = "auto"
@@ -248,6 +257,27 @@ class TrainConfig:
             self.explorer_mapper_kind,
             "null (the env's grid) or one of " + ", ".join(f"'{k}'" for k in MAPPER_KINDS),
         )
+        check_value(
+            self.own_map_observations is None or self.own_map_observations in MAPPER_KINDS,
+            "own_map_observations",
+            self.own_map_observations,
+            "null (the env's grid) or one of " + ", ".join(f"'{k}'" for k in MAPPER_KINDS),
+        )
+        if self.own_map_observations is not None:
+            check_value(
+                self.vec_env in ("dummy", "subproc", "auto"),
+                "vec_env",
+                self.vec_env,
+                "'dummy', 'subproc' or 'auto' with own_map_observations (the vector env "
+                "draws the env's own images)",
+            )
+            check_value(
+                self.explorer_mapper_kind in (None, self.own_map_observations),
+                "explorer_mapper_kind",
+                self.explorer_mapper_kind,
+                f"null or {self.own_map_observations!r}, the own_map_observations it was "
+                "trained on",
+            )
         check_value(
             self.vec_env in VEC_ENVS,
             "vec_env",

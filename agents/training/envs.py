@@ -24,7 +24,7 @@ from stable_baselines3.common.preprocessing import is_image_space
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 
 import occgrid_env  # noqa: F401  (registers the env ids)
-from agents.ppo import ActionRepeat, DiscreteWheels
+from agents.ppo import ActionRepeat, DiscreteWheels, OwnMapObservation
 from agents.training.config import TrainConfig
 from agents.training.vector import OccGridVecEnv, SubprocOccGridVecEnv, check_observation_keys
 from occgrid_env.config import ConfigError
@@ -51,6 +51,8 @@ class EnvFactory:
         max_episode_steps: Episode length, or None for the registered one.
         action_repeat: Env steps per action.
         wheel_actions: Discrete wheel commands (wrap in DiscreteWheels), or None.
+        own_map: Draw the map images and pose from the robot's own map of this kind
+            (:class:`agents.ppo.OwnMapObservation`, right on the env), or None.
         one_torch_thread: Set torch to one thread first: for a worker process of its own (a
             SubprocVecEnv's), where parallel torch threads would fight the training process
             over the cores. False for envs built in the training process, whose thread count
@@ -64,6 +66,7 @@ class EnvFactory:
     action_repeat: int = 1
     wheel_actions: tuple[tuple[float, float], ...] | None = None
     one_torch_thread: bool = False
+    own_map: str | None = None
 
     def __call__(self) -> gym.Env[Any, Any]:
         """Build the env: make, keep the keys, reward source, action repeat, Monitor."""
@@ -80,6 +83,8 @@ class EnvFactory:
         except ConfigError:
             env.close()
             raise
+        if self.own_map is not None:
+            env = OwnMapObservation(env, self.own_map)
         env = FilterObservation(env, filter_keys=list(self.observation_keys))
         if self.wheel_actions is not None:
             env = DiscreteWheels(env, self.wheel_actions)
@@ -142,6 +147,8 @@ def make_vec_env(
     kind, workers = vec_env_plan(
         config.vec_env if vec_env is None else vec_env, n, config.vec_workers
     )
+    if config.own_map_observations is not None and kind in ("vector", "subproc_vector"):
+        kind = "dummy"  # the config allows only "auto" here: the vector env draws its own
     wrappers = (
         config.observation_keys,
         config.max_episode_steps,
@@ -152,7 +159,13 @@ def make_vec_env(
         return OccGridVecEnv(config.env_id, n, env_kwargs, *wrappers)
     if kind == "subproc_vector":
         return SubprocOccGridVecEnv(config.env_id, n, env_kwargs, *wrappers, n_workers=workers)
-    factory = EnvFactory(config.env_id, env_kwargs, *wrappers, one_torch_thread=kind == "subproc")
+    factory = EnvFactory(
+        config.env_id,
+        env_kwargs,
+        *wrappers,
+        one_torch_thread=kind == "subproc",
+        own_map=config.own_map_observations,
+    )
     fns: list[Callable[[], gym.Env[Any, Any]]] = [factory] * n
     return SubprocVecEnv(fns) if kind == "subproc" else DummyVecEnv(fns)
 

@@ -150,7 +150,9 @@ def build_model(config: TrainConfig, venv: VecEnv) -> OnPolicyAlgorithm:
     )
     model.action_repeat = config.action_repeat  # type: ignore[attr-defined]  # saved in the zip
     model.wheel_actions = config.wheel_actions  # type: ignore[attr-defined]  # likewise
-    model.mapper_kind = config.explorer_mapper_kind  # type: ignore[attr-defined]  # likewise
+    model.mapper_kind = (  # type: ignore[attr-defined]  # likewise
+        config.explorer_mapper_kind or config.own_map_observations
+    )
     return model
 
 
