@@ -138,8 +138,9 @@ class TrainConfig:
             model: :class:`~agents.ppo.PPOExplorer` keeps that mapper by default
             (``"correlative"``, ``"scan_matching"`` or ``"graph"``, see
             :data:`agents.localization.MAPPER_KINDS`) and shows the policy its images
-            instead of the env's grid. None (the default): the env's grid, as in training.
-            Training itself always sees the env's grid.
+            instead of the env's grid. None (the default): the env's grid, or the
+            ``own_map_observations`` the policy was trained on. It changes nothing in
+            training.
         own_map_observations: ``"correlative"`` (or another of
             :data:`agents.localization.MAPPER_KINDS`): the training envs' map images and
             odometry pose come from the robot's own map of that kind
