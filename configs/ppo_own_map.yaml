@@ -9,7 +9,8 @@
 # the PPO explorer shows its policy with mapper_kind=correlative, which the model then keeps
 # by default), and vec_env: dummy (the vector env draws the env's own images). Every other
 # key, and the reasons for it in ppo_random.yaml's comments, is that config's, but for
-# out_dir. Not trained yet.
+# out_dir. One seed trained so far (README, "Trained on its own map's images").
+#   Held out on its own map: 95.7 % mean, 31 of 35 runs to 95 %.
 env_id: OccGrid-Random-v0
 env_kwargs:
   observe_local_map: true
