@@ -252,18 +252,14 @@ class TrainConfig:
             except ValueError as exc:
                 raise ConfigError(f"wheel_actions: {exc}") from None
             object.__setattr__(self, "wheel_actions", table)
-        check_value(
-            self.explorer_mapper_kind is None or self.explorer_mapper_kind in MAPPER_KINDS,
-            "explorer_mapper_kind",
-            self.explorer_mapper_kind,
-            "null (the env's grid) or one of " + ", ".join(f"'{k}'" for k in MAPPER_KINDS),
-        )
-        check_value(
-            self.own_map_observations is None or self.own_map_observations in MAPPER_KINDS,
-            "own_map_observations",
-            self.own_map_observations,
-            "null (the env's grid) or one of " + ", ".join(f"'{k}'" for k in MAPPER_KINDS),
-        )
+        for key in ("explorer_mapper_kind", "own_map_observations"):
+            kind = getattr(self, key)
+            check_value(
+                kind is None or kind in MAPPER_KINDS,
+                key,
+                kind,
+                "null (the env's grid) or one of " + ", ".join(f"'{k}'" for k in MAPPER_KINDS),
+            )
         if self.own_map_observations is not None:
             check_value(
                 self.vec_env in ("dummy", "subproc", "auto"),

@@ -106,27 +106,36 @@ def usable_cores() -> int:
 
 
 def vec_env_plan(
-    vec_env: str, n_envs: int, vec_workers: int | None = None, cores: int | None = None
+    vec_env: str,
+    n_envs: int,
+    vec_workers: int | None = None,
+    cores: int | None = None,
+    single_envs: bool = False,
 ) -> tuple[str, int]:
     """The vec env kind ``"auto"`` stands for, and the worker count of ``"subproc_vector"``.
 
     ``"auto"`` is ``"vector"`` (one process) where at most 2 cores are usable or there is one
     env: the policy's process and the workers would take turns on the same cores, and the
     in-process vector env has no messages to pass. Otherwise it is ``"subproc_vector"`` with
-    ``vec_workers`` workers, or one per usable core, at most ``n_envs``.
+    ``vec_workers`` workers, or one per usable core, at most ``n_envs``. With
+    ``single_envs`` (each env wrapped on its own, as ``own_map_observations`` needs) it is
+    ``"dummy"``.
 
     Args:
         vec_env: ``TrainConfig.vec_env``.
         n_envs: Number of envs.
         vec_workers: ``TrainConfig.vec_workers`` (None: one per core).
         cores: Usable cores (None: :func:`usable_cores`).
+        single_envs: Whether the envs must be single envs (``"dummy"`` or ``"subproc"``).
 
     Returns:
         ``(kind, workers)``: kind is never ``"auto"``; workers is 1 unless kind is
         ``"subproc_vector"``.
     """
     cores = usable_cores() if cores is None else cores
-    if vec_env == "auto":
+    if vec_env == "auto" and single_envs:
+        vec_env = "dummy"
+    elif vec_env == "auto":
         vec_env = "vector" if cores <= 2 or n_envs == 1 else "subproc_vector"
     if vec_env != "subproc_vector":
         return vec_env, 1
@@ -145,10 +154,11 @@ def make_vec_env(
     """
     n = config.n_envs if n_envs is None else n_envs
     kind, workers = vec_env_plan(
-        config.vec_env if vec_env is None else vec_env, n, config.vec_workers
+        config.vec_env if vec_env is None else vec_env,
+        n,
+        config.vec_workers,
+        single_envs=config.own_map_observations is not None,
     )
-    if config.own_map_observations is not None and kind in ("vector", "subproc_vector"):
-        kind = "dummy"  # the config allows only "auto" here: the vector env draws its own
     wrappers = (
         config.observation_keys,
         config.max_episode_steps,
