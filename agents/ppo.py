@@ -111,6 +111,10 @@ class OwnMapObservation(gym.Wrapper[Any, Any, Any, Any]):
     is asked not to draw its own images (``skip_next_observation``). It reads only what the
     robot senses; the reward and the info are the env's.
 
+    Like the env, it can be told not to draw the next step's images (:meth:`skip_next_observation`,
+    which :class:`ActionRepeat` calls for the held steps): the mapper still takes that step's
+    scan, and :meth:`observe` draws them afterwards if that step turns out to be the last.
+
     Args:
         env: An OccGrid env (or a wrapper of one that passes its observations through).
         mapper_kind: ``"correlative"`` (the default), ``"scan_matching"`` or ``"graph"``.
@@ -129,26 +133,47 @@ class OwnMapObservation(gym.Wrapper[Any, Any, Any, Any]):
         self._views = {k: v for k, v in observers.items() if k in space.spaces}
         self._robot = Explorer(env)  # the robot's geometry, for the mapper
         self.mapper: OwnMapper | None = None
+        self._skip_next = False
+        self._last: dict[str, np.ndarray] | None = None  # the env's, its images not drawn
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        self._skip_next = False
         self._skip_images()
         obs, info = self.env.reset(**kwargs)
         self.mapper = build_own_mapper(self.mapper_kind, self._robot)
         return self._own(obs), info
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        skip, self._skip_next = self._skip_next, False
         self._skip_images()
         obs, reward, terminated, truncated, info = self.env.step(action)
-        return self._own(obs), reward, terminated, truncated, info
+        return self._own(obs, draw=not skip), reward, terminated, truncated, info
+
+    def skip_next_observation(self, keys: Any = None) -> None:
+        """Let the next :meth:`step` update the own map but not draw its images.
+
+        That step returns the env's observation with zeros for the images (its odometry the
+        wheels' pose); :meth:`observe` gives the own map's observation of the state after it.
+        ``keys`` is accepted for the env's signature; the images are skipped either way.
+        """
+        del keys
+        self._skip_next = True
+
+    def observe(self) -> dict[str, np.ndarray]:
+        """The observation of the current state, as the last step would have returned it."""
+        if self._last is None or self.mapper is None:
+            raise RuntimeError("OwnMapObservation.observe needs a reset first")
+        return own_map_observation(self._last, self.mapper, self._views)
 
     def _skip_images(self) -> None:
         if self._views:
             self.env.unwrapped.skip_next_observation(tuple(self._views))  # type: ignore[attr-defined]
 
-    def _own(self, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    def _own(self, obs: dict[str, np.ndarray], draw: bool = True) -> dict[str, np.ndarray]:
         assert self.mapper is not None
         self.mapper.update(np.asarray(obs["odometry"][:3], dtype=np.float64), obs["sonar"])
-        return own_map_observation(obs, self.mapper, self._views)
+        self._last = obs
+        return own_map_observation(obs, self.mapper, self._views) if draw else obs
 
 
 class ActionRepeat(gym.Wrapper[Any, Any, Any, Any]):
@@ -164,8 +189,9 @@ class ActionRepeat(gym.Wrapper[Any, Any, Any, Any]):
     and the env is known to leave observations alone or to filter them statelessly
     (``TimeLimit``, ``OrderEnforcing``, ``PassiveEnvChecker``, SB3's ``Monitor``,
     ``FilterObservation``, :class:`DiscreteWheels`); if such a step ends the episode, its
-    observation is computed then from the unchanged state. The observations returned are
-    the same as without skipping.
+    observation is computed then from the unchanged state. An :class:`OwnMapObservation` on
+    the way is told instead (its mapper takes every scan, its images are drawn for the kept
+    steps only). The observations returned are the same as without skipping.
 
     Args:
         env: The env.
@@ -177,7 +203,11 @@ class ActionRepeat(gym.Wrapper[Any, Any, Any, Any]):
             raise ValueError(f"action repeat must be an integer >= 1, got {repeat!r}")
         super().__init__(env)
         self.repeat = repeat
-        self._filters = _observation_filters(env)
+        found = _observation_filters(env)
+        # The layer told to skip (the env, or an own map's wrapper) and the filters above it;
+        # None: every observation is computed.
+        self._skipper: Any = None if found is None else found[0]
+        self._filters: list[FilterObservation] | None = None if found is None else found[1]
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         """Step the env ``repeat`` times (fewer if the episode ends) with ``action``."""
@@ -187,7 +217,7 @@ class ActionRepeat(gym.Wrapper[Any, Any, Any, Any]):
         while True:
             skipped = self._filters is not None and steps < self.repeat - 1
             if skipped:
-                self.env.unwrapped.skip_next_observation()  # type: ignore[attr-defined]
+                self._skipper.skip_next_observation()
             obs, reward, terminated, truncated, info = self.env.step(action)
             steps += 1
             total += float(reward)
@@ -201,7 +231,7 @@ class ActionRepeat(gym.Wrapper[Any, Any, Any, Any]):
 
     def _observe(self) -> Any:
         """The env's current observation through the filters in between (innermost first)."""
-        obs = self.env.unwrapped.observe()  # type: ignore[attr-defined]
+        obs = self._skipper.observe()
         for wrapper in self._filters or ():
             obs = wrapper.observation(obs)
         return obs
@@ -304,14 +334,17 @@ def _predict_without_sb3s_checks(policy: Any) -> bool:
 _PASS_THROUGH: tuple[type, ...] = (TimeLimit, OrderEnforcing, PassiveEnvChecker, Monitor)
 
 
-def _observation_filters(env: gym.Env[Any, Any]) -> list[FilterObservation] | None:
-    """The FilterObservation wrappers between here and an env that can skip observations.
+def _observation_filters(env: gym.Env[Any, Any]) -> tuple[Any, list[FilterObservation]] | None:
+    """The layer that can skip observations and the FilterObservation wrappers above it.
 
-    None when a wrapper in between may do anything else with observations (then every
-    step's observation is computed) or the env cannot skip them.
+    The layer is the first :class:`OwnMapObservation` on the way down, else the env. None
+    when a wrapper in between may do anything else with observations (then every step's
+    observation is computed) or the env cannot skip them.
     """
     filters: list[FilterObservation] = []
     while isinstance(env, gym.Wrapper):
+        if type(env) is OwnMapObservation:
+            return env, filters[::-1]
         if type(env) is FilterObservation:
             filters.append(env)
         elif type(env) not in _PASS_THROUGH + (DiscreteWheels,):
@@ -319,7 +352,7 @@ def _observation_filters(env: gym.Env[Any, Any]) -> list[FilterObservation] | No
         env = env.env
     if not callable(getattr(env, "skip_next_observation", None)):
         return None
-    return filters[::-1]
+    return env, filters[::-1]
 
 
 def check_wheel_actions(actions: Any) -> tuple[tuple[float, float], ...]:

@@ -980,6 +980,58 @@ def test_action_repeat_skips_the_held_steps_observations_and_returns_the_same_on
     assert len(computed) == calls
 
 
+def test_action_repeat_draws_the_own_maps_images_for_the_kept_steps_only(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Behind an OwnMapObservation the held steps update its mapper but draw no images.
+
+    The observations equal those of the same stack stepped without the repeat's skipping,
+    also where an episode ends on a held step (7 steps per episode, 3 per decision).
+    """
+
+    def make() -> gym.Env:
+        env = gym.make(
+            "OccGrid-Tiny-v0", observe_local_map=True, observe_ego_map=True, max_episode_steps=7
+        )
+        own = ppo_module.OwnMapObservation(env)
+        kept = FilterObservation(own, ["sonar", "odometry", "ego_map", "local_map"])
+        return ppo_module.DiscreteWheels(kept, table)
+
+    table = [(1.0, 1.0), (0.2, 1.0), (1.0, 0.2), (-1.0, 1.0)]
+    held, unskipped = (ppo_module.ActionRepeat(make(), repeat=3) for _ in range(2))
+    assert isinstance(held._skipper, ppo_module.OwnMapObservation)
+    assert held._filters is not None and len(held._filters) == 1
+    unskipped._filters = None  # the fallback: every step's images drawn
+    drawn: list[int] = []
+    draw = ppo_module.own_map_observation
+
+    def counting(*args: Any) -> dict[str, np.ndarray]:
+        drawn.append(1)
+        return draw(*args)
+
+    monkeypatch.setattr(ppo_module, "own_map_observation", counting)
+    rng = np.random.default_rng(1)
+    ended_on_a_held_step = 0
+    for seed in range(3):
+        for env in (held, unskipped):
+            env.reset(seed=seed)
+        for _ in range(9):
+            action = int(rng.integers(len(table)))
+            before = len(drawn)
+            a, *_, done_a, info = held.step(action)
+            assert len(drawn) - before == 1  # the kept step's images only
+            b, *_, done_b, _ = unskipped.step(action)
+            for key in a:
+                np.testing.assert_array_equal(a[key], b[key])
+            assert done_a == done_b
+            if done_a:
+                ended_on_a_held_step += info["env_steps"] < 3
+                break
+    assert ended_on_a_held_step > 0
+    with pytest.raises(RuntimeError, match="reset first"):
+        ppo_module.OwnMapObservation(tiny_env()).observe()
+
+
 def test_action_repeat_computes_every_observation_behind_an_unknown_wrapper() -> None:
     class Shift(gym.ObservationWrapper):
         def observation(self, obs: dict) -> dict:
