@@ -307,6 +307,9 @@ def test_init_from_refuses_a_model_that_does_not_fit_before_writing_anything(
         assert not out.exists()
     with pytest.raises(ConfigError, match="init_from"):
         tiny_config(out, init_from=str(tmp_path / "model.pkl"))
+    # {seed} names each seed's own model: --seeds fine-tunes the seeds of an earlier run.
+    per_seed = tiny_config(out, init_from="runs/x/seed_{seed}/final_model.zip", seed=7)
+    assert per_seed.init_from == "runs/x/seed_7/final_model.zip"
     with pytest.raises(ConfigError, match="net_arch"):
         train(tiny_config(out, init_from=init, ppo={"net_arch": [16]}, eval_freq=0))
     assert not (out / "checkpoints").exists()

@@ -177,7 +177,9 @@ class TrainConfig:
             fine-tuning. The hyperparameters, schedules and step count are this config's; the
             model's observation and action spaces, ``action_repeat`` and ``wheel_actions``
             must equal this config's. A resume continues from its own checkpoints and does
-            not read it. None (the default): a fresh policy.
+            not read it. ``{seed}`` in the path becomes the run's ``seed``, so that ``--seeds
+            0 1 2`` fine-tunes each seed of an earlier ``--seeds`` run from its own model
+            (``runs/x/seed_{seed}/final_model.zip``). None (the default): a fresh policy.
         total_timesteps: Env steps to train in all (counting steps before a resume).
         seed: Seed of the policy and the envs (env ``i`` gets ``seed + i``).
         eval_freq: Evaluate every this many env steps (0: never; no best model then).
@@ -306,6 +308,8 @@ class TrainConfig:
         check_value(self.algo in ALGOS, "algo", self.algo, " or ".join(f"'{a}'" for a in ALGOS))
         positive_int("total_timesteps", self.total_timesteps)
         check_value(is_integer(self.seed), "seed", self.seed, "an integer")
+        if self.init_from is not None and "{seed}" in self.init_from:
+            object.__setattr__(self, "init_from", self.init_from.replace("{seed}", str(self.seed)))
         for key in ("eval_freq", "checkpoint_freq"):
             value = getattr(self, key)
             check_value(is_integer(value) and value >= 0, key, value, "an integer >= 0")
