@@ -655,6 +655,9 @@ def test_shipped_spec_files_parse(name: str) -> None:
     from agents.bench.cli import load_spec_file
 
     spec = load_spec_file(SPECS / name)
+    if "explorers" not in spec:  # a checkpoint selection's validation layouts: any explorer
+        assert name == "ppo_selection.yaml"
+        spec["explorers"] = ["random"]
     runs = bench.sweep.plan_sweep(
         spec["explorers"],
         spec["worlds"],
