@@ -23,6 +23,21 @@ def test_iqm_is_the_mean_of_the_middle_half() -> None:
         iqm([0.5, float("nan")])
 
 
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 7, 8, 35, 105])
+def test_trimmed_mean_is_scipys(n: int) -> None:
+    from scipy import stats as scipy_stats
+
+    from agents.bench.stats import _trim_mean
+
+    rng = np.random.default_rng(n)
+    values = rng.random(n)
+    assert _trim_mean(values) == pytest.approx(scipy_stats.trim_mean(values, 0.25), abs=1e-12)
+    resamples = rng.random((50, n))  # the bootstrap's rows
+    np.testing.assert_allclose(
+        _trim_mean(resamples, axis=1), scipy_stats.trim_mean(resamples, 0.25, axis=1), atol=1e-12
+    )
+
+
 def test_stratified_bootstrap_brackets_the_estimate_and_repeats() -> None:
     rng = np.random.default_rng(1)
     groups = [rng.normal(0.8, 0.05, 5), rng.normal(0.6, 0.05, 5)]

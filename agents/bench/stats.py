@@ -5,9 +5,9 @@ Agarwal et al., "Deep reinforcement learning at the edge of the statistical prec
 mean of the middle 50 % of all runs pooled over tasks), robust to a few outlying runs yet
 less noisy than the median; and *stratified* bootstrap confidence intervals, which resample
 runs with replacement within each task (here: each world), so that every resample keeps
-every world's weight. This module is that recipe on the benchmark's records, with numpy and
-scipy's trimmed mean; the bootstrap's generator is seeded, so a report's intervals are the
-same every time it is written.
+every world's weight. This module is that recipe on the benchmark's records, with numpy
+(scipy's trimmed mean, written out); the bootstrap's generator is seeded, so a report's
+intervals are the same every time it is written.
 """
 
 from __future__ import annotations
@@ -28,11 +28,19 @@ __all__ = [
 
 
 def _trim_mean(values: np.ndarray, axis: int = 0) -> Any:
-    # scipy.stats is imported here, not with the module: it costs every occgrid-bench
-    # command about 1.2 s (half its start-up), and most commands compute no statistics.
-    from scipy import stats
+    """``scipy.stats.trim_mean(values, 0.25, axis)``: the mean once ``int(0.25 n)`` values
+    are cut from each end (tested against scipy's).
 
-    return stats.trim_mean(values, 0.25, axis=axis)
+    Written out rather than imported: ``scipy.stats`` takes about 0.85 s to import here, a
+    twentieth of the default benchmark's wall time, for four lines of numpy.
+    """
+    array = np.asarray(values)
+    n = array.shape[axis]
+    cut = int(0.25 * n)
+    if cut == 0:
+        return np.mean(array, axis=axis)
+    kept = np.take(np.sort(array, axis=axis), np.arange(cut, n - cut), axis=axis)
+    return np.mean(kept, axis=axis)
 
 
 def iqm(values: np.ndarray | Sequence[float]) -> float:
