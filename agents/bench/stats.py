@@ -31,8 +31,8 @@ def _trim_mean(values: np.ndarray, axis: int = 0) -> Any:
     """``scipy.stats.trim_mean(values, 0.25, axis)``: the mean once ``int(0.25 n)`` values
     are cut from each end (tested against scipy's).
 
-    Written out rather than imported: ``scipy.stats`` takes about 0.85 s to import here, a
-    twentieth of the default benchmark's wall time, for four lines of numpy.
+    Written out rather than imported: ``scipy.stats`` takes about 0.85 s to import here,
+    some 4 % of the default benchmark's wall time, for four lines of numpy.
     """
     array = np.asarray(values)
     n = array.shape[axis]
