@@ -9,8 +9,8 @@
 # the PPO explorer shows its policy with mapper_kind=correlative, which the model then keeps
 # by default), and vec_env: dummy (the vector env draws the env's own images). Every other
 # key, and the reasons for it in ppo_random.yaml's comments, is that config's, but for
-# out_dir. One seed trained so far (README, "Trained on its own map's images").
-#   Held out on its own map: 95.7 % mean, 31 of 35 runs to 95 %.
+# out_dir. Three seeds (README, "Trained on its own map's images"), held out on their own
+# map: 93.4 % mean, 82 of 105 runs to 95 %; configs/ppo_own_map_finetune.yaml goes on from them.
 env_id: OccGrid-Random-v0
 env_kwargs:
   observe_local_map: true
