@@ -144,6 +144,14 @@ def _figures(records: Sequence[dict[str, Any]], candidate: Candidate) -> Choice:
     )
 
 
+def _shown(path: Path) -> str:
+    """``path`` relative to the working folder where it lies below it (the default spec)."""
+    try:
+        return str(Path(path).resolve().relative_to(Path.cwd()))
+    except ValueError:
+        return str(path)
+
+
 def _best(choices: Sequence[Choice]) -> Choice:
     # Rounded so that a difference below what the runs can tell apart goes to the tie-break.
     return min(choices, key=lambda c: (round(c.t95_mean_s, 1), -round(c.coverage_mean, 4)))
@@ -207,7 +215,7 @@ def select_checkpoints(
     lines = [
         "# Checkpoint selection",
         "",
-        f"Validation spec `{spec}`: worlds {', '.join(values['worlds'])}, "
+        f"Validation spec `{_shown(spec)}`: worlds {', '.join(values['worlds'])}, "
         f"{values.get('seeds', 5)} seeds from {values.get('seed_start', 0)}, deterministic "
         "actions, no stall recovery. Chosen (**bold**): the lowest mean time to 95 % (unreached "
         "runs at their limit), ties by the higher mean coverage.",
@@ -229,7 +237,7 @@ def select_checkpoints(
             source = Path(best.path)
             shutil.copyfile(source, run / f"{SELECTED}.zip")
             shutil.copyfile(_stats_of(source), run / f"{SELECTED}{STATS_SUFFIX}")
-            record = {**asdict(best), "spec": str(spec), "validation_out": str(out)}
+            record = {**asdict(best), "spec": _shown(spec), "validation_out": str(out)}
             (run / f"{SELECTED}.json").write_text(json.dumps(record, indent=1) + "\n")
     (out / "selection.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     return chosen
