@@ -39,13 +39,15 @@ import numpy as np
 from agents.bench.cli import load_spec_file
 from agents.bench.runs import BenchSpecError, ExplorerSpec
 from agents.bench.stats import time_to_level
-from agents.bench.sweep import run_sweep
+from agents.bench.sweep import DEFAULT_COVERAGE_TARGET, DEFAULT_MAX_SIM_TIME_S, run_sweep
 from agents.ppo import STATS_SUFFIX
 
 __all__ = ["Candidate", "Choice", "candidates", "main", "select_checkpoints"]
 
 DEFAULT_SPEC = Path(__file__).resolve().parents[2] / "configs" / "bench" / "ppo_selection.yaml"
 SELECTED = "selected_model"
+#: Runs per world where a spec names none: more than the benchmark's default, to choose by.
+DEFAULT_SEEDS = 5
 _CHECKPOINT = re.compile(r"ppo_(\d+)_steps\.zip")
 
 
@@ -193,20 +195,21 @@ def select_checkpoints(
         for found in per_run.values()
         for c in found
     ]
+    seeds, seed_start = values.get("seeds", DEFAULT_SEEDS), values.get("seed_start", 0)
     result = run_sweep(
         explorers,
         values["worlds"],
-        seeds=values.get("seeds", 5),
-        max_sim_time_s=values.get("max_sim_time_s", 600),
+        seeds=seeds,
+        max_sim_time_s=values.get("max_sim_time_s", DEFAULT_MAX_SIM_TIME_S),
         out=out,
         jobs=jobs,
         backend=backend,
-        coverage_target=values.get("coverage_target", 0.99),
+        coverage_target=values.get("coverage_target", DEFAULT_COVERAGE_TARGET),
         plots=False,
         progress=progress,
         title="Checkpoint selection",
         world_times={str(k): v for k, v in values.get("world_times", {}).items()},
-        seed_start=values.get("seed_start", 0),
+        seed_start=seed_start,
         env=values.get("env"),
     )
     if result.failed:
@@ -216,7 +219,7 @@ def select_checkpoints(
         "# Checkpoint selection",
         "",
         f"Validation spec `{_shown(spec)}`: worlds {', '.join(values['worlds'])}, "
-        f"{values.get('seeds', 5)} seeds from {values.get('seed_start', 0)}, deterministic "
+        f"{seeds} seeds from {seed_start}, deterministic "
         "actions, no stall recovery. Chosen (**bold**): the lowest mean time to 95 % (unreached "
         "runs at their limit), ties by the higher mean coverage.",
         "",
