@@ -190,6 +190,41 @@ def test_resume_refuses_a_changed_run_and_resume_flag_needs_checkpoints(tmp_path
     assert digest(out / "checkpoints") == before
 
 
+def test_linear_entropy_schedule_decays_the_bonus_to_zero_and_carries_across_a_resume(
+    tmp_path: Path,
+) -> None:
+    # Rollouts of 256 steps (2 envs x 128); a checkpoint is saved on a rollout's last step,
+    # before its update, so the one at 256 k holds the bonus set after rollout k - 1.
+    start, total = 0.02, 1024
+    ppo = {"ent_coef": start, "ent_schedule": "linear"}
+    out = tmp_path / "run"
+    model = train(
+        tiny_config(out, total_timesteps=total, checkpoint_freq=256, eval_freq=0, ppo=ppo)
+    )
+
+    def bonus(folder: Path, steps: int) -> float:
+        return float(ppo_module.load_policy(folder / f"ppo_{steps}_steps.zip").ent_coef)
+
+    expected = {256: start, 512: start * 0.75, 768: start * 0.5, 1024: start * 0.25}
+    for steps, value in expected.items():
+        assert bonus(out / "checkpoints", steps) == pytest.approx(value), steps
+    assert model.ent_coef == 0.0  # the last update's, at the run's end
+    # Stopped at 512 steps and resumed: the bonus follows the same schedule from there.
+    cut = tmp_path / "cut"
+    train(tiny_config(cut, total_timesteps=512, checkpoint_freq=256, eval_freq=0, ppo=ppo))
+    train(tiny_config(cut, total_timesteps=total, checkpoint_freq=256, eval_freq=0, ppo=ppo))
+    assert bonus(cut / "checkpoints", 1024) == pytest.approx(expected[1024])
+    # A constant bonus stays put.
+    flat = train(
+        tiny_config(tmp_path / "flat", total_timesteps=512, eval_freq=0, ppo={"ent_coef": start})
+    )
+    assert flat.ent_coef == start
+    with pytest.raises(ConfigError, match="ppo.ent_schedule"):
+        tiny_config(tmp_path / "bad", ppo={"ent_schedule": "cosine"})
+    with pytest.raises(ConfigError, match="ppo.ent_coef"):
+        tiny_config(tmp_path / "bad", ppo={"ent_coef": -0.1})
+
+
 def test_recurrent_ppo_trains_resumes_and_drives_with_its_memory(tmp_path: Path) -> None:
     pytest.importorskip("sb3_contrib")
     from sb3_contrib import RecurrentPPO

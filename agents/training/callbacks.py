@@ -4,7 +4,8 @@
 ``episodes.csv`` as each episode ends (:func:`trim_episode_log` drops the rows a resumed run
 did not keep); :class:`FixedSeedEvalCallback` evaluates on the same worlds every time
 (:func:`load_evaluations` carries the history into a resumed run); :class:`StageEndCallback`
-ends ``learn`` at a curriculum stage's end. The checkpoint callbacks are in
+ends ``learn`` at a curriculum stage's end; :class:`EntropyScheduleCallback` decays the
+entropy bonus (``ppo.ent_schedule: linear``). The checkpoint callbacks are in
 :mod:`agents.training.checkpoints`.
 """
 
@@ -20,6 +21,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
 __all__ = [
+    "EntropyScheduleCallback",
     "FixedSeedEvalCallback",
     "InfoLoggerCallback",
     "StageEndCallback",
@@ -178,3 +180,26 @@ class StageEndCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         return self.until is None or self.num_timesteps < self.until
+
+
+class EntropyScheduleCallback(BaseCallback):
+    """Sets the entropy bonus before each update: ``start`` decaying linearly to 0.
+
+    SB3's PPO reads ``ent_coef`` as a constant; this sets it at the end of each rollout,
+    just before the update, from the same progress SB3 then gives the learning rate's
+    schedule (``1 - num_timesteps / total``, the run's total across resumes and curriculum
+    stages), and logs it as ``train/ent_coef``.
+    """
+
+    def __init__(self, start: float) -> None:
+        super().__init__()
+        self.start = start
+
+    def _on_rollout_end(self) -> None:
+        total = self.model._total_timesteps  # learn's target in steps, carried across resumes
+        remaining = max(1.0 - self.model.num_timesteps / total, 0.0)
+        self.model.ent_coef = self.start * remaining  # type: ignore[attr-defined]
+        self.logger.record("train/ent_coef", self.model.ent_coef)  # type: ignore[attr-defined]
+
+    def _on_step(self) -> bool:
+        return True

@@ -42,6 +42,9 @@ __all__ = [
 #: The values of ``TrainConfig.vec_env``.
 VEC_ENVS = ("auto", "vector", "subproc_vector", "subproc", "dummy")
 
+#: The values of ``PPOConfig.lr_schedule`` and ``PPOConfig.ent_schedule``.
+SCHEDULES = ("constant", "linear")
+
 #: The values of ``TrainConfig.algo``.
 ALGOS = ("ppo", "recurrent_ppo")
 
@@ -59,7 +62,11 @@ class PPOConfig:
         gamma: Discount factor.
         gae_lambda: GAE lambda.
         clip_range: PPO clip range.
-        ent_coef: Entropy bonus weight.
+        ent_coef: Entropy bonus weight (at the start, with ``ent_schedule: linear``).
+        ent_schedule: ``"constant"`` or ``"linear"``: the bonus decays to 0 at
+            ``total_timesteps`` (set before each update, at the same progress as the
+            learning rate's schedule), so that the policy trained last is nearly the one
+            judged by its argmax.
         vf_coef: Value loss weight.
         max_grad_norm: Gradient clipping norm.
         target_kl: Stop an update's epochs early above this KL, or None.
@@ -79,6 +86,7 @@ class PPOConfig:
     gae_lambda: float = 0.95
     clip_range: float = 0.2
     ent_coef: float = 0.0
+    ent_schedule: str = "constant"
     vf_coef: float = 0.5
     max_grad_norm: float = 0.5
     target_kl: float | None = None
@@ -318,11 +326,11 @@ class TrainConfig:
         p = self.ppo
         for key in ("n_steps", "batch_size", "n_epochs", "cnn_output_dim", "lstm_hidden_size"):
             positive_int(f"ppo.{key}", getattr(p, key))
+        for key in ("lr_schedule", "ent_schedule"):
+            value = getattr(p, key)
+            check_value(value in SCHEDULES, f"ppo.{key}", value, "'constant' or 'linear'")
         check_value(
-            p.lr_schedule in ("constant", "linear"),
-            "ppo.lr_schedule",
-            p.lr_schedule,
-            "'constant' or 'linear'",
+            is_real(p.ent_coef) and p.ent_coef >= 0, "ppo.ent_coef", p.ent_coef, "a number >= 0"
         )
         for key in ("learning_rate", "clip_range", "max_grad_norm"):
             value = getattr(p, key)

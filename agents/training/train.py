@@ -54,6 +54,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from agents.ppo import STATS_SUFFIX, NormalizeStats
 from agents.training.callbacks import (
+    EntropyScheduleCallback,
     FixedSeedEvalCallback,
     InfoLoggerCallback,
     StageEndCallback,
@@ -285,6 +286,8 @@ def train(config: TrainConfig, resume: bool | None = None) -> OnPolicyAlgorithm:
                 StageEndCallback(stage_end),
                 stop,
             ]
+            if config.ppo.ent_schedule == "linear":
+                callbacks.append(EntropyScheduleCallback(config.ppo.ent_coef))
             eval_venv = None
             if config.eval_freq:
                 eval_venv = normalize_vec_env(
