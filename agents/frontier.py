@@ -33,6 +33,7 @@ import gymnasium as gym
 import numpy as np
 from scipy import ndimage
 
+from agents.calibration import check_calibration
 from agents.localization import MappingExplorer, check_mapper_kind
 from agents.planning import (
     bounding_box,
@@ -88,6 +89,11 @@ class FrontierConfig:
             matching with odometry calibration, :mod:`agents.scan_matching`),
             ``"scan_matching"`` (the older, cheaper matcher of :mod:`agents.localization`)
             or ``"graph"`` (the correlative one with loop closure; experimental).
+        odometry_calibration: With ``mapper_kind="correlative"``, ``"bench"``: the own
+            mapper's filter starts from the robot's odometry factors measured on a
+            calibration bench before the first run (:mod:`agents.calibration`; the paper's
+            compensation of systematic errors), or ``"none"``: from 1, the scan matching
+            alone calibrating them.
         revisit_interval: With no frontier in reach, look again at the obstacles in front of
             unexplored space, each once per round, a round starting at most every this many
             seconds, and forget blacklist entries this old (``None``: wander instead).
@@ -117,6 +123,7 @@ class FrontierConfig:
     when_done: str = "wander"
     localize: bool = True
     mapper_kind: str = "correlative"
+    odometry_calibration: str = "bench"
     revisit_interval: float | None = 30.0
     view_distance: float | None = None
 
@@ -140,6 +147,7 @@ class FrontierConfig:
             raise ValueError(f"when_done must be 'wander' or 'stop', got {self.when_done!r}")
         check_revisit_settings(self.revisit_interval, self.view_distance)
         check_mapper_kind(self.mapper_kind)
+        check_calibration(self.odometry_calibration)
 
 
 class FrontierExplorer(MappingExplorer):

@@ -646,12 +646,27 @@ class MappingExplorer(Explorer):
             control_dt=self.control_dt,
         )
 
+    def own_mapper_settings(self) -> CorrelativeConfig | None:
+        """The correlative own mapper's settings: with ``odometry_calibration="bench"`` its
+        filter starts from the bench's factors (:func:`agents.calibration.bench_calibration`
+        for this robot, measured once per process); None (the defaults) otherwise.
+
+        The bench drives a copy of this robot (the env config's body, wheels and odometry
+        errors) in a world of its own; the explorer never reads those settings' values.
+        """
+        if self.mapper_kind != "correlative" or self.config.odometry_calibration != "bench":
+            return None
+        from agents.calibration import bench_calibration
+
+        calibration = bench_calibration(self._env.config)
+        return CorrelativeConfig(filter=calibration.filter_config())
+
     def reset_mapper(self, localize: bool) -> None:
         """Forget the own map and the obstacle costs kept for it; a new map if ``localize``."""
         self.mapper = None
         self._obstacle_costs = None
         if localize:
-            self.mapper = build_own_mapper(self.mapper_kind, self)
+            self.mapper = build_own_mapper(self.mapper_kind, self, self.own_mapper_settings())
 
     def obstacle_costs(
         self,

@@ -119,6 +119,7 @@ import gymnasium as gym
 import numpy as np
 from scipy import ndimage
 
+from agents.calibration import check_calibration
 from agents.cost_map import SOLVERS, CostRule, RepairedValues, solve
 from agents.kernels import descend, first_in_sight
 from agents.localization import MappingExplorer, check_mapper_kind
@@ -205,6 +206,11 @@ class ValueIterationConfig:
             matching with odometry calibration, :mod:`agents.scan_matching`),
             ``"scan_matching"`` (the older, cheaper matcher of :mod:`agents.localization`)
             or ``"graph"`` (the correlative one with loop closure; experimental).
+        odometry_calibration: With ``mapper_kind="correlative"``, ``"bench"``: the own
+            mapper's filter starts from the robot's odometry factors measured on a
+            calibration bench before the first run (:mod:`agents.calibration`; the paper's
+            compensation of systematic errors), or ``"none"``: from 1, the scan matching
+            alone calibrating them.
         revisit_interval: With nothing reachable left unexplored, drive to look again at
             what stands between the reachable space and unexplored space big enough for the
             robot (a door shut when the robot passed), each such place once per round, a
@@ -243,6 +249,7 @@ class ValueIterationConfig:
     footprint_free: bool = False
     localize: bool = False
     mapper_kind: str = "correlative"
+    odometry_calibration: str = "bench"
     revisit_interval: float | None = None
     view_distance: float | None = None
 
@@ -275,6 +282,7 @@ class ValueIterationConfig:
             raise ValueError("safe_distance and no_go_radius must be > 0, stuck_steps >= 0")
         check_revisit_settings(self.revisit_interval, self.view_distance)
         check_mapper_kind(self.mapper_kind)
+        check_calibration(self.odometry_calibration)
 
     def rule(self, resolution: float, robot_radius: float) -> CostRule:
         """The cost-matrix update rule these settings describe, on cells of ``resolution``."""

@@ -22,6 +22,9 @@ curve_sigma=0.002`` starts the odometry calibration at the default odometry's tr
 and holds it there (a probe of what a perfect calibration would give, not something the
 explorers know). ``--env SECTION.KEY=VALUE`` overrides the env's config for every run (e.g.
 ``--env odometry.travel_noise_std=0``: the odometry's systematic errors only, a probe).
+``--calibration none`` starts the own mapper's filter from factors of 1 instead of the
+robot's bench calibration (:mod:`agents.calibration`, the explorers' default); the
+``--filter`` keys ``start_factors``, ``scale_sigma`` and ``curve_sigma`` need it.
 ``--jobs N`` runs N episodes side by side (one process each); the runs and
 their figures do not depend on it. The last line sums up: the mean and least own-map F1,
 how many runs reach F1 >= 0.85, and the mean and largest own position errors.
@@ -34,6 +37,7 @@ Usage:
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import statistics
 import time
@@ -43,6 +47,7 @@ from typing import Any
 
 from agents import make_explorer
 from agents.bench.runs import _make_env, parse_world
+from agents.calibration import CALIBRATIONS, bench_calibration
 from agents.localization import MAPPER_KINDS, build_own_mapper
 from agents.scan_matching import CorrelativeConfig
 from occgrid_env.config import ConfigError, build_dataclass, make_config, parse_assignments
@@ -85,15 +90,21 @@ def run(
     mapper: str,
     matcher: CorrelativeConfig | None = None,
     env_overrides: dict[str, Any] | None = None,
+    calibration: str = "bench",
 ) -> dict[str, Any]:
-    """One episode; returns the figures (``env_overrides``: nested env config keys)."""
+    """One episode; returns the figures (``env_overrides``: nested env config keys;
+    ``calibration``: the explorer's ``odometry_calibration``, applied to ``matcher``'s
+    filter too)."""
     steps = int(round(seconds / 0.1))
     env = _make_env(parse_world(world), seed, 1.0, steps, env_overrides or {})
-    explorer: Any = make_explorer("value_iteration", env)
+    explorer: Any = make_explorer("value_iteration", env, odometry_calibration=calibration)
     explorer.mapper_kind = mapper
     obs, info = env.reset(seed=seed)
     explorer.reset(seed=seed)
     if matcher is not None:
+        if calibration == "bench":
+            bench = bench_calibration(env.unwrapped.config)
+            matcher = dataclasses.replace(matcher, filter=bench.filter_config(matcher.filter))
         explorer.mapper = build_own_mapper(mapper, explorer, matcher)
     u: Any = env.unwrapped
     err_odo, err_own = [], []
@@ -124,7 +135,7 @@ def run(
 
 
 def _run_job(
-    job: tuple[str, int, float, str, CorrelativeConfig | None, dict[str, Any]],
+    job: tuple[str, int, float, str, CorrelativeConfig | None, dict[str, Any], str],
 ) -> dict[str, Any]:
     return run(*job)
 
@@ -159,10 +170,23 @@ def main() -> None:
         metavar="SECTION.KEY=VALUE",
         help="an env config key for every run (repeatable), e.g. odometry.travel_noise_std=0",
     )
+    parser.add_argument(
+        "--calibration",
+        choices=CALIBRATIONS,
+        default="bench",
+        help="the explorer's odometry_calibration: the filter starts from the bench's "
+        "factors (bench, the default) or from 1 (none)",
+    )
     parser.add_argument("--jobs", type=int, default=1, help="episodes run side by side")
     args = parser.parse_args()
     if args.jobs < 1:
         parser.error(f"--jobs must be >= 1, got {args.jobs}")
+    calibrated = {"start_factors", "scale_sigma", "curve_sigma"}
+    if args.calibration == "bench" and calibrated & {f.split("=")[0] for f in args.filter}:
+        parser.error(
+            "--filter start_factors, scale_sigma and curve_sigma are the bench "
+            "calibration's: add --calibration none to set them"
+        )
     matcher = matcher_config(args.matcher, args.filter)
     try:
         env_overrides = parse_assignments(args.env, "--env", "odometry.travel_noise_std=0")
@@ -174,7 +198,7 @@ def main() -> None:
             "--matcher and --filter set the correlative mapper's: use --mapper correlative"
         )
     jobs = [
-        (world, int(seed), args.seconds, args.mapper, matcher, env_overrides)
+        (world, int(seed), args.seconds, args.mapper, matcher, env_overrides, args.calibration)
         for world in args.worlds.split(",")
         for seed in args.seeds.split(",")
     ]
