@@ -1,6 +1,6 @@
 """Odometry calibration on a bench: the robot's systematic errors measured before it explores.
 
-The paper separates odometry errors into systematic and non-systematic ones (section 3,
+The paper separates odometry errors into systematic and non-systematic ones (section 4.3,
 Table 2) and notes that "Systematic errors can be compensated after a deep investigation
 of the working robot, but non-systematic errors cannot be eliminated." Borenstein and
 Feng's UMBmark (1996) is the classic such investigation: the robot drives a square path
