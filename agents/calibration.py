@@ -210,8 +210,6 @@ def _drive_square(
         while turned < 0.5 * math.pi:
             step((-0.5 * speed * direction, 0.5 * speed * direction))
             turned = abs(relative(np.array([0.0, 0.0, heading]), odometry[-1])[2])
-            if turned > 0.75 * math.pi:  # wrapped past the half turn: cannot happen at 90
-                break
         mark()
     return np.asarray(odometry), start, marks, np.asarray(truths)
 
