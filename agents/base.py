@@ -70,6 +70,12 @@ class Explorer:
         return None
 
     @property
+    def own_pose(self) -> np.ndarray | None:
+        """The pose ``(x, y, theta)`` the explorer's own map placed its last scan at, if it
+        keeps one (None here); the benchmark compares it with the true pose."""
+        return None
+
+    @property
     def robot_radius(self) -> float:
         """The robot's own radius (m), a known design parameter."""
         return self._env.config.robot.radius

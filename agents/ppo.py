@@ -897,6 +897,13 @@ class PPOExplorer(Explorer):
         """The map the explorer keeps with ``mapper_kind``, else None."""
         return self.mapper.grid if self.mapper is not None else None
 
+    @property
+    def own_pose(self) -> np.ndarray | None:
+        """The corrected pose of the last scan on that map, else None."""
+        if self.mapper is None or self.mapper.pose is None:
+            return None
+        return np.array(self.mapper.pose[:3], dtype=np.float64)
+
     def own_observation(self, observation: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """``observation`` with the map images and pose of the own map (``mapper_kind``)."""
         assert self.mapper is not None

@@ -55,6 +55,8 @@ MAP_POSE_COLUMNS: tuple[Column, ...] = (
     ("pose_error_m", "pose err (cm)", 100.0, 1),
     ("heading_error_max_deg", "max heading err (deg)", 1.0, 1),
     ("position_error_pct_route", "pose err (% route)", 1.0, 1),
+    ("own_pose_error_m", "own pose err (cm)", 100.0, 1),
+    ("own_position_error_max_m", "own max pose err (cm)", 100.0, 1),
 )
 
 #: Okabe & Ito's colour-blind-safe palette (Color Universal Design), black last; explorers
@@ -282,7 +284,9 @@ def summary_markdown(
         "obstacle, occ recall = true boundary cells the sonar covered with a belief-occupied "
         "cell within 2 cm, F1 of the two, free prec = belief-free cells truly free, wall p95 "
         "= 95th percentile distance from belief-occupied cells to the nearest true obstacle; "
-        "own map: the same for the map the explorer keeps itself (— when it keeps none)."
+        "own map: the same for the map the explorer keeps itself (— when it keeps none); "
+        "pose err: the odometry's position error at the end; own pose err: that of the "
+        "pose the own map placed its last scan at, and own max: the largest along the run."
     )
     lines.append("")
     lines += _overview(records)

@@ -104,6 +104,8 @@ RECORD_KEYS: tuple[str, ...] = (
     "heading_error_max_deg",
     "position_error_max_m",
     "position_error_pct_route",
+    "own_pose_error_m",
+    "own_position_error_max_m",
     "decision_ms_mean",
 )
 
@@ -602,6 +604,8 @@ def _episode(spec: RunSpec, env: gym.Env[Any, Any], max_steps: int, dt: float) -
     heading_max = 0.0
     position_max = 0.0
     contact_steps = 0
+    own_error: float | None = None  # the own map's position error at its last scan
+    own_max = 0.0
     decision_s = 0.0
     steps = 0
     terminated = truncated = False
@@ -609,6 +613,10 @@ def _episode(spec: RunSpec, env: gym.Env[Any, Any], max_steps: int, dt: float) -
         start = time.perf_counter()
         action = explorer.act(obs)
         decision_s += time.perf_counter() - start
+        own_pose = explorer.own_pose  # placed the scan of the true pose before this step
+        if own_pose is not None:
+            own_error = math.hypot(*(own_pose[:2] - true_poses[-1][:2]))
+            own_max = max(own_max, own_error)
         unused = explorer.unused_observation_keys()
         if unused:  # this env's wrappers pass observations through untouched
             unwrapped.skip_next_observation(unused)
@@ -671,6 +679,8 @@ def _episode(spec: RunSpec, env: gym.Env[Any, Any], max_steps: int, dt: float) -
         "position_error_pct_route": (
             round(100.0 * pos_err / path_length, 6) if path_length > 0 else None
         ),
+        "own_pose_error_m": None if own_error is None else round(own_error, 6),
+        "own_position_error_max_m": None if own_error is None else round(own_max, 6),
         "decision_ms_mean": round(1000.0 * decision_s / max(steps, 1), 4),
         "coverage_curve": {
             "dt_s": every * dt,
