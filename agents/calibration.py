@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.scan_matching import FilterConfig, relative
+from agents.scan_matching import CorrelativeConfig, FilterConfig, relative
 from occgrid_env.config import EnvConfig, WorldConfig
 from occgrid_env.worlds.world import World
 
@@ -46,6 +46,7 @@ __all__ = [
     "OdometryCalibration",
     "bench_calibration",
     "calibrate_odometry",
+    "calibrated_mapper_settings",
     "check_calibration",
 ]
 
@@ -318,3 +319,19 @@ def bench_calibration(config: EnvConfig) -> OdometryCalibration:
     if key not in _BENCH:
         _BENCH[key] = calibrate_odometry(config)
     return _BENCH[key]
+
+
+def calibrated_mapper_settings(
+    mapper_kind: str | None, calibration: str, config: EnvConfig
+) -> CorrelativeConfig | None:
+    """The own mapper's settings for an explorer's ``odometry_calibration``.
+
+    With ``"bench"`` and the correlative mapper, the default :class:`CorrelativeConfig`
+    with its filter started from :func:`bench_calibration` of ``config``'s robot; None (the
+    mapper's defaults) otherwise. The bench drives a copy of this robot in a world of its
+    own; the explorer never reads the config's odometry settings.
+    """
+    check_calibration(calibration)
+    if mapper_kind != "correlative" or calibration != "bench":
+        return None
+    return CorrelativeConfig(filter=bench_calibration(config).filter_config())

@@ -654,19 +654,15 @@ class MappingExplorer(Explorer):
         )
 
     def own_mapper_settings(self) -> CorrelativeConfig | None:
-        """The correlative own mapper's settings: with ``odometry_calibration="bench"`` its
-        filter starts from the bench's factors (:func:`agents.calibration.bench_calibration`
-        for this robot, measured once per process); None (the defaults) otherwise.
+        """The own mapper's settings: with ``odometry_calibration="bench"`` the correlative
+        mapper's filter starts from the robot's bench calibration
+        (:func:`agents.calibration.calibrated_mapper_settings`); None (the defaults)
+        otherwise."""
+        from agents.calibration import calibrated_mapper_settings
 
-        The bench drives a copy of this robot (the env config's body, wheels and odometry
-        errors) in a world of its own; the explorer never reads those settings' values.
-        """
-        if self.mapper_kind != "correlative" or self.config.odometry_calibration != "bench":
-            return None
-        from agents.calibration import bench_calibration
-
-        calibration = bench_calibration(self._env.config)
-        return CorrelativeConfig(filter=calibration.filter_config())
+        return calibrated_mapper_settings(
+            self.mapper_kind, self.config.odometry_calibration, self._env.config
+        )
 
     def reset_mapper(self, localize: bool) -> None:
         """Forget the own map and the obstacle costs kept for it; a new map if ``localize``."""

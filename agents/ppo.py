@@ -45,6 +45,7 @@ from stable_baselines3.common.save_util import json_to_data
 from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.base import Explorer
+from agents.calibration import calibrated_mapper_settings, check_calibration
 from agents.localization import OwnMapper, build_own_mapper, check_mapper_kind
 from occgrid_env.env import MAP_OBSERVATION_FLAGS
 from occgrid_env.mapping import OccupancyGrid
@@ -777,6 +778,10 @@ class PPOExplorer(Explorer):
             the policy sees the same images of that map around the corrected pose, and that
             pose in its ``odometry`` key (the last odometry increment stays the wheels').
             The map is updated on every env step, the held ones included.
+        odometry_calibration: With the correlative own map, ``"none"`` (the default: the
+            online calibration the own-map recipes trained with) or ``"bench"``: its filter
+            starts from the robot's bench calibration, as the planning explorers' does
+            (:mod:`agents.calibration`).
 
     Raises:
         FileNotFoundError: if the model or its statistics are missing, naming the path.
@@ -797,16 +802,19 @@ class PPOExplorer(Explorer):
         stall_recovery: bool = True,
         device: str = "cpu",
         mapper_kind: str | None = MODEL_MAPPER,
+        odometry_calibration: str = "none",
     ) -> None:
         super().__init__(env)
         if mapper_kind is not None and mapper_kind != MODEL_MAPPER:
             check_mapper_kind(mapper_kind)
+        check_calibration(odometry_calibration)
         self.mapper: OwnMapper | None = None
         self.path = Path(path) if path is not None else DEFAULT_POLICY
         self.model = load_policy(self.path, device=device)
         if mapper_kind == MODEL_MAPPER:
             mapper_kind = saved_mapper_kind(self.model, self.path)
         self.mapper_kind: str | None = mapper_kind
+        self.odometry_calibration = odometry_calibration
         self.deterministic = deterministic
         repeat = getattr(self.model, "action_repeat", 1) if action_repeat is None else action_repeat
         if not (isinstance(repeat, int) and repeat >= 1):
@@ -936,7 +944,12 @@ class PPOExplorer(Explorer):
         self._recent.clear()
         self._recovering = 0
         self.recoveries = 0
-        self.mapper = None if self.mapper_kind is None else build_own_mapper(self.mapper_kind, self)
+        self.mapper = None
+        if self.mapper_kind is not None:
+            settings = calibrated_mapper_settings(
+                self.mapper_kind, self.odometry_calibration, self._env.config
+            )
+            self.mapper = build_own_mapper(self.mapper_kind, self, settings)
         if seed is not None and (self.stall_recovery or not self.deterministic):
             th.manual_seed(seed)
 

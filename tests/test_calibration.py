@@ -111,3 +111,19 @@ def test_explorers_own_map_filter_starts_from_the_bench_unless_told_not_to(name:
     assert plain.mapper.config.filter == FilterConfig()
     with pytest.raises(ValueError, match="odometry_calibration.*'bench', 'none'"):
         make_explorer(name, env, odometry_calibration="umbmark")
+
+
+def test_the_ppo_explorers_own_map_takes_the_bench_only_when_asked() -> None:
+    pytest.importorskip("stable_baselines3")
+    env = gym.make("OccGrid-Maze-v0", observe_local_map=True, observe_ego_map=True)
+    env.reset(seed=0)
+    asked: Any = make_explorer("ppo", env, mapper_kind="correlative", odometry_calibration="bench")
+    asked.reset(seed=0)
+    assert (
+        asked.mapper.config.filter.start_factors == bench_calibration(env.unwrapped.config).factors
+    )
+    default: Any = make_explorer("ppo", env, mapper_kind="correlative")
+    default.reset(seed=0)  # as its own-map policies were trained
+    assert default.mapper.config.filter == FilterConfig()
+    with pytest.raises(ValueError, match="odometry_calibration"):
+        make_explorer("ppo", env, odometry_calibration="x")
