@@ -246,7 +246,8 @@ def calibrate_odometry(
     Args:
         config: The env config whose robot, wheels and odometry errors are calibrated (its
             world, sensors' use and rewards do not matter: the bench replaces the world).
-        squares: Squares driven in each direction.
+        squares: Squares driven in each direction (with one, the factors' spread cannot
+            be measured and their standard errors are taken as 0.01).
         side: Side of a square (m).
         speed: Wheel command on the legs (the turns use half of it).
         seed: Seed of the bench's first episode (each square gets the next one).

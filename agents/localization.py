@@ -26,6 +26,7 @@ import numpy as np
 from scipy import ndimage
 
 from agents.base import Explorer
+from agents.calibration import calibrated_mapper_settings
 from agents.kernels import (
     MAX_SUMMED,
     add_echo_counts,
@@ -658,8 +659,6 @@ class MappingExplorer(Explorer):
         mapper's filter starts from the robot's bench calibration
         (:func:`agents.calibration.calibrated_mapper_settings`); None (the defaults)
         otherwise."""
-        from agents.calibration import calibrated_mapper_settings
-
         return calibrated_mapper_settings(
             self.mapper_kind, self.config.odometry_calibration, self._env.config
         )
