@@ -7,9 +7,9 @@
 # learning rate.
 #   occgrid-train configs/ppo_own_map_entdecay.yaml --seeds 0 1 2 --jobs 3 \
 #       --out runs/ppo_own_map_entdecay --no-progress-bar
-# Seeds 0 and 2 held out (configs/bench/ppo_own_map_entdecay_heldout.yaml): 91.0 % mean,
-# 48 of 70 runs to 95 %, against 94.2 % with the constant bonus and 95.9 % fine-tuned: worse
-# (README, "Trained on its own map's images, then sharpened").
+# Three seeds held out (configs/bench/ppo_own_map_entdecay_heldout.yaml): 93.0 % mean, 79
+# of 105 runs to 95 %, against 93.4 % and 82 with the constant bonus and 96.5 % and 93
+# fine-tuned: no better (README, "Trained on its own map's images, then sharpened").
 # Differences from configs/ppo_own_map.yaml (marked 'differs'): ppo.ent_schedule, out_dir.
 env_id: OccGrid-Random-v0
 env_kwargs:
