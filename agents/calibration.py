@@ -323,16 +323,22 @@ def bench_calibration(config: EnvConfig) -> OdometryCalibration:
 
 
 def calibrated_mapper_settings(
-    mapper_kind: str | None, calibration: str, config: EnvConfig
+    mapper_kind: str | None,
+    calibration: str,
+    config: EnvConfig,
+    base: CorrelativeConfig | None = None,
 ) -> CorrelativeConfig | None:
     """The own mapper's settings for an explorer's ``odometry_calibration``.
 
-    With ``"bench"`` and the correlative mapper, the default :class:`CorrelativeConfig`
-    with its filter started from :func:`bench_calibration` of ``config``'s robot; None (the
-    mapper's defaults) otherwise. The bench drives a copy of this robot in a world of its
-    own; the explorer never reads the config's odometry settings.
+    With ``"bench"`` and the correlative mapper, ``base`` (None: the default
+    :class:`CorrelativeConfig`) with its filter started from :func:`bench_calibration` of
+    ``config``'s robot (:meth:`OdometryCalibration.filter_config` over ``base``'s filter);
+    ``base`` as it is otherwise (None: the mapper's defaults). The bench drives a copy of
+    this robot in a world of its own; the explorer never reads the config's odometry
+    settings.
     """
     check_calibration(calibration)
     if mapper_kind != "correlative" or calibration != "bench":
-        return None
-    return CorrelativeConfig(filter=bench_calibration(config).filter_config())
+        return base
+    base = base or CorrelativeConfig()
+    return dataclasses.replace(base, filter=bench_calibration(config).filter_config(base.filter))

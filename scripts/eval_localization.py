@@ -37,7 +37,6 @@ Usage:
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import statistics
 import time
@@ -47,7 +46,7 @@ from typing import Any
 
 from agents import make_explorer
 from agents.bench.runs import _make_env, parse_world
-from agents.calibration import CALIBRATIONS, bench_calibration
+from agents.calibration import CALIBRATIONS, calibrated_mapper_settings
 from agents.localization import MAPPER_KINDS, build_own_mapper
 from agents.scan_matching import CorrelativeConfig
 from occgrid_env.config import ConfigError, build_dataclass, make_config, parse_assignments
@@ -102,9 +101,7 @@ def run(
     obs, info = env.reset(seed=seed)
     explorer.reset(seed=seed)
     if matcher is not None:
-        if calibration == "bench":
-            bench = bench_calibration(env.unwrapped.config)
-            matcher = dataclasses.replace(matcher, filter=bench.filter_config(matcher.filter))
+        matcher = calibrated_mapper_settings(mapper, calibration, env.unwrapped.config, matcher)
         explorer.mapper = build_own_mapper(mapper, explorer, matcher)
     u: Any = env.unwrapped
     err_odo, err_own = [], []
