@@ -60,20 +60,26 @@ class Explorer:
         """The robot's belief grid (built from the estimated pose)."""
         return self._env.grid
 
+    #: The explorer's own mapper (:class:`agents.localization.OwnMapper`: ``grid``,
+    #: ``pose``), when it draws a map of its own apart from :attr:`grid`; None here.
+    mapper: Any = None
+
     @property
     def own_map(self) -> OccupancyGrid | None:
         """The map the explorer builds itself, if it keeps one apart from :attr:`grid`.
 
-        None here: the explorer plans on the env's grid. Explorers that correct their pose
-        and draw their own map return it, so the benchmark can score it.
+        Its :attr:`mapper`'s grid, None without one (the explorer plans on the env's grid).
+        The benchmark scores it.
         """
-        return None
+        return self.mapper.grid if self.mapper is not None else None
 
     @property
     def own_pose(self) -> np.ndarray | None:
         """The pose ``(x, y, theta)`` the explorer's own map placed its last scan at, if it
-        keeps one (None here); the benchmark compares it with the true pose."""
-        return None
+        keeps one (None otherwise); the benchmark compares it with the true pose."""
+        if self.mapper is None or self.mapper.pose is None:
+            return None
+        return np.array(self.mapper.pose[:3], dtype=np.float64)
 
     @property
     def robot_radius(self) -> float:

@@ -621,18 +621,6 @@ class MappingExplorer(Explorer):
         """The grid the explorer plans on: its own scan-matched map, or the env's grid."""
         return self.mapper.grid if self.mapper is not None else self.grid
 
-    @property
-    def own_map(self) -> OccupancyGrid | None:
-        """The scan-matched map when the explorer keeps one, else None."""
-        return self.mapper.grid if self.mapper is not None else None
-
-    @property
-    def own_pose(self) -> np.ndarray | None:
-        """The scan-matched pose of the last scan when the explorer keeps a map, else None."""
-        if self.mapper is None or self.mapper.pose is None:
-            return None
-        return np.array(self.mapper.pose[:3], dtype=np.float64)
-
     def _note_view(self, pose: np.ndarray) -> None:
         """Note what the robot stands close enough to to re-sense (:mod:`agents.revisit`).
 

@@ -48,7 +48,6 @@ from agents.base import Explorer
 from agents.calibration import calibrated_mapper_settings, check_calibration
 from agents.localization import OwnMapper, build_own_mapper, check_mapper_kind
 from occgrid_env.env import MAP_OBSERVATION_FLAGS
-from occgrid_env.mapping import OccupancyGrid
 from occgrid_env.observations import map_observers
 
 __all__ = [
@@ -899,18 +898,6 @@ class PPOExplorer(Explorer):
         observers = map_observers(env.unwrapped.config)  # type: ignore[attr-defined]
         self._own_views = {k: v for k, v in observers.items() if k in self.observation_keys}
         self._image_keys = tuple(key for key in env_space.spaces if key in observers)
-
-    @property
-    def own_map(self) -> OccupancyGrid | None:
-        """The map the explorer keeps with ``mapper_kind``, else None."""
-        return self.mapper.grid if self.mapper is not None else None
-
-    @property
-    def own_pose(self) -> np.ndarray | None:
-        """The corrected pose of the last scan on that map, else None."""
-        if self.mapper is None or self.mapper.pose is None:
-            return None
-        return np.array(self.mapper.pose[:3], dtype=np.float64)
 
     def own_observation(self, observation: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """``observation`` with the map images and pose of the own map (``mapper_kind``)."""
