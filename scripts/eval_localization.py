@@ -6,7 +6,9 @@ env's grid (drawn at raw odometry) and for the explorer's own map the scores of
 :func:`occgrid_env.metrics.map_accuracy` (``env.map_accuracy``): occupied precision,
 occupied recall over the true boundary the sonar covered from the true pose, their F1 (2 cm
 tolerance) and the 95th percentile wall distance; and the position error of raw odometry
-and of the matched pose (at the end and the largest along the run).
+and of the matched pose (at the end and the largest along the run), and the matched
+heading's error over the run (its mean, and its mean size: near each other where the error
+is a bias held all along).
 
 ``--mapper correlative`` (the default here) gives the explorer
 :class:`agents.scan_matching.CorrelativeMapper` as its own mapper, ``--mapper
@@ -25,6 +27,9 @@ explorers know). ``--env SECTION.KEY=VALUE`` overrides the env's config for ever
 ``--calibration none`` starts the own mapper's filter from factors of 1 instead of the
 robot's bench calibration (:mod:`agents.calibration`, the explorers' default); the
 ``--filter`` keys ``start_factors``, ``scale_sigma`` and ``curve_sigma`` need it.
+``--true-heading`` is a probe of what the heading costs: after every step the correlative
+mapper's heading is set to the true heading (as a perfect compass would; no explorer has
+one), so the position error left is that of the distance and of the matching.
 ``--jobs N`` runs N episodes side by side (one process each); the runs and
 their figures do not depend on it. The last line sums up: the mean and least own-map F1,
 how many runs reach F1 >= 0.85, and the mean and largest own position errors.
@@ -51,6 +56,7 @@ from agents.localization import MAPPER_KINDS, build_own_mapper
 from agents.scan_matching import CorrelativeConfig
 from occgrid_env.config import ConfigError, build_dataclass, make_config, parse_assignments
 from occgrid_env.metrics import MapAccuracy
+from occgrid_env.robot import wrap_angle
 
 
 def _scores(accuracy: MapAccuracy) -> str:
@@ -90,10 +96,12 @@ def run(
     matcher: CorrelativeConfig | None = None,
     env_overrides: dict[str, Any] | None = None,
     calibration: str = "bench",
+    true_heading: bool = False,
 ) -> dict[str, Any]:
     """One episode; returns the figures (``env_overrides``: nested env config keys;
     ``calibration``: the explorer's ``odometry_calibration``, applied to ``matcher``'s
-    filter too)."""
+    filter too; ``true_heading``: the probe that sets the mapper's heading to the truth
+    after every step)."""
     steps = int(round(seconds / 0.1))
     env = _make_env(parse_world(world), seed, 1.0, steps, env_overrides or {})
     explorer: Any = make_explorer("value_iteration", env, odometry_calibration=calibration)
@@ -104,7 +112,7 @@ def run(
         matcher = calibrated_mapper_settings(mapper, calibration, env.unwrapped.config, matcher)
         explorer.mapper = build_own_mapper(mapper, explorer, matcher)
     u: Any = env.unwrapped
-    err_odo, err_own = [], []
+    err_odo, err_own, err_heading = [], [], []
     start = time.process_time()
     done = False
     while not done:
@@ -114,6 +122,9 @@ def run(
         true = info["true_pose"]
         err_odo.append(math.hypot(*(info["estimated_pose"][:2] - true[:2])))
         err_own.append(math.hypot(*(explorer.mapper.pose[:2] - true[:2])))
+        err_heading.append(wrap_angle(float(explorer.mapper.pose[2] - true[2])))
+        if true_heading:  # the probe: the next step predicts from the true heading
+            explorer.mapper.filter.state[2] = true[2]
         obs, _, terminated, truncated, info = env.step(action)
         done = terminated or truncated
     cpu = time.process_time() - start
@@ -124,6 +135,8 @@ def run(
         "odo_max": max(err_odo),
         "own_end": err_own[-1],
         "own_max": max(err_own),
+        "heading_mean": statistics.fmean(err_heading),
+        "heading_abs_mean": statistics.fmean(abs(e) for e in err_heading),
         "coverage": float(info["coverage"]),
         "cpu_s": cpu,
     }
@@ -132,7 +145,7 @@ def run(
 
 
 def _run_job(
-    job: tuple[str, int, float, str, CorrelativeConfig | None, dict[str, Any], str],
+    job: tuple[str, int, float, str, CorrelativeConfig | None, dict[str, Any], str, bool],
 ) -> dict[str, Any]:
     return run(*job)
 
@@ -174,6 +187,12 @@ def main() -> None:
         help="the explorer's odometry_calibration: the filter starts from the bench's "
         "factors (bench, the default) or from 1 (none)",
     )
+    parser.add_argument(
+        "--true-heading",
+        action="store_true",
+        help="a probe: set the correlative mapper's heading to the true heading after every "
+        "step (no explorer knows it)",
+    )
     parser.add_argument("--jobs", type=int, default=1, help="episodes run side by side")
     args = parser.parse_args()
     if args.jobs < 1:
@@ -190,18 +209,31 @@ def main() -> None:
         make_config(**env_overrides)  # checked before any run
     except (ConfigError, ValueError) as exc:
         parser.error(str(exc))
+    if args.true_heading and args.mapper != "correlative":
+        parser.error(
+            "--true-heading sets the correlative mapper's heading: use --mapper correlative"
+        )
     if matcher is not None and args.mapper != "correlative":
         parser.error(
             "--matcher and --filter set the correlative mapper's: use --mapper correlative"
         )
     jobs = [
-        (world, int(seed), args.seconds, args.mapper, matcher, env_overrides, args.calibration)
+        (
+            world,
+            int(seed),
+            args.seconds,
+            args.mapper,
+            matcher,
+            env_overrides,
+            args.calibration,
+            args.true_heading,
+        )
         for world in args.worlds.split(",")
         for seed in args.seeds.split(",")
     ]
     print(
         "world seed | env grid P R F1 p95cm | own map P R F1 p95cm | odometry error end/max cm"
-        " | own pose error end/max cm | coverage | cpu s"
+        " | own pose error end/max cm | own heading error mean/mean abs deg | coverage | cpu s"
     )
     with ProcessPoolExecutor(args.jobs) if args.jobs > 1 else nullcontext() as pool:
         results = pool.map(_run_job, jobs) if pool is not None else map(_run_job, jobs)
@@ -212,6 +244,8 @@ def main() -> None:
                 f"{world} {seed} | {_scores(r['env'])} | {_scores(r['own'])} | "
                 f"{100 * r['odo_end']:.1f}/{100 * r['odo_max']:.1f} | "
                 f"{100 * r['own_end']:.1f}/{100 * r['own_max']:.1f} | "
+                f"{math.degrees(r['heading_mean']):+.2f}/"
+                f"{math.degrees(r['heading_abs_mean']):.2f} | "
                 f"{r['coverage']:.2f} | {r['cpu_s']:.1f}",
                 flush=True,
             )
@@ -223,7 +257,8 @@ def main() -> None:
         f"{sum(v >= 0.85 for v in f1)} >= 0.85 | own position error at the end: mean "
         f"{statistics.fmean(end):.2f} cm, largest {max(end):.1f}, {sum(v < 2 for v in end)} "
         f"< 2 cm | largest along the run: mean {statistics.fmean(most):.2f} cm, largest "
-        f"{max(most):.1f}, {sum(v < 2 for v in most)} < 2 cm"
+        f"{max(most):.1f}, {sum(v < 2 for v in most)} < 2 cm | heading error mean size "
+        f"{statistics.fmean(math.degrees(r['heading_abs_mean']) for r in rows):.2f} deg"
     )
 
 

@@ -43,3 +43,12 @@ def test_matcher_and_filter_assignments_build_one_config(script) -> None:
 def test_bad_assignments_exit_naming_the_key(script, matcher, filters, named) -> None:
     with pytest.raises(SystemExit, match=named):
         script.matcher_config(matcher, filters)
+
+
+def test_true_heading_probe_needs_the_correlative_mapper(script, monkeypatch, capsys) -> None:
+    monkeypatch.setattr(
+        "sys.argv", ["eval_localization.py", "--true-heading", "--mapper", "scan_matching"]
+    )
+    with pytest.raises(SystemExit):
+        script.main()
+    assert "--true-heading sets the correlative mapper's heading" in capsys.readouterr().err
