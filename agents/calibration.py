@@ -330,15 +330,16 @@ def calibrated_mapper_settings(
 ) -> CorrelativeConfig | None:
     """The own mapper's settings for an explorer's ``odometry_calibration``.
 
-    With ``"bench"`` and the correlative mapper, ``base`` (None: the default
-    :class:`CorrelativeConfig`) with its filter started from :func:`bench_calibration` of
-    ``config``'s robot (:meth:`OdometryCalibration.filter_config` over ``base``'s filter);
-    ``base`` as it is otherwise (None: the mapper's defaults). The bench drives a copy of
+    With ``"bench"`` and a mapper with a correlative matcher (``"correlative"``, or the
+    ``"graph"`` mapper's front end), ``base`` (None: the default :class:`CorrelativeConfig`)
+    with its filter started from :func:`bench_calibration` of ``config``'s robot
+    (:meth:`OdometryCalibration.filter_config` over ``base``'s filter); ``base`` as it is
+    otherwise (None: the mapper's defaults). The bench drives a copy of
     this robot in a world of its own; the explorer never reads the config's odometry
     settings.
     """
     check_calibration(calibration)
-    if mapper_kind != "correlative" or calibration != "bench":
+    if mapper_kind not in ("correlative", "graph") or calibration != "bench":
         return base
     base = base or CorrelativeConfig()
     return dataclasses.replace(base, filter=bench_calibration(config).filter_config(base.filter))

@@ -566,22 +566,28 @@ def build_own_mapper(
     Args:
         kind: The mapper kind.
         explorer: The explorer whose robot the mapper serves.
-        matcher: Settings of a ``"correlative"`` mapper (None: the defaults).
+        matcher: Settings of the correlative matcher: the ``"correlative"`` mapper's, or the
+            front end of the ``"graph"`` one (``LoopClosingConfig.front``; its back end keeps
+            its defaults). None: the defaults.
 
     Raises:
-        ValueError: for an unknown kind, naming the valid ones, or ``matcher`` with another
-            kind (``"graph"`` takes its front end's in ``LoopClosingConfig.front``).
+        ValueError: for an unknown kind, naming the valid ones, or ``matcher`` with
+            ``"scan_matching"``.
     """
     check_mapper_kind(kind)
     args = (explorer.grid, explorer.sonar_angles, explorer.robot_radius, explorer.max_range)
     if kind == "correlative":
         return CorrelativeMapper(*args, matcher)
-    if matcher is not None:
-        raise ValueError(f"matcher settings are for mapper_kind 'correlative', not {kind!r}")
     if kind == "graph":
-        from agents.slam import LoopClosingMapper
+        from agents.slam import LoopClosingConfig, LoopClosingMapper
 
-        return LoopClosingMapper(*args)
+        return LoopClosingMapper(
+            *args, None if matcher is None else LoopClosingConfig(front=matcher)
+        )
+    if matcher is not None:
+        raise ValueError(
+            f"matcher settings are for mapper_kind 'correlative' or 'graph', not {kind!r}"
+        )
     return ScanMatchingMapper(*args)
 
 

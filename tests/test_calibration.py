@@ -12,6 +12,7 @@ import occgrid_env  # noqa: F401  (registers the envs)
 from agents import make_explorer
 from agents.calibration import bench_calibration, calibrate_odometry
 from agents.scan_matching import FilterConfig
+from agents.slam import LoopClosingMapper
 
 AXLE = 0.052  # the robot's default axle length (m)
 
@@ -127,3 +128,18 @@ def test_the_ppo_explorers_own_map_takes_the_bench_only_when_asked() -> None:
     assert default.mapper.config.filter == FilterConfig()
     with pytest.raises(ValueError, match="odometry_calibration"):
         make_explorer("ppo", env, odometry_calibration="x")
+
+
+def test_the_graph_mappers_front_end_starts_from_the_bench_too() -> None:
+    env = gym.make("OccGrid-Maze-v0")
+    env.reset(seed=0)
+    explorer: Any = make_explorer("frontier", env, mapper_kind="graph")
+    explorer.reset(seed=0)
+    assert isinstance(explorer.mapper, LoopClosingMapper)
+    assert (
+        explorer.mapper.config.filter.start_factors
+        == bench_calibration(env.unwrapped.config).factors
+    )
+    plain: Any = make_explorer("frontier", env, mapper_kind="graph", odometry_calibration="none")
+    plain.reset(seed=0)
+    assert plain.mapper.config.filter == FilterConfig()

@@ -20,6 +20,7 @@ from agents.scan_matching import (
     correlative_search,
     cost_terms,
 )
+from agents.slam import LoopClosingConfig, LoopClosingMapper
 from occgrid_env.mapping import OccupancyGrid
 from occgrid_env.robot import wrap_angle
 
@@ -309,13 +310,16 @@ def test_explorers_take_the_correlative_mapper_by_mapper_kind() -> None:
     older = make_explorer("frontier", env, mapper_kind="scan_matching")
     older.reset(0)
     assert isinstance(older.mapper, ScanMatchingMapper)
-    # Matcher settings go to a correlative mapper, and to no other kind.
+    # Matcher settings go to a correlative mapper or the graph mapper's front end, and to no
+    # other kind.
     tuned = CorrelativeConfig(filter=FilterConfig(start_factors=(0.95, 1.0, 0.0)))
     mapper = build_own_mapper("correlative", explorer, tuned)
     assert isinstance(mapper, CorrelativeMapper) and mapper.config is tuned
-    for kind in ("scan_matching", "graph"):
-        with pytest.raises(ValueError, match=f"for mapper_kind 'correlative', not '{kind}'"):
-            build_own_mapper(kind, explorer, tuned)
+    graph = build_own_mapper("graph", explorer, tuned)
+    assert isinstance(graph, LoopClosingMapper) and graph.config is tuned
+    assert graph.back.node_interval == LoopClosingConfig().node_interval  # back end: defaults
+    with pytest.raises(ValueError, match="for mapper_kind 'correlative' or 'graph', not 'scan_"):
+        build_own_mapper("scan_matching", explorer, tuned)
 
 
 def test_erode_square_is_scipys_binary_erosion() -> None:
