@@ -663,7 +663,7 @@ def run_sweep(
             env=env,
             workers=workers,
         )
-        env_overrides = check_env_overrides(env or {})
+        env_overrides = dict(specs[0].env)  # checked by plan_sweep; every run has them
         explorer_labels = list(dict.fromkeys(s.explorer.label for s in specs))
         pools = check_groups(groups or {}, explorer_labels)
         out_dir = Path(out)
