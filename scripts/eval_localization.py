@@ -12,12 +12,12 @@ is a bias held all along).
 
 ``--mapper correlative`` (the default here) gives the explorer
 :class:`agents.scan_matching.CorrelativeMapper` as its own mapper, ``--mapper
-scan_matching`` the explorers' default :class:`agents.localization.ScanMatchingMapper`;
-the explorer plans on that map.
+scan_matching`` the older :class:`agents.localization.ScanMatchingMapper`, ``--mapper graph``
+:class:`agents.slam.LoopClosingMapper` (experimental); the explorer plans on that map.
 
 ``--matcher KEY=VALUE`` (repeatable; dotted keys, the value read as YAML) sets a field of
-the correlative mapper's :class:`agents.scan_matching.CorrelativeConfig`, e.g. ``--matcher
-wall_heading.enabled=false`` leaves out the heading from rectilinear walls
+the correlative matcher's :class:`agents.scan_matching.CorrelativeConfig` (the ``graph``
+mapper's front end too), e.g. ``--matcher wall_heading.enabled=false`` leaves out the heading from rectilinear walls
 (:mod:`agents.wall_heading`); ``--filter KEY=VALUE`` is ``--matcher filter.KEY=VALUE``, e.g.
 ``--filter start_factors=[0.915,0.99457,0.0057] --filter scale_sigma=0.002 --filter
 curve_sigma=0.002`` starts the odometry calibration at the default odometry's true factors
@@ -28,11 +28,13 @@ explorers know). ``--env SECTION.KEY=VALUE`` overrides the env's config for ever
 robot's bench calibration (:mod:`agents.calibration`, the explorers' default); the
 ``--filter`` keys ``start_factors``, ``scale_sigma`` and ``curve_sigma`` need it.
 ``--true-heading`` is a probe of what the heading costs: after every step the correlative
-mapper's heading is set to the true heading (as a perfect compass would; no explorer has
-one), so the position error left is that of the distance and of the matching.
+matcher's heading (``--mapper correlative`` or ``graph``) is set to the true heading (as a
+perfect compass would; no explorer has one), so the position error left is that of the
+distance and of the matching.
 ``--jobs N`` runs N episodes side by side (one process each); the runs and
 their figures do not depend on it. The last line sums up: the mean and least own-map F1,
-how many runs reach F1 >= 0.85, and the mean and largest own position errors.
+how many runs reach F1 >= 0.85, the mean and largest own position errors and the heading
+error's mean size.
 
 Usage:
     python scripts/eval_localization.py --worlds maze,office,gen:maze:11:size=1.5 \\
@@ -171,7 +173,7 @@ def main() -> None:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="a FilterConfig field of the correlative mapper (repeatable)",
+        help="a FilterConfig field of the correlative matcher (repeatable)",
     )
     parser.add_argument(
         "--env",
@@ -190,7 +192,7 @@ def main() -> None:
     parser.add_argument(
         "--true-heading",
         action="store_true",
-        help="a probe: set the correlative mapper's heading to the true heading after every "
+        help="a probe: set the correlative matcher's heading to the true heading after every "
         "step (no explorer knows it)",
     )
     parser.add_argument("--jobs", type=int, default=1, help="episodes run side by side")
@@ -209,13 +211,15 @@ def main() -> None:
         make_config(**env_overrides)  # checked before any run
     except (ConfigError, ValueError) as exc:
         parser.error(str(exc))
-    if args.true_heading and args.mapper != "correlative":
+    if args.true_heading and args.mapper == "scan_matching":
         parser.error(
-            "--true-heading sets the correlative mapper's heading: use --mapper correlative"
+            "--true-heading sets the correlative matcher's heading: use --mapper correlative "
+            "or graph"
         )
-    if matcher is not None and args.mapper != "correlative":
+    if matcher is not None and args.mapper == "scan_matching":
         parser.error(
-            "--matcher and --filter set the correlative mapper's: use --mapper correlative"
+            "--matcher and --filter set the correlative matcher's: use --mapper correlative "
+            "or graph (its front end)"
         )
     jobs = [
         (

@@ -45,10 +45,10 @@ def test_bad_assignments_exit_naming_the_key(script, matcher, filters, named) ->
         script.matcher_config(matcher, filters)
 
 
-def test_true_heading_probe_needs_the_correlative_mapper(script, monkeypatch, capsys) -> None:
+def test_true_heading_probe_needs_a_correlative_matcher(script, monkeypatch, capsys) -> None:
     monkeypatch.setattr(
         "sys.argv", ["eval_localization.py", "--true-heading", "--mapper", "scan_matching"]
     )
     with pytest.raises(SystemExit):
         script.main()
-    assert "--true-heading sets the correlative mapper's heading" in capsys.readouterr().err
+    assert "--true-heading sets the correlative matcher's heading" in capsys.readouterr().err
