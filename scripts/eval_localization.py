@@ -17,11 +17,12 @@ scan_matching`` the older :class:`agents.localization.ScanMatchingMapper`, ``--m
 
 ``--matcher KEY=VALUE`` (repeatable; dotted keys, the value read as YAML) sets a field of
 the correlative matcher's :class:`agents.scan_matching.CorrelativeConfig` (the ``graph``
-mapper's front end too), e.g. ``--matcher wall_heading.enabled=false`` leaves out the heading from rectilinear walls
-(:mod:`agents.wall_heading`); ``--filter KEY=VALUE`` is ``--matcher filter.KEY=VALUE``, e.g.
-``--filter start_factors=[0.915,0.99457,0.0057] --filter scale_sigma=0.002 --filter
-curve_sigma=0.002`` starts the odometry calibration at the default odometry's true factors
-and holds it there (a probe of what a perfect calibration would give, not something the
+mapper's front end too), e.g. ``--matcher wall_heading.enabled=false`` leaves out the
+heading from rectilinear walls (:mod:`agents.wall_heading`); ``--filter KEY=VALUE`` is
+``--matcher filter.KEY=VALUE``, e.g. ``--filter start_factors=[0.915,0.99457,0.0057]
+--filter scale_sigma=0.002 --filter curve_sigma=0.002`` starts the odometry calibration at
+the default odometry's true factors and holds it there (a probe of what a perfect
+calibration would give, not something the
 explorers know). ``--env SECTION.KEY=VALUE`` overrides the env's config for every run (e.g.
 ``--env odometry.travel_noise_std=0``: the odometry's systematic errors only, a probe).
 ``--calibration none`` starts the own mapper's filter from factors of 1 instead of the
