@@ -94,6 +94,8 @@ def test_sweep_writes_every_output(sweep: bench.SweepResult) -> None:
             assert 0.0 <= record[f"map_{key}"] <= 1.0
             assert record[f"own_map_{key}"] is None  # these explorers keep no map of their own
         assert record["own_pose_error_m"] is None and record["own_position_error_max_m"] is None
+        assert record["own_heading_error_deg"] is None
+        assert record["own_heading_error_max_deg"] is None
         assert record["map_wall_p95_m"] >= 0.0
         assert record["decision_ms_mean"] > 0
         curve = record["coverage_curve"]["coverage"]
@@ -136,6 +138,7 @@ def test_the_explorers_own_map_is_scored_beside_the_env_grid() -> None:
     assert own != env
     # The own map's pose, scan by scan against the true pose of that scan, and at the end.
     assert 0.0 <= record["own_pose_error_m"] <= record["own_position_error_max_m"] < 0.05
+    assert 0.0 <= record["own_heading_error_deg"] <= record["own_heading_error_max_deg"] < 10.0
 
 
 def test_same_command_same_json(sweep: bench.SweepResult, tmp_path: Path) -> None:

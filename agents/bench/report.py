@@ -57,6 +57,7 @@ MAP_POSE_COLUMNS: tuple[Column, ...] = (
     ("position_error_pct_route", "pose err (% route)", 1.0, 1),
     ("own_pose_error_m", "own pose err (cm)", 100.0, 1),
     ("own_position_error_max_m", "own max pose err (cm)", 100.0, 1),
+    ("own_heading_error_max_deg", "own max heading err (deg)", 1.0, 1),
 )
 
 #: Okabe & Ito's colour-blind-safe palette (Color Universal Design), black last; explorers
@@ -286,7 +287,8 @@ def summary_markdown(
         "= 95th percentile distance from belief-occupied cells to the nearest true obstacle; "
         "own map: the same for the map the explorer keeps itself (— when it keeps none); "
         "pose err: the odometry's position error at the end; own pose err: that of the "
-        "pose the own map placed its last scan at, and own max: the largest along the run."
+        "pose the own map placed its last scan at, and own max: the largest along the run; "
+        "own max heading err: the largest heading error of that pose along the run."
     )
     lines.append("")
     lines += _overview(records)

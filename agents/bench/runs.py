@@ -106,6 +106,8 @@ RECORD_KEYS: tuple[str, ...] = (
     "position_error_pct_route",
     "own_pose_error_m",
     "own_position_error_max_m",
+    "own_heading_error_deg",
+    "own_heading_error_max_deg",
     "decision_ms_mean",
 )
 
@@ -606,6 +608,7 @@ def _episode(spec: RunSpec, env: gym.Env[Any, Any], max_steps: int, dt: float) -
     contact_steps = 0
     own_error: float | None = None  # the own map's position error at its last scan
     own_max = 0.0
+    own_heading = own_heading_max = 0.0  # its heading error (rad), the same way
     decision_s = 0.0
     steps = 0
     terminated = truncated = False
@@ -615,8 +618,9 @@ def _episode(spec: RunSpec, env: gym.Env[Any, Any], max_steps: int, dt: float) -
         decision_s += time.perf_counter() - start
         own_pose = explorer.own_pose  # placed the scan of the true pose before this step
         if own_pose is not None:
-            own_error = math.hypot(*(own_pose[:2] - true_poses[-1][:2]))
+            own_error, own_heading = pose_error(true_poses[-1], own_pose)
             own_max = max(own_max, own_error)
+            own_heading_max = max(own_heading_max, own_heading)
         unused = explorer.unused_observation_keys()
         if unused:  # this env's wrappers pass observations through untouched
             unwrapped.skip_next_observation(unused)
@@ -681,6 +685,12 @@ def _episode(spec: RunSpec, env: gym.Env[Any, Any], max_steps: int, dt: float) -
         ),
         "own_pose_error_m": None if own_error is None else round(own_error, 6),
         "own_position_error_max_m": None if own_error is None else round(own_max, 6),
+        "own_heading_error_deg": (
+            None if own_error is None else round(math.degrees(own_heading), 6)
+        ),
+        "own_heading_error_max_deg": (
+            None if own_error is None else round(math.degrees(own_heading_max), 6)
+        ),
         "decision_ms_mean": round(1000.0 * decision_s / max(steps, 1), 4),
         "coverage_curve": {
             "dt_s": every * dt,
