@@ -89,11 +89,11 @@ class FrontierConfig:
             matching with odometry calibration, :mod:`agents.scan_matching`),
             ``"scan_matching"`` (the older, cheaper matcher of :mod:`agents.localization`)
             or ``"graph"`` (the correlative one with loop closure; experimental).
-        odometry_calibration: With ``mapper_kind="correlative"``, ``"bench"``: the own
-            mapper's filter starts from the robot's odometry factors measured on a
-            calibration bench before the first run (:mod:`agents.calibration`; the paper's
-            compensation of systematic errors), or ``"none"``: from 1, the scan matching
-            alone calibrating them.
+        odometry_calibration: With ``mapper_kind="correlative"`` (or the ``"graph"``
+            mapper's correlative front end), ``"bench"``: the own mapper's filter starts
+            from the robot's odometry factors measured on a calibration bench before the
+            first run (:mod:`agents.calibration`; the paper's compensation of systematic
+            errors), or ``"none"``: from 1, the scan matching alone calibrating them.
         revisit_interval: With no frontier in reach, look again at the obstacles in front of
             unexplored space, each once per round, a round starting at most every this many
             seconds, and forget blacklist entries this old (``None``: wander instead).

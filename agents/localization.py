@@ -556,7 +556,10 @@ def check_mapper_kind(kind: object) -> None:
 
 
 def build_own_mapper(
-    kind: str, explorer: Explorer, matcher: CorrelativeConfig | None = None
+    kind: str,
+    explorer: Explorer,
+    matcher: CorrelativeConfig | None = None,
+    calibration: str = "none",
 ) -> OwnMapper:
     """A new own mapper of ``kind`` (see :data:`MAPPER_KINDS`) for ``explorer``'s robot.
 
@@ -569,12 +572,16 @@ def build_own_mapper(
         matcher: Settings of the correlative matcher: the ``"correlative"`` mapper's, or the
             front end of the ``"graph"`` one (``LoopClosingConfig.front``; its back end keeps
             its defaults). None: the defaults.
+        calibration: The explorer's ``odometry_calibration``: with ``"bench"`` the
+            correlative matcher's filter starts from the robot's bench calibration, over
+            ``matcher`` (:func:`agents.calibration.calibrated_mapper_settings`).
 
     Raises:
-        ValueError: for an unknown kind, naming the valid ones, or ``matcher`` with
-            ``"scan_matching"``.
+        ValueError: for an unknown kind, naming the valid ones, ``matcher`` with
+            ``"scan_matching"``, or an unknown calibration.
     """
     check_mapper_kind(kind)
+    matcher = calibrated_mapper_settings(kind, calibration, explorer._env.config, matcher)
     args = (explorer.grid, explorer.sonar_angles, explorer.robot_radius, explorer.max_range)
     if kind == "correlative":
         return CorrelativeMapper(*args, matcher)
@@ -648,21 +655,14 @@ class MappingExplorer(Explorer):
             control_dt=self.control_dt,
         )
 
-    def own_mapper_settings(self) -> CorrelativeConfig | None:
-        """The own mapper's settings: with ``odometry_calibration="bench"`` the correlative
-        mapper's filter starts from the robot's bench calibration
-        (:func:`agents.calibration.calibrated_mapper_settings`); None (the defaults)
-        otherwise."""
-        return calibrated_mapper_settings(
-            self.mapper_kind, self.config.odometry_calibration, self._env.config
-        )
-
     def reset_mapper(self, localize: bool) -> None:
         """Forget the own map and the obstacle costs kept for it; a new map if ``localize``."""
         self.mapper = None
         self._obstacle_costs = None
         if localize:
-            self.mapper = build_own_mapper(self.mapper_kind, self, self.own_mapper_settings())
+            self.mapper = build_own_mapper(
+                self.mapper_kind, self, calibration=self.config.odometry_calibration
+            )
 
     def obstacle_costs(
         self,

@@ -45,7 +45,7 @@ from stable_baselines3.common.save_util import json_to_data
 from stable_baselines3.common.vec_env import VecNormalize
 
 from agents.base import Explorer
-from agents.calibration import calibrated_mapper_settings, check_calibration
+from agents.calibration import check_calibration
 from agents.localization import OwnMapper, build_own_mapper, check_mapper_kind
 from occgrid_env.env import MAP_OBSERVATION_FLAGS
 from occgrid_env.observations import map_observers
@@ -931,12 +931,11 @@ class PPOExplorer(Explorer):
         self._recent.clear()
         self._recovering = 0
         self.recoveries = 0
-        self.mapper = None
-        if self.mapper_kind is not None:
-            settings = calibrated_mapper_settings(
-                self.mapper_kind, self.odometry_calibration, self._env.config
-            )
-            self.mapper = build_own_mapper(self.mapper_kind, self, settings)
+        self.mapper = (
+            None
+            if self.mapper_kind is None
+            else build_own_mapper(self.mapper_kind, self, calibration=self.odometry_calibration)
+        )
         if seed is not None and (self.stall_recovery or not self.deterministic):
             th.manual_seed(seed)
 

@@ -206,11 +206,11 @@ class ValueIterationConfig:
             matching with odometry calibration, :mod:`agents.scan_matching`),
             ``"scan_matching"`` (the older, cheaper matcher of :mod:`agents.localization`)
             or ``"graph"`` (the correlative one with loop closure; experimental).
-        odometry_calibration: With ``mapper_kind="correlative"``, ``"bench"``: the own
-            mapper's filter starts from the robot's odometry factors measured on a
-            calibration bench before the first run (:mod:`agents.calibration`; the paper's
-            compensation of systematic errors), or ``"none"``: from 1, the scan matching
-            alone calibrating them.
+        odometry_calibration: With ``mapper_kind="correlative"`` (or the ``"graph"``
+            mapper's correlative front end), ``"bench"``: the own mapper's filter starts
+            from the robot's odometry factors measured on a calibration bench before the
+            first run (:mod:`agents.calibration`; the paper's compensation of systematic
+            errors), or ``"none"``: from 1, the scan matching alone calibrating them.
         revisit_interval: With nothing reachable left unexplored, drive to look again at
             what stands between the reachable space and unexplored space big enough for the
             robot (a door shut when the robot passed), each such place once per round, a

@@ -54,7 +54,7 @@ from typing import Any
 
 from agents import make_explorer
 from agents.bench.runs import _make_env, parse_world
-from agents.calibration import CALIBRATIONS, calibrated_mapper_settings
+from agents.calibration import CALIBRATIONS
 from agents.localization import MAPPER_KINDS, build_own_mapper
 from agents.scan_matching import CorrelativeConfig
 from occgrid_env.config import ConfigError, build_dataclass, make_config, parse_assignments
@@ -112,8 +112,7 @@ def run(
     obs, info = env.reset(seed=seed)
     explorer.reset(seed=seed)
     if matcher is not None:
-        matcher = calibrated_mapper_settings(mapper, calibration, env.unwrapped.config, matcher)
-        explorer.mapper = build_own_mapper(mapper, explorer, matcher)
+        explorer.mapper = build_own_mapper(mapper, explorer, matcher, calibration)
     u: Any = env.unwrapped
     err_odo, err_own, err_heading = [], [], []
     start = time.process_time()
