@@ -16,8 +16,9 @@ squares fit then finds the three factors of the pose filter's odometry model
 (:class:`agents.scan_matching.CalibratingFilter`): the distance factor, the turn factor and
 the turn per metre, such that the odometry's increments, corrected by them and integrated
 as the filter does, reach the measured corners. Several squares average out the wheels'
-random travel error; the fit's standard errors, from its residuals, say how well the
-factors are known.
+random travel error; the spread of the factors fitted to each pair of squares says how well
+they are known, and the changes of the heading residual from corner to corner how large the
+heading's random error is.
 
 The explorers' correlative own mapper then starts from the calibrated factors with priors
 as wide as their uncertainty (:meth:`OdometryCalibration.filter_config`) instead of from 1
@@ -37,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.scan_matching import CorrelativeConfig, FilterConfig, relative
+from agents.scan_matching import CorrelativeConfig, FilterConfig, odometry_increment, relative
 from occgrid_env.config import EnvConfig, WorldConfig
 from occgrid_env.worlds.world import World
 
@@ -79,7 +80,8 @@ class OdometryCalibration:
             the factors fitted to each pair of squares over the square root of the pairs.
         heading_noise_per_metre: The heading's random error, as a variance per metre
             driven (rad^2/m), measured from the fit's heading residuals at the corners
-            (their squares regressed on the distance and the turn so far, non-negative).
+            (the squares of their changes over each leg and turn regressed on its distance
+            and turn, non-negative).
         heading_noise_per_radian: Likewise per radian turned (rad^2/rad).
         squares: Squares driven.
         residual_m: Root mean square of the fit's position residuals at the corners (m).
@@ -154,14 +156,9 @@ def _bench_env(config: EnvConfig, side: float) -> Any:
 
 
 def _increments(poses: np.ndarray) -> np.ndarray:
-    """The odometry's per-step ``(distance, turn)``, as the correlative mapper takes them:
-    the chord's length, signed by the direction of travel, and the change of heading."""
-    out = np.empty((len(poses) - 1, 2))
-    for i in range(len(poses) - 1):
-        raw = relative(poses[i], poses[i + 1])
-        out[i, 0] = math.copysign(math.hypot(raw[0], raw[1]), raw[0])
-        out[i, 1] = raw[2]
-    return out
+    """The odometry's per-step ``(distance, turn)``, as the correlative mapper takes them
+    (:func:`agents.scan_matching.odometry_increment`)."""
+    return np.array([odometry_increment(a, b) for a, b in zip(poses[:-1], poses[1:], strict=True)])
 
 
 def _integrate(start: np.ndarray, steps: np.ndarray, factors: np.ndarray) -> np.ndarray:

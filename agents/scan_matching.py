@@ -56,6 +56,7 @@ __all__ = [
     "correlative_search",
     "cost_terms",
     "compose",
+    "odometry_increment",
     "relative",
 ]
 
@@ -1155,6 +1156,14 @@ def relative(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.array([c * dx + s * dy, -s * dx + c * dy, wrap_angle(float(b[2] - a[2]))])
 
 
+def odometry_increment(previous: np.ndarray, pose: np.ndarray) -> tuple[float, float]:
+    """The odometry's step from ``previous`` to ``pose`` as the pose filter predicts with
+    it: ``(distance, turn)``. Dead reckoning moves along the chord of the arc, so the
+    distance is the chord's length, signed by the direction of travel."""
+    raw = relative(previous, pose)
+    return math.copysign(math.hypot(raw[0], raw[1]), raw[0]), float(raw[2])
+
+
 def compose(a: np.ndarray, delta: np.ndarray) -> np.ndarray:
     """Pose ``a`` moved by ``delta`` given in its own frame."""
     c, s = math.cos(a[2]), math.sin(a[2])
@@ -1423,10 +1432,7 @@ class CorrelativeMapper(EchoMapper):
         if self.filter is None or self._odometry is None:
             self.filter = CalibratingFilter(odometry_pose, self.config.filter)  # a known start
         else:
-            raw = relative(self._odometry, odometry_pose)
-            # Dead reckoning moves along the chord of the arc: its length is the distance.
-            distance = math.copysign(math.hypot(raw[0], raw[1]), raw[0])
-            self.filter.predict(distance, float(raw[2]))
+            self.filter.predict(*odometry_increment(self._odometry, odometry_pose))
             self._match(points)
             self._measure_heading(ranges, points)
         self._odometry = odometry_pose
