@@ -26,7 +26,7 @@ with 15 % priors; the scan matching still refines them. The value-iteration and 
 explorers do this by default (``odometry_calibration="bench"``, cached per robot in the
 process); ``"none"`` leaves the calibration to the scan matching alone.
 
-Measured with ``scripts/eval_localization.py`` (README, "Calibrated on a bench").
+Measured with ``scripts/eval_localization.py`` (docs/localization.md, "Calibrated on a bench").
 """
 
 from __future__ import annotations

@@ -30,8 +30,8 @@ Measured with the value-iteration explorer over 300 simulated s
 (``scripts/eval_localization.py``, default odometry): over 20 runs on the maze, the office
 and three 1.5 m procedural layouts the own map's mean occupied F1 rose from 0.686 to 0.973
 and the mean position error at the end fell from 6.6 to 1.3 cm; on 48 runs of other
-layouts and seeds, from 0.77 to 0.93 and from 4.6 to 1.8 cm (README, "Heading from walls
-that meet at right angles").
+layouts and seeds, from 0.77 to 0.93 and from 4.6 to 1.8 cm (docs/localization.md,
+"Heading from walls that meet at right angles").
 
 Everything here uses only what a robot has: its echoes and its heading estimate.
 """

@@ -6,7 +6,7 @@
 # the belief grid (ego_map_frontier; occgrid_env.observations.frontier_distance_bytes),
 # computed from what the robot has sensed, never from the true map. Every other key, and the
 # reasons for it in ppo_random.yaml's comments, is that config's, but for out_dir.
-# Measured (at 0af2146, 3 seeds side by side, 86.7 min on 2 cores; README, "A map of where
+# Measured (at 0af2146, 3 seeds side by side, 86.7 min on 2 cores; docs/ppo.md, "A map of where
 # to go, tried"): training coverage 96.0 +- 2.6 %, but deterministic on the held-out spec
 # (configs/bench/ppo_frontier_heldout.yaml) 92.7 % pooled, 71 of 105 runs to 95 %, against
 # 95.4 % and 83 of 105 for ppo_random.yaml's three seeds: not better; off by default.
@@ -49,9 +49,9 @@ n_envs: 2
 # Both robots in one vector env (agents.training.vector), the same rollouts as a DummyVecEnv of
 # the wrapped single envs (tested) without building the observations of the held steps:
 # scripts/bench_training.py measured learn 1.09x the dummy path's env steps per CPU s here,
-# and 0.97x per wall s in a later run on a loaded machine (README: within the run-to-run
+# and 0.97x per wall s in a later run on a loaded machine (docs/performance.md: within the run-to-run
 # noise); worker processes (vec_env: subproc_vector) were 0.92x on these 2 shared cores.
-# On a faster idle machine, each path warmed up: 0.88x per CPU s, 1.04x per wall s (README).
+# On a faster idle machine, each path warmed up: 0.88x per CPU s, 1.04x per wall s (docs/performance.md).
 # Earlier, 1 process with 2 envs trained faster than 2 subprocesses (2 shared cores).
 vec_env: vector
 ppo:

@@ -10,7 +10,7 @@
 # never from the true pose. Every other key, and the reasons for it in ppo_random.yaml's
 # comments, is that config's, but for out_dir. (Exact odometry also makes the wheels nominal:
 # the robot drives about 9 % faster than with the default wheels.)
-# Measured (at b4de2ce, 3 seeds side by side, 76 min on 2 cores; README, "Trained on exact
+# Measured (at b4de2ce, 3 seeds side by side, 76 min on 2 cores; docs/ppo.md, "Trained on exact
 # maps, tried"): training coverage 97.1 +- 1.5 %, but deterministic on the held-out spec on its
 # own map (configs/bench/ppo_ideal_odometry_heldout.yaml) 93.0 % pooled, 82 of 105 runs to
 # 95 %, against 95.5 % and 85 of 105 for ppo_random.yaml's three seeds on their own map: not
@@ -59,9 +59,9 @@ n_envs: 2
 # Both robots in one vector env (agents.training.vector), the same rollouts as a DummyVecEnv of
 # the wrapped single envs (tested) without building the observations of the held steps:
 # scripts/bench_training.py measured learn 1.09x the dummy path's env steps per CPU s here,
-# and 0.97x per wall s in a later run on a loaded machine (README: within the run-to-run
+# and 0.97x per wall s in a later run on a loaded machine (docs/performance.md: within the run-to-run
 # noise); worker processes (vec_env: subproc_vector) were 0.92x on these 2 shared cores.
-# On a faster idle machine, each path warmed up: 0.88x per CPU s, 1.04x per wall s (README).
+# On a faster idle machine, each path warmed up: 0.88x per CPU s, 1.04x per wall s (docs/performance.md).
 # Earlier, 1 process with 2 envs trained faster than 2 subprocesses (2 shared cores).
 vec_env: vector
 ppo:

@@ -9,7 +9,7 @@
 # the PPO explorer shows its policy with mapper_kind=correlative, which the model then keeps
 # by default), and vec_env: dummy (the vector env draws the env's own images). Every other
 # key, and the reasons for it in ppo_random.yaml's comments, is that config's, but for
-# out_dir. Three seeds (README, "Trained on its own map's images"), held out on their own
+# out_dir. Three seeds (docs/ppo.md, "Trained on its own map's images"), held out on their own
 # map: 93.4 % mean, 82 of 105 runs to 95 %; configs/ppo_own_map_finetune.yaml goes on from them.
 env_id: OccGrid-Random-v0
 env_kwargs:
@@ -48,9 +48,9 @@ n_envs: 2
 # Both robots in one vector env (agents.training.vector), the same rollouts as a DummyVecEnv of
 # the wrapped single envs (tested) without building the observations of the held steps:
 # scripts/bench_training.py measured learn 1.09x the dummy path's env steps per CPU s here,
-# and 0.97x per wall s in a later run on a loaded machine (README: within the run-to-run
+# and 0.97x per wall s in a later run on a loaded machine (docs/performance.md: within the run-to-run
 # noise); worker processes (vec_env: subproc_vector) were 0.92x on these 2 shared cores.
-# On a faster idle machine, each path warmed up: 0.88x per CPU s, 1.04x per wall s (README).
+# On a faster idle machine, each path warmed up: 0.88x per CPU s, 1.04x per wall s (docs/performance.md).
 # Earlier, 1 process with 2 envs trained faster than 2 subprocesses (2 shared cores).
 # differs: the single envs' path (ppo_random.yaml: vector)
 vec_env: dummy

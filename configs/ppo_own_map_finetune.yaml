@@ -9,7 +9,7 @@
 #   occgrid-train configs/ppo_own_map_finetune.yaml --seeds 0 1 2 --jobs 3 \
 #       --out runs/ppo_own_map_finetune --no-progress-bar
 # Three seeds, held out on their own map (configs/bench/ppo_own_map_finetune_heldout.yaml):
-# 96.5 % mean, 93 of 105 runs to 95 %, against 93.4 % and 82 before (README).
+# 96.5 % mean, 93 of 105 runs to 95 %, against 93.4 % and 82 before (docs/ppo.md).
 # Differences from configs/ppo_own_map.yaml (marked 'differs'): init_from, ppo.learning_rate,
 # ppo.ent_coef, total_timesteps, eval_freq, checkpoint_freq, out_dir.
 env_id: OccGrid-Random-v0
@@ -49,9 +49,9 @@ n_envs: 2
 # Both robots in one vector env (agents.training.vector), the same rollouts as a DummyVecEnv of
 # the wrapped single envs (tested) without building the observations of the held steps:
 # scripts/bench_training.py measured learn 1.09x the dummy path's env steps per CPU s here,
-# and 0.97x per wall s in a later run on a loaded machine (README: within the run-to-run
+# and 0.97x per wall s in a later run on a loaded machine (docs/performance.md: within the run-to-run
 # noise); worker processes (vec_env: subproc_vector) were 0.92x on these 2 shared cores.
-# On a faster idle machine, each path warmed up: 0.88x per CPU s, 1.04x per wall s (README).
+# On a faster idle machine, each path warmed up: 0.88x per CPU s, 1.04x per wall s (docs/performance.md).
 # Earlier, 1 process with 2 envs trained faster than 2 subprocesses (2 shared cores).
 # as in ppo_own_map.yaml: the single envs' path (ppo_random.yaml: vector)
 vec_env: dummy

@@ -47,9 +47,9 @@ n_envs: 2
 # Both robots in one vector env (agents.training.vector), the same rollouts as a DummyVecEnv of
 # the wrapped single envs (tested) without building the observations of the held steps:
 # scripts/bench_training.py measured learn 1.09x the dummy path's env steps per CPU s here,
-# and 0.97x per wall s in a later run on a loaded machine (README: within the run-to-run
+# and 0.97x per wall s in a later run on a loaded machine (docs/performance.md: within the run-to-run
 # noise); worker processes (vec_env: subproc_vector) were 0.92x on these 2 shared cores.
-# On a faster idle machine, each path warmed up: 0.88x per CPU s, 1.04x per wall s (README).
+# On a faster idle machine, each path warmed up: 0.88x per CPU s, 1.04x per wall s (docs/performance.md).
 # Earlier, 1 process with 2 envs trained faster than 2 subprocesses (2 shared cores).
 vec_env: vector
 ppo:
