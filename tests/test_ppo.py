@@ -350,6 +350,69 @@ def test_init_from_refuses_a_model_that_does_not_fit_before_writing_anything(
     assert not (out / "checkpoints").exists()
 
 
+def test_init_new_channels_starts_appended_image_channels_at_zero_weights(
+    tmp_path: Path,
+) -> None:
+    """A model of two-channel ``ego_map`` images fine-tunes on three (``ego_map_frontier``):
+    refused unless asked, then the first convolution is widened with zeros for the third
+    channel and the run starts acting exactly as the model, whatever the new channel holds."""
+    reward = {"explore": 1.0, "collision": -0.01, "time": 0.0}
+    ego = {"observe_ego_map": True, "ego_map_size": 36, "reward": reward}
+    run: dict[str, Any] = {
+        "observation_keys": ["sonar", "odometry", "ego_map"],
+        "total_timesteps": 256,
+        "eval_freq": 0,
+        "checkpoint_freq": 0,
+    }
+    base = train(tiny_config(tmp_path / "base", env_kwargs=ego, **run))
+    init = str(tmp_path / "base" / "final_model.zip")
+    wider = {**ego, "ego_map_frontier": True}
+    refused = tmp_path / "refused"
+    with pytest.raises(ConfigError, match="init_new_channels: true"):
+        train(tiny_config(refused, env_kwargs=wider, init_from=init, **run))
+    assert not refused.exists()
+    # Images of another size are not channels appended: refused even when asked.
+    with pytest.raises(ConfigError, match="must be the model's\\)"):
+        train(
+            tiny_config(
+                refused,
+                env_kwargs={**wider, "ego_map_size": 40},
+                init_from=init,
+                init_new_channels=True,
+                **run,
+            )
+        )
+    assert not refused.exists()
+    tuned = train(
+        tiny_config(
+            tmp_path / "tuned",
+            env_kwargs=wider,
+            init_from=init,
+            init_new_channels=True,
+            ppo={"learning_rate": 1e-12},
+            **run,
+        )
+    )
+    assert tuned.observation_space["ego_map"].shape == (3, 36, 36)
+    name = "features_extractor.extractors.ego_map.cnn.0.weight"
+    before, after = base.policy.state_dict()[name], tuned.policy.state_dict()[name]
+    assert before.shape[1] == 2 and after.shape[1] == 3
+    np.testing.assert_allclose(after[:, :2].numpy(), before.numpy(), atol=1e-6)
+    np.testing.assert_allclose(after[:, 2].numpy(), 0.0, atol=1e-6)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        obs = {k: s.sample() for k, s in tuned.observation_space.spaces.items()}
+        obs["ego_map"][2] = rng.integers(0, 256, obs["ego_map"][2].shape, dtype=np.uint8)
+        theirs = {**obs, "ego_map": obs["ego_map"][:2]}
+        np.testing.assert_allclose(
+            tuned.predict(obs, deterministic=True)[0],
+            base.predict(theirs, deterministic=True)[0],
+            atol=1e-4,
+        )
+    with pytest.raises(ConfigError, match="init_new_channels"):
+        tiny_config(tmp_path / "x", init_new_channels="yes")
+
+
 def test_sigterm_saves_a_checkpoint_and_the_run_resumes(tmp_path: Path) -> None:
     out = tmp_path / "run"
     cmd = [

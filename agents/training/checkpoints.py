@@ -17,6 +17,8 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
+import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
@@ -35,6 +37,7 @@ __all__ = [
     "CHECKPOINT_RE",
     "CheckpointCallback",
     "SaveVecNormalizeCallback",
+    "added_image_channels",
     "check_resume_config",
     "checkpoints",
     "latest_checkpoint",
@@ -148,11 +151,19 @@ def load_initial_model(
                 f"this config has {key}={ours!r} (set it to the model's)"
             )
     if model.observation_space != observation_space:
-        raise ConfigError(
-            f"init_from={config.init_from!r} observes {model.observation_space}; this "
-            f"config's envs give {observation_space} (observation_keys and env_kwargs "
-            "observe_* must be the model's)"
-        )
+        added = added_image_channels(model.observation_space, observation_space)
+        if not (added and config.init_new_channels):
+            hint = (
+                f"; its images {sorted(added)} only lack channels this config appends: set "
+                "init_new_channels: true to start them at zero weights"
+                if added
+                else ""
+            )
+            raise ConfigError(
+                f"init_from={config.init_from!r} observes {model.observation_space}; this "
+                f"config's envs give {observation_space} (observation_keys and env_kwargs "
+                f"observe_* must be the model's{hint})"
+            )
     stats_path = path.with_name(f"{path.stem}{STATS_SUFFIX}")
     try:
         stats = load_vecnormalize(stats_path) if stats_path.exists() else None
@@ -168,15 +179,73 @@ def load_initial_model(
     return model, stats
 
 
-def start_from(model: OnPolicyAlgorithm, initial: OnPolicyAlgorithm, init_from: str) -> None:
+def added_image_channels(
+    old: gym.spaces.Space[Any], new: gym.spaces.Space[Any]
+) -> dict[str, tuple[int, int]] | None:
+    """The image keys of ``new`` that are ``old``'s with channels appended, or None.
+
+    Returns ``{key: (old channels, new channels)}`` when the two ``Dict`` spaces have the same
+    keys and differ only there: uint8 ``(C, H, W)`` boxes of the same height and width whose
+    first ``C_old`` channels have ``old``'s bounds. None when they differ in any other way
+    (or not at all).
+    """
+    if not (isinstance(old, gym.spaces.Dict) and isinstance(new, gym.spaces.Dict)):
+        return None
+    if set(old.spaces) != set(new.spaces):
+        return None
+    added: dict[str, tuple[int, int]] = {}
+    for key, theirs in old.spaces.items():
+        ours = new.spaces[key]
+        if theirs == ours:
+            continue
+        if not (
+            isinstance(theirs, gym.spaces.Box)
+            and isinstance(ours, gym.spaces.Box)
+            and theirs.dtype == ours.dtype == np.uint8
+            and len(theirs.shape) == len(ours.shape) == 3
+            and theirs.shape[1:] == ours.shape[1:]
+            and ours.shape[0] > theirs.shape[0]
+            and np.array_equal(ours.low[: theirs.shape[0]], theirs.low)
+            and np.array_equal(ours.high[: theirs.shape[0]], theirs.high)
+        ):
+            return None
+        added[key] = (theirs.shape[0], ours.shape[0])
+    return added or None
+
+
+def start_from(
+    model: OnPolicyAlgorithm,
+    initial: OnPolicyAlgorithm,
+    init_from: str,
+    new_channels: bool = False,
+) -> None:
     """Copy ``initial``'s policy (and value) weights into the fresh ``model``.
+
+    With ``new_channels`` a convolution weight of ``model`` that takes more input channels
+    than ``initial``'s (an image with channels appended, :func:`added_image_channels`) gets
+    ``initial``'s weights for the first channels and zeros for the rest, so ``model`` acts
+    exactly as ``initial`` whatever the new channels hold.
 
     Raises:
         ConfigError: if the networks differ (``algo``, ``ppo.net_arch``, ``cnn_output_dim``,
             ``lstm_hidden_size``).
     """
+    weights = dict(initial.policy.state_dict())
+    if new_channels:
+        for name, ours in model.policy.state_dict().items():
+            theirs = weights.get(name)
+            if (
+                theirs is not None
+                and theirs.ndim == ours.ndim == 4
+                and theirs.shape[0] == ours.shape[0]
+                and theirs.shape[2:] == ours.shape[2:]
+                and ours.shape[1] > theirs.shape[1]
+            ):
+                widened = th.zeros_like(ours)
+                widened[:, : theirs.shape[1]] = theirs
+                weights[name] = widened
     try:
-        model.policy.load_state_dict(initial.policy.state_dict())
+        model.policy.load_state_dict(weights)
     except RuntimeError as exc:
         raise ConfigError(
             f"init_from={init_from!r}: its network does not match this config's "

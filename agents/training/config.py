@@ -188,6 +188,12 @@ class TrainConfig:
             not read it. ``{seed}`` in the path becomes the run's ``seed``, so that ``--seeds
             0 1 2`` fine-tunes each seed of an earlier ``--seeds`` run from its own model
             (``runs/x/seed_{seed}/final_model.zip``). None (the default): a fresh policy.
+        init_new_channels: With ``init_from``, let this config's images have more channels
+            than the model's (appended after the model's, e.g. ``ego_map_frontier``'s third
+            channel of ``ego_map``): the first convolution of each such image gets zero
+            weights for the new channels, so the run starts acting exactly as the model did
+            and learns what the new channels are worth. False (the default): the spaces
+            must be equal.
         total_timesteps: Env steps to train in all (counting steps before a resume).
         seed: Seed of the policy and the envs (env ``i`` gets ``seed + i``).
         eval_freq: Evaluate every this many env steps (0: never; no best model then).
@@ -219,6 +225,7 @@ class TrainConfig:
     normalize: NormalizeConfig = field(default_factory=NormalizeConfig)
     curriculum: tuple[CurriculumStage, ...] = ()
     init_from: str | None = None
+    init_new_channels: bool = False
     total_timesteps: int = 1_000_000
     seed: int = 0
     eval_freq: int = 50_000
@@ -313,6 +320,12 @@ class TrainConfig:
                 self.init_from,
                 "the path of a model .zip saved by a training run, or null",
             )
+        check_value(
+            isinstance(self.init_new_channels, bool),
+            "init_new_channels",
+            self.init_new_channels,
+            "true or false",
+        )
         check_value(self.algo in ALGOS, "algo", self.algo, " or ".join(f"'{a}'" for a in ALGOS))
         positive_int("total_timesteps", self.total_timesteps)
         check_value(is_integer(self.seed), "seed", self.seed, "an integer")

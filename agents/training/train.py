@@ -274,7 +274,7 @@ def train(config: TrainConfig, resume: bool | None = None) -> OnPolicyAlgorithm:
             if model is None:
                 model = build_model(config, venv)
                 if initial is not None:
-                    start_from(model, initial, str(config.init_from))
+                    start_from(model, initial, str(config.init_from), config.init_new_channels)
                     print(f"starting from the policy of {config.init_from}", flush=True)
                     initial = None
             else:
