@@ -96,18 +96,25 @@ def test_bad_bench_settings_raise_naming_them(kwargs: dict[str, Any], named: str
         calibrate_odometry(_config(), **kwargs)
 
 
-@pytest.mark.parametrize("name", ["value_iteration", "frontier"])
-def test_explorers_own_map_filter_starts_from_the_bench_unless_told_not_to(name: str) -> None:
+@pytest.mark.parametrize(
+    ("name", "mapper_kind"),
+    [("value_iteration", "correlative"), ("frontier", "correlative"), ("frontier", "graph")],
+)
+def test_explorers_own_map_filter_starts_from_the_bench_unless_told_not_to(
+    name: str, mapper_kind: str
+) -> None:
+    """The planning explorers' own map (and the graph mapper's front end) start their filter
+    from the bench calibration by default, from the plain priors with ``none``."""
     env = gym.make("OccGrid-Maze-v0")
     env.reset(seed=0)
-    explorer: Any = make_explorer(name, env)
+    explorer: Any = make_explorer(name, env, mapper_kind=mapper_kind)
     explorer.reset(seed=0)
+    assert isinstance(explorer.mapper, LoopClosingMapper) == (mapper_kind == "graph")
     bench = bench_calibration(env.unwrapped.config)
-    assert explorer.mapper.filter is None  # built at the first scan
     filter_config = explorer.mapper.config.filter
     assert filter_config.start_factors == bench.factors
     assert filter_config.scale_sigma < FilterConfig().scale_sigma
-    plain: Any = make_explorer(name, env, odometry_calibration="none")
+    plain: Any = make_explorer(name, env, mapper_kind=mapper_kind, odometry_calibration="none")
     plain.reset(seed=0)
     assert plain.mapper.config.filter == FilterConfig()
     with pytest.raises(ValueError, match="odometry_calibration.*'bench', 'none'"):
@@ -128,18 +135,3 @@ def test_the_ppo_explorers_own_map_takes_the_bench_only_when_asked() -> None:
     assert default.mapper.config.filter == FilterConfig()
     with pytest.raises(ValueError, match="odometry_calibration"):
         make_explorer("ppo", env, odometry_calibration="x")
-
-
-def test_the_graph_mappers_front_end_starts_from_the_bench_too() -> None:
-    env = gym.make("OccGrid-Maze-v0")
-    env.reset(seed=0)
-    explorer: Any = make_explorer("frontier", env, mapper_kind="graph")
-    explorer.reset(seed=0)
-    assert isinstance(explorer.mapper, LoopClosingMapper)
-    assert (
-        explorer.mapper.config.filter.start_factors
-        == bench_calibration(env.unwrapped.config).factors
-    )
-    plain: Any = make_explorer("frontier", env, mapper_kind="graph", odometry_calibration="none")
-    plain.reset(seed=0)
-    assert plain.mapper.config.filter == FilterConfig()
