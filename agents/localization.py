@@ -606,9 +606,16 @@ class MappingExplorer(Explorer):
 
     A subclass's ``config`` (a dataclass) has the field ``mapper_kind``: which own mapper
     :meth:`reset_mapper` builds (see :attr:`mapper_kind`).
+
+    Attributes:
+        matcher_settings: Settings of the correlative matcher (the ``"graph"`` mapper's
+            front end) that :meth:`reset_mapper` builds the own map with, under the bench
+            calibration of ``config.odometry_calibration``; None (the default): the
+            defaults. Set it before ``reset``.
     """
 
     mapper: OwnMapper | None = None
+    matcher_settings: CorrelativeConfig | None = None
     config: Any
     _obstacle_costs: ObstacleCosts | None = None
     _revisits: Revisits | None = None
@@ -661,7 +668,10 @@ class MappingExplorer(Explorer):
         self._obstacle_costs = None
         if localize:
             self.mapper = build_own_mapper(
-                self.mapper_kind, self, calibration=self.config.odometry_calibration
+                self.mapper_kind,
+                self,
+                self.matcher_settings,
+                calibration=self.config.odometry_calibration,
             )
 
     def obstacle_costs(

@@ -55,7 +55,7 @@ from typing import Any
 from agents import make_explorer
 from agents.bench.runs import _make_env, parse_world
 from agents.calibration import CALIBRATIONS
-from agents.localization import MAPPER_KINDS, build_own_mapper
+from agents.localization import MAPPER_KINDS
 from agents.scan_matching import CorrelativeConfig
 from occgrid_env.config import ConfigError, build_dataclass, make_config, parse_assignments
 from occgrid_env.metrics import MapAccuracy
@@ -109,10 +109,9 @@ def run(
     env = _make_env(parse_world(world), seed, 1.0, steps, env_overrides or {})
     explorer: Any = make_explorer("value_iteration", env, odometry_calibration=calibration)
     explorer.mapper_kind = mapper
+    explorer.matcher_settings = matcher
     obs, info = env.reset(seed=seed)
     explorer.reset(seed=seed)
-    if matcher is not None:
-        explorer.mapper = build_own_mapper(mapper, explorer, matcher, calibration)
     u: Any = env.unwrapped
     err_odo, err_own, err_heading = [], [], []
     start = time.process_time()

@@ -11,7 +11,7 @@ import pytest
 import occgrid_env  # noqa: F401  (registers the envs)
 from agents import make_explorer
 from agents.calibration import bench_calibration, calibrate_odometry
-from agents.scan_matching import FilterConfig
+from agents.scan_matching import CorrelativeConfig, FilterConfig
 from agents.slam import LoopClosingMapper
 
 AXLE = 0.052  # the robot's default axle length (m)
@@ -117,6 +117,12 @@ def test_explorers_own_map_filter_starts_from_the_bench_unless_told_not_to(
     plain: Any = make_explorer(name, env, mapper_kind=mapper_kind, odometry_calibration="none")
     plain.reset(seed=0)
     assert plain.mapper.config.filter == FilterConfig()
+    # Matcher settings given to the explorer are the own map's, with the bench over them.
+    tuned: Any = make_explorer(name, env, mapper_kind=mapper_kind)
+    tuned.matcher_settings = CorrelativeConfig(point_sigma=0.02)
+    tuned.reset(seed=0)
+    assert tuned.mapper.config.point_sigma == 0.02
+    assert tuned.mapper.config.filter == filter_config
     with pytest.raises(ValueError, match="odometry_calibration.*'bench', 'none'"):
         make_explorer(name, env, odometry_calibration="umbmark")
 
