@@ -175,8 +175,11 @@ def test_split_envs_and_the_auto_plan() -> None:
     assert vec_env_plan("auto", 8, vec_workers=3, cores=16) == ("subproc_vector", 3)
     assert vec_env_plan("subproc_vector", 8, cores=1) == ("subproc_vector", 1)
     assert vec_env_plan("dummy", 8, cores=16) == ("dummy", 1)
-    # Envs that must stay single (own_map_observations): "auto" is the in-process DummyVecEnv.
-    assert vec_env_plan("auto", 8, cores=16, single_envs=True) == ("dummy", 1)
+    # Envs that must stay single (own_map_observations): "auto" is the in-process DummyVecEnv
+    # on 2 cores or for one env, SB3's SubprocVecEnv where more cores can step them apart.
+    assert vec_env_plan("auto", 8, cores=2, single_envs=True) == ("dummy", 1)
+    assert vec_env_plan("auto", 1, cores=16, single_envs=True) == ("dummy", 1)
+    assert vec_env_plan("auto", 8, cores=16, single_envs=True) == ("subproc", 1)
     assert vec_env_plan("subproc", 8, cores=16, single_envs=True) == ("subproc", 1)
 
 

@@ -155,8 +155,8 @@ class TrainConfig:
             (:class:`agents.ppo.OwnMapObservation`), as the PPO explorer shows them to its
             policy with that ``mapper_kind``: the policy is trained on what it acts on. It
             is then also the model's ``explorer_mapper_kind``. Needs ``vec_env`` ``"dummy"``,
-            ``"subproc"`` or ``"auto"`` (which then picks ``"dummy"``). None (the default):
-            the env's own grid.
+            ``"subproc"`` or ``"auto"`` (which then picks ``"dummy"`` on at most 2 cores or
+            for one env, else ``"subproc"``). None (the default): the env's own grid.
         observation_keys: The observation keys the policy sees; at least one map key
             (``local_map`` or ``map``), which goes to the CNN.
         n_envs: Parallel envs.

@@ -119,7 +119,8 @@ def vec_env_plan(
     in-process vector env has no messages to pass. Otherwise it is ``"subproc_vector"`` with
     ``vec_workers`` workers, or one per usable core, at most ``n_envs``. With
     ``single_envs`` (each env wrapped on its own, as ``own_map_observations`` needs) it is
-    ``"dummy"``.
+    the single envs' counterpart: ``"dummy"`` (in process) on at most 2 cores or for one
+    env, otherwise ``"subproc"`` (SB3's SubprocVecEnv, a process per env).
 
     Args:
         vec_env: ``TrainConfig.vec_env``.
@@ -133,10 +134,12 @@ def vec_env_plan(
         ``"subproc_vector"``.
     """
     cores = usable_cores() if cores is None else cores
-    if vec_env == "auto" and single_envs:
-        vec_env = "dummy"
-    elif vec_env == "auto":
-        vec_env = "vector" if cores <= 2 or n_envs == 1 else "subproc_vector"
+    if vec_env == "auto":
+        parallel = cores > 2 and n_envs > 1
+        if single_envs:
+            vec_env = "subproc" if parallel else "dummy"
+        else:
+            vec_env = "subproc_vector" if parallel else "vector"
     if vec_env != "subproc_vector":
         return vec_env, 1
     return vec_env, min(vec_workers or cores, n_envs)
