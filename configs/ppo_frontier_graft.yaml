@@ -11,6 +11,10 @@
 # (configs/bench/ppo_sharpened_heldout.yaml), so that the channel is the one difference.
 #   occgrid-train configs/ppo_frontier_graft.yaml --seeds 3 4 5 --jobs 3 --no-progress-bar
 #   occgrid-bench run --spec configs/bench/ppo_frontier_graft_heldout.yaml --jobs 2
+# Measured (at d8b5ca0, 3 seeds side by side, 58 min on 2 cores; docs/ppo.md, "The shipped
+# policy given a map of where to go, grafted on"): training coverage 97.9-99.0 %, but on the
+# held-out spec 89.7 % pooled, 80 of 105 runs to 95 %, against the shipped policy's 98.8 %
+# and 34 of 35: worse.
 # Differences from configs/ppo_own_map_finetune.yaml (marked 'differs'): env_kwargs
 # ego_map_frontier, init_from, init_new_channels, out_dir.
 env_id: OccGrid-Random-v0
