@@ -1349,25 +1349,21 @@ def test_the_gamma995_policy_acts_deterministically_on_its_own_map_by_default() 
     path = ROOT / "agents" / "policies" / "ppo_gamma995.zip"
     assert (path.parent / "ppo_gamma995_vecnormalize.npz").is_file()
     env = gym.make("OccGrid-Maze-v0", **ppo_module.PPOExplorer.env_kwargs(path=path))
-    explorer: Any = agents.make_explorer("ppo", env, path=path, stall_recovery=False)
-    assert explorer.model.gamma == pytest.approx(0.995)
-    obs, _ = env.reset(seed=0)
-    explorer.reset(seed=0)
-    actions = [explorer.act(obs)]
-    assert isinstance(explorer.mapper, CorrelativeMapper)
-    for _ in range(12):
-        obs, *_ = env.step(actions[-1])
-        actions.append(explorer.act(obs))
-    again: Any = agents.make_explorer("ppo", env, path=path, stall_recovery=False)
-    obs, _ = env.reset(seed=0)
-    again.reset(seed=0)
-    replay = [again.act(obs)]
-    for _ in range(12):
-        obs, *_ = env.step(replay[-1])
-        replay.append(again.act(obs))
-    np.testing.assert_array_equal(np.array(actions), np.array(replay))
-    validate_config = load_train_config(path.with_suffix(".yaml"))
-    assert validate_config.own_map_observations == "correlative"
+
+    def drive() -> np.ndarray:
+        explorer: Any = agents.make_explorer("ppo", env, path=path, stall_recovery=False)
+        assert explorer.model.gamma == pytest.approx(0.995)
+        obs, _ = env.reset(seed=0)
+        explorer.reset(seed=0)
+        actions = [explorer.act(obs)]
+        assert isinstance(explorer.mapper, CorrelativeMapper)
+        for _ in range(12):
+            obs, *_ = env.step(actions[-1])
+            actions.append(explorer.act(obs))
+        return np.array(actions)
+
+    np.testing.assert_array_equal(drive(), drive())
+    assert load_train_config(path.with_suffix(".yaml")).own_map_observations == "correlative"
 
 
 @pytest.mark.parametrize("channels", [2, 3])
