@@ -6,6 +6,7 @@ import hashlib
 import importlib.util
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -175,6 +176,18 @@ def test_resume_continues_the_step_count(tmp_path: Path) -> None:
     assert [p.name for p in (out / "tb").iterdir()] == ["PPO_1"]
     # Nothing left to do: a third call trains no more steps.
     assert train(tiny_config(out, total_timesteps=2048, eval_freq=0)).num_timesteps == 2048
+
+
+def test_a_moved_run_resumes_logging_into_its_own_folder(tmp_path: Path) -> None:
+    first = tmp_path / "first"
+    train(tiny_config(first, total_timesteps=512, checkpoint_freq=512, eval_freq=0))
+    moved = tmp_path / "moved"
+    shutil.move(first, moved)
+    resumed = train(tiny_config(moved, total_timesteps=1024, checkpoint_freq=512, eval_freq=0))
+    assert resumed.num_timesteps == 1024
+    assert not first.exists()  # the saved model's TensorBoard folder is not recreated
+    assert [p.name for p in (moved / "tb").iterdir()] == ["PPO_1"]
+    assert len(list((moved / "tb" / "PPO_1").iterdir())) == 2  # the first run's events, then these
 
 
 def test_resume_refuses_a_changed_run_and_resume_flag_needs_checkpoints(tmp_path: Path) -> None:

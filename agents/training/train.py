@@ -251,6 +251,9 @@ def train(config: TrainConfig, resume: bool | None = None) -> OnPolicyAlgorithm:
     loaded = load_checkpoint(out, config.device) if found is not None else None
     if loaded is not None:
         model, stats, path = loaded
+        # A saved model remembers the TensorBoard folder it was trained with; a run moved or
+        # copied elsewhere logs into its own folder, not back into the old one.
+        model.tensorboard_log = str(out / "tb")
         trim_episode_log(episodes_csv, model.num_timesteps)
         print(f"resuming {out} from {path.name} at {model.num_timesteps} steps", flush=True)
 
