@@ -41,6 +41,7 @@ __all__ = [
     "map_accuracy",
     "map_iou",
     "pose_error",
+    "unsensed_patches",
 ]
 
 OCCUPIED_THRESHOLD = 0.65
@@ -347,6 +348,37 @@ def map_accuracy(
         n_free=n_free,
         tolerance_m=float(tolerance),
     )
+
+
+def unsensed_patches(reachable: np.ndarray, sensed: np.ndarray, resolution: float) -> np.ndarray:
+    """Areas (m^2, largest first) of the patches of reachable free space never sensed.
+
+    Coverage says how much is left; this says whether it is scattered specks (the corners of
+    sonar cones that never fitted) or one place the explorer never went: the rest of a run
+    that stopped at 98 % can be a single room-side strip. A patch is a set of 8-connected
+    cells of ``reachable & ~sensed``.
+
+    Args:
+        reachable: The reachable free cells (bool).
+        sensed: The cells the sonar covered from the true pose (bool, same shape).
+        resolution: The cells' side (m).
+
+    Raises:
+        ValueError: If the masks' shapes differ or the resolution is not positive.
+    """
+    if reachable.shape != sensed.shape:
+        raise ValueError(
+            f"reachable and sensed masks must have one shape, got {reachable.shape} and "
+            f"{sensed.shape}"
+        )
+    if not resolution > 0:
+        raise ValueError(f"resolution must be > 0 m, got {resolution}")
+    missed = np.asarray(reachable, dtype=bool) & ~np.asarray(sensed, dtype=bool)
+    labels, n = ndimage.label(missed, structure=np.ones((3, 3), dtype=bool))
+    if n == 0:
+        return np.zeros(0)
+    cells = np.bincount(labels.ravel(), minlength=n + 1)[1:]
+    return np.sort(cells)[::-1] * resolution**2
 
 
 def pose_error(

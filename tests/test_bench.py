@@ -123,6 +123,13 @@ def test_sweep_writes_every_output(sweep: bench.SweepResult) -> None:
             image.verify()
     assert len(list((out / "runs").glob("*.json"))) == 4
     assert len(list((out / "runs").glob("*.npz"))) == 4
+    # The largest patch never sensed is part of what coverage says is left.
+    for run in sorted((out / "runs").glob("*.json")):
+        record = json.loads(run.read_text())
+        arrays = np.load(run.with_suffix(".npz"))
+        area = arrays["true_reachable"].sum() * float(arrays["grid_resolution"]) ** 2
+        left = (1.0 - record["coverage_final"]) * area
+        assert 0.0 < record["unsensed_patch_max_m2"] <= left + 1e-6
 
 
 def test_the_explorers_own_map_is_scored_beside_the_env_grid() -> None:

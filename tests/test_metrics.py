@@ -12,7 +12,7 @@ import occgrid_env  # noqa: F401  (registers the env ids)
 from occgrid_env.config import GridConfig, OdometryConfig
 from occgrid_env.khepera import ROBOT_RADIUS
 from occgrid_env.mapping import OccupancyGrid
-from occgrid_env.metrics import MAP_ACCURACY_KEYS, GroundTruth, map_accuracy
+from occgrid_env.metrics import MAP_ACCURACY_KEYS, GroundTruth, map_accuracy, unsensed_patches
 from occgrid_env.worlds import World
 
 RES = 0.01
@@ -252,3 +252,27 @@ def test_excluded_must_be_on_the_worlds_lattice() -> None:
     world = two_rooms()
     with pytest.raises(ValueError, match="excluded must be a bool mask of the world's lattice"):
         GroundTruth(world, empty_grid(), ROBOT_RADIUS, (0.10, 0.20), excluded=np.zeros((3, 3)))
+
+
+def test_unsensed_patches_tell_one_missed_strip_from_scattered_specks() -> None:
+    reachable = np.ones((40, 40), dtype=bool)
+    sensed = np.ones_like(reachable)
+    assert unsensed_patches(reachable, sensed, 0.01).size == 0
+    # 12 specks of one cell each, apart, and a 3 x 10 strip along an edge.
+    for k in range(12):
+        sensed[3 * k + 1, 30] = False
+    sensed[0:10, 0:3] = False
+    areas = unsensed_patches(reachable, sensed, 0.01)
+    assert areas.size == 13
+    np.testing.assert_allclose(areas[0], 30 * 0.01**2)
+    np.testing.assert_allclose(areas[1:], 0.01**2)
+    # Diagonal neighbours join (8-connected); cells that are not reachable are not missed.
+    sensed[20, 10] = sensed[21, 11] = False
+    reachable[0:10, 0:3] = False
+    areas = unsensed_patches(reachable, sensed, 0.02)
+    np.testing.assert_allclose(areas[0], 2 * 0.02**2)
+    assert areas.size == 13
+    with pytest.raises(ValueError, match="one shape"):
+        unsensed_patches(reachable, sensed[:5], 0.01)
+    with pytest.raises(ValueError, match="resolution"):
+        unsensed_patches(reachable, sensed, 0.0)

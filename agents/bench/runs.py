@@ -47,7 +47,7 @@ import occgrid_env  # noqa: F401  (registers the env ids)
 from agents.base import explorer_class, make_explorer, split_explorer_name
 from occgrid_env.config import ConfigError, make_config, merge_mappings
 from occgrid_env.khepera import ROBOT_RADIUS
-from occgrid_env.metrics import MAP_ACCURACY_KEYS, map_iou, pose_error
+from occgrid_env.metrics import MAP_ACCURACY_KEYS, map_iou, pose_error, unsensed_patches
 from occgrid_env.robot import wrap_angle
 from occgrid_env.worlds import BUILTIN_WORLDS, World, generate_world, load_world
 from occgrid_env.yaml_text import parse_yaml
@@ -87,6 +87,7 @@ RECORD_KEYS: tuple[str, ...] = (
     "t95_s",
     "t99_s",
     "auc",
+    "unsensed_patch_max_m2",
     "sim_time_s",
     "steps",
     "terminated",
@@ -655,6 +656,11 @@ def _episode(spec: RunSpec, env: gym.Env[Any, Any], max_steps: int, dt: float) -
     else:
         accuracy.update({f"own_map_{key}": None for key in MAP_ACCURACY_KEYS})
     pos_err, head_err = pose_error(true_poses[-1], est_poses[-1])
+    patches = unsensed_patches(
+        unwrapped.truth.reachable,
+        unwrapped.true_pose_explored.explored,
+        unwrapped.true_pose_explored.resolution,
+    )
     every = max(1, int(round(CURVE_DT_S / dt)))
     record: dict[str, Any] = {
         **spec.identity(),
@@ -665,6 +671,7 @@ def _episode(spec: RunSpec, env: gym.Env[Any, Any], max_steps: int, dt: float) -
             for level in COVERAGE_LEVELS
         },
         "auc": round(auc, 6),
+        "unsensed_patch_max_m2": round(float(patches[0]) if patches.size else 0.0, 8),
         "sim_time_s": round(sim_time, 6),
         "steps": steps,
         "terminated": bool(terminated),
