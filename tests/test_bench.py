@@ -110,6 +110,7 @@ def test_sweep_writes_every_output(sweep: bench.SweepResult) -> None:
     assert len(rows) == 4 and list(rows[0]) == list(RECORD_KEYS)
     summary = (out / "summary.md").read_text()
     assert "## tiny (2 seeds, 20 s)" in summary and "`wall_follower`" in summary
+    assert "| largest unsensed (cm^2) |" in summary
     pngs = sorted(p.name for p in out.glob("*.png"))
     assert pngs == [
         "coverage.png",

@@ -38,6 +38,7 @@ COVERAGE_COLUMNS: tuple[Column, ...] = (
     ("coverage_final", "coverage", 100.0, 1),
     *((f"t{level}_s", f"t{level} (min)", 1.0 / 60.0, 1) for level in COVERAGE_LEVELS),
     ("auc", "AUC", 1.0, 3),
+    ("unsensed_patch_max_m2", "largest unsensed (cm^2)", 1.0e4, 0),
     ("path_length_m", "path (m)", 1.0, 1),
     ("rotations", "rotations", 1.0, 1),
     ("collisions", "collisions", 1.0, 1),
@@ -279,7 +280,9 @@ def summary_markdown(
         f"Simulated time limit {', '.join(f'{b:g}' for b in budget)} s; episodes end at "
         f"{records[0]['coverage_target'] * 100:g} % coverage of the reachable free space. "
         "Cells: mean ± standard deviation over seeds; (k/n): runs that reached the level; "
-        "coverage in %; AUC: mean coverage over the time limit; decision: wall-clock ms of "
+        "coverage in %; AUC: mean coverage over the time limit; largest unsensed: the "
+        "largest patch of reachable free space the sonar never covered (specks or a place "
+        "never visited); decision: wall-clock ms of "
         "the explorer per step (the only wall-clock figure). Map accuracy of the env's "
         "grid, 2 cm tolerance: occ prec = belief-occupied cells within 2 cm of a true "
         "obstacle, occ recall = true boundary cells the sonar covered with a belief-occupied "
