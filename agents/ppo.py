@@ -47,6 +47,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 from agents.base import Explorer
 from agents.calibration import check_calibration
 from agents.localization import OwnMapper, build_own_mapper, check_mapper_kind
+from agents.scan_matching import CorrelativeConfig
 from occgrid_env.env import MAP_OBSERVATION_FLAGS
 from occgrid_env.observations import map_observers
 
@@ -782,6 +783,12 @@ class PPOExplorer(Explorer):
             starts from the robot's bench calibration, as the planning explorers' does
             (:mod:`agents.calibration`).
 
+    Attributes:
+        matcher_settings: Settings of the correlative matcher (the ``"graph"`` mapper's
+            front end) that :meth:`reset` builds the own map with, under the calibration of
+            ``odometry_calibration``, as the planning explorers' attribute of that name;
+            None (the default): the defaults. Set it before ``reset``.
+
     Raises:
         FileNotFoundError: if the model or its statistics are missing, naming the path.
         ValueError: if a file is malformed, the env lacks an observation key the policy
@@ -789,6 +796,7 @@ class PPOExplorer(Explorer):
     """
 
     name = "ppo"
+    matcher_settings: CorrelativeConfig | None = None
 
     def __init__(
         self,
@@ -934,7 +942,12 @@ class PPOExplorer(Explorer):
         self.mapper = (
             None
             if self.mapper_kind is None
-            else build_own_mapper(self.mapper_kind, self, calibration=self.odometry_calibration)
+            else build_own_mapper(
+                self.mapper_kind,
+                self,
+                self.matcher_settings,
+                calibration=self.odometry_calibration,
+            )
         )
         if seed is not None and (self.stall_recovery or not self.deterministic):
             th.manual_seed(seed)

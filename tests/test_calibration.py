@@ -139,5 +139,13 @@ def test_the_ppo_explorers_own_map_takes_the_bench_only_when_asked() -> None:
     default: Any = make_explorer("ppo", env, mapper_kind="correlative")
     default.reset(seed=0)  # as its own-map policies were trained
     assert default.mapper.config.filter == FilterConfig()
+    # Matcher settings given to the explorer are its own map's, as the planning explorers'.
+    asked.matcher_settings = CorrelativeConfig(point_sigma=0.02)
+    asked.reset(seed=0)
+    assert asked.mapper.config.point_sigma == 0.02
+    assert (
+        asked.mapper.config.filter.start_factors == bench_calibration(env.unwrapped.config).factors
+    )
+    assert default.mapper.config.point_sigma != 0.02
     with pytest.raises(ValueError, match="odometry_calibration"):
         make_explorer("ppo", env, odometry_calibration="x")
