@@ -46,9 +46,38 @@ from agents.planning import (
 from agents.revisit import check_revisit_settings
 from agents.steering import Wander, drive, wrap_angle
 
-__all__ = ["FrontierConfig", "FrontierExplorer"]
+__all__ = ["FrontierConfig", "FrontierExplorer", "FrontierGroups"]
 
 _EIGHT = np.ones((3, 3), dtype=bool)
+
+
+@dataclass(frozen=True)
+class FrontierGroups:
+    """The frontier groups of one replan, indexed by label (label 0 is no group).
+
+    Attributes:
+        origin: Grid cell of the planning window's corner (row, col).
+        width: The window's width in cells (cell indices below are flat within it).
+        cost: ``distance_weight * distance - size_weight * size`` (inf: not a candidate).
+        distance: Path length from the robot to the group's nearest reachable cell (m).
+        size: The group's size (its cells times the resolution, m).
+        cell: That nearest reachable cell, a flat index into the window.
+        pred: Dijkstra's predecessors over the window (for the path).
+    """
+
+    origin: tuple[int, int]
+    width: int
+    cost: np.ndarray
+    distance: np.ndarray
+    size: np.ndarray
+    cell: np.ndarray
+    pred: np.ndarray
+
+    @property
+    def candidates(self) -> np.ndarray:
+        """The labels one may head for, cheapest first (ties by label)."""
+        labels = np.flatnonzero(np.isfinite(self.cost))
+        return labels[np.argsort(self.cost[labels], kind="stable")]
 
 
 @dataclass(frozen=True)
@@ -221,12 +250,22 @@ class FrontierExplorer(MappingExplorer):
 
     def plan(self, pose: np.ndarray) -> tuple[int, int] | None:
         """Choose the best frontier from ``pose`` and the path to it; returns the goal cell."""
+        groups = self.frontier_groups(pose)
+        if groups is not None:
+            self.head_for(groups, self.choose_group(groups))
+        return self.goal
+
+    def frontier_groups(self, pose: np.ndarray) -> FrontierGroups | None:
+        """The frontier groups in reach of ``pose``, scored, for :meth:`choose_group`.
+
+        Clears the goal and path first. Returns None when there is none to choose from: the
+        goal is then whatever :meth:`_look_again` chose (a viewpoint, or ``None``).
+        """
         cfg = self.config
         grid = self.belief
         res = grid.resolution
         self._since_plan = 0
         self.goal, self._cells, self.path = None, [], []
-        rows, cols = grid.shape
         self.distances = np.full(grid.shape, np.inf)
         self.frontiers = np.zeros(grid.shape, dtype=np.int32)
         box = bounding_box(grid.explored, margin=2)
@@ -307,15 +346,30 @@ class FrontierExplorer(MappingExplorer):
             return self._look_again(pose, box, explored, reachable, pred)
         cost = cfg.distance_weight * best_dist - cfg.size_weight * sizes * res
         cost[~keep] = np.inf
-        k = int(np.argmin(cost))
         self.frontiers[box] = np.where(keep[labels], labels, 0)
-        goal_local = divmod(int(best_cell[k]), w)
-        cells = extract_path(pred, goal_local)
+        return FrontierGroups(
+            origin=(r0, c0),
+            width=w,
+            cost=cost,
+            distance=best_dist,
+            size=sizes * res,
+            cell=best_cell,
+            pred=pred,
+        )
+
+    def choose_group(self, groups: FrontierGroups) -> int:
+        """The label of the group to head for: the cheapest (explore_lite's choice)."""
+        return int(np.argmin(groups.cost))
+
+    def head_for(self, groups: FrontierGroups, label: int) -> None:
+        """Make group ``label``'s nearest reachable cell the goal, with the path to it."""
+        r0, c0 = groups.origin
+        goal_local = divmod(int(groups.cell[label]), groups.width)
+        cells = extract_path(groups.pred, goal_local)
         self._cells = [(r + r0, c + c0) for r, c in cells]
         self.goal = self._cells[-1]
-        self.path = [grid.cell_to_world(r, c) for r, c in self._cells]
+        self.path = [self.belief.cell_to_world(r, c) for r, c in self._cells]
         self.revisiting = False
-        return self.goal
 
     def _look_again(
         self,
@@ -324,10 +378,11 @@ class FrontierExplorer(MappingExplorer):
         explored: np.ndarray,
         reachable: np.ndarray,
         pred: np.ndarray,
-    ) -> tuple[int, int] | None:
+    ) -> FrontierGroups | None:
         """No frontier in reach: retry old blacklist entries, or go and look again.
 
         The goal is the nearest (by path) viewpoint of :class:`agents.revisit.Revisits`.
+        Returns the groups found with the old blacklist entries forgotten, if any.
         """
         self.revisiting = False
         interval = self.config.revisit_interval
@@ -339,7 +394,7 @@ class FrontierExplorer(MappingExplorer):
             keep = [i for i, step in enumerate(self._blacklisted_at) if step > old]
             self.blacklist = [self.blacklist[i] for i in keep]
             self._blacklisted_at = [self._blacklisted_at[i] for i in keep]
-            return self.plan(pose)
+            return self.frontier_groups(pose)
         points = self._revisits.viewpoints(explored, reachable, self._steps, box)
         if points is None or self.distances is None:
             return None
@@ -352,7 +407,7 @@ class FrontierExplorer(MappingExplorer):
         self.goal = self._cells[-1]
         self.path = [self.belief.cell_to_world(r, c) for r, c in self._cells]
         self.revisiting = True
-        return self.goal
+        return None
 
     def _path_array(self) -> np.ndarray:
         """:attr:`path` as an ``(n, 2)`` array, converted once per new path list."""
@@ -376,14 +431,22 @@ class FrontierExplorer(MappingExplorer):
 
     def act(self, observation: dict[str, np.ndarray]) -> np.ndarray:
         """Wheel speeds along the path to the chosen frontier."""
+        pose, reached = self._sense(observation)
+        if self._plan_due(reached):
+            previous = self.goal
+            self.plan(pose)
+            self._note_new_goal(previous)
+        return self._drive(observation, pose)
+
+    def _sense(self, observation: dict[str, np.ndarray]) -> tuple[np.ndarray, bool]:
+        """The step's pose (mapping the scan) and whether the goal is reached."""
         cfg = self.config
         pose = self.localized_pose(observation, cfg.localize)
         self.pose = pose
         self._note_view(pose)
-        grid = self.belief
         reached = False
         if self.goal is not None:
-            gx, gy = grid.cell_to_world(*self.goal)
+            gx, gy = self.belief.cell_to_world(*self.goal)
             gap = math.hypot(gx - pose[0], gy - pose[1])
             reached = gap < cfg.goal_tolerance
             if self.revisiting and self._revisits is not None and gap < self.robot_radius:
@@ -391,23 +454,30 @@ class FrontierExplorer(MappingExplorer):
                 # steering may keep the robot a little off a viewpoint near a wall).
                 self._revisits.note(*self.goal, self._steps)
                 reached = True
-        if (self.goal is None and self._since_plan >= cfg.replan_interval) or (
-            self.goal is not None and (reached or self._since_plan >= cfg.replan_interval)
+        return pose, reached
+
+    def _plan_due(self, reached: bool) -> bool:
+        """Replan now: every ``replan_interval`` steps, and when the goal is reached."""
+        due = self._since_plan >= self.config.replan_interval
+        return due or (self.goal is not None and reached)
+
+    def _note_new_goal(self, previous: tuple[int, int] | None) -> None:
+        """After a replan: a goal that moved by more than the blacklist radius is a new goal."""
+        if (
+            self.goal is None
+            or previous is None
+            or (
+                math.hypot(self.goal[0] - previous[0], self.goal[1] - previous[1])
+                * self.belief.resolution
+                > self.config.blacklist_radius
+            )
         ):
-            previous = self.goal
-            self.plan(pose)
-            # A goal that moved by more than the blacklist radius is a new goal.
-            if (
-                self.goal is None
-                or previous is None
-                or (
-                    math.hypot(self.goal[0] - previous[0], self.goal[1] - previous[1])
-                    * grid.resolution
-                    > cfg.blacklist_radius
-                )
-            ):
-                self._best_distance = math.inf
-                self._last_progress = self._steps
+            self._best_distance = math.inf
+            self._last_progress = self._steps
+
+    def _drive(self, observation: dict[str, np.ndarray], pose: np.ndarray) -> np.ndarray:
+        """The wheel speeds towards the current target (or wandering without one)."""
+        cfg = self.config
         self._steps += 1
         self._since_plan += 1
         self._check_progress(pose)

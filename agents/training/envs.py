@@ -10,6 +10,7 @@ stage so bad env kwargs fail before training starts.
 
 from __future__ import annotations
 
+import importlib
 import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -27,6 +28,7 @@ import occgrid_env  # noqa: F401  (registers the env ids)
 from agents.ppo import ActionRepeat, DiscreteWheels, OwnMapObservation
 from agents.training.config import TrainConfig
 from agents.training.vector import OccGridVecEnv, SubprocOccGridVecEnv, check_observation_keys
+from occgrid_env import OccGridEnv
 from occgrid_env.config import ConfigError
 
 __all__ = [
@@ -216,7 +218,14 @@ def validate(config: TrainConfig) -> spaces.Dict:
     Raises:
         ConfigError: for an unknown env id, bad env kwargs or observation keys, or no map key.
     """
-    if config.env_id.split(":")[-1] not in gym.registry:
+    module, _, name = config.env_id.rpartition(":")
+    if module:
+        # "module:EnvId", as gymnasium.make takes it: the module registers the id.
+        try:
+            importlib.import_module(module)
+        except ImportError as exc:
+            raise ConfigError(f"env_id={config.env_id!r}: cannot import {module} ({exc})") from exc
+    if name not in gym.registry:
         raise ConfigError(f"env_id={config.env_id!r} is not a registered env id")
     stages = [config.stage_env_kwargs(0)[1]] + [
         config.stage_env_kwargs(s.until_timesteps)[1] for s in config.curriculum
@@ -230,9 +239,12 @@ def validate(config: TrainConfig) -> spaces.Dict:
         except (TypeError, ValueError) as exc:
             raise ConfigError(f"env_kwargs {kwargs!r} rejected by {config.env_id}: {exc}") from exc
         space = env.observation_space
+        # An occgrid env's policy needs a map image; an env of other decisions (e.g.
+        # agents.goal_policy's choice of frontier) may have none.
+        occgrid = isinstance(env.unwrapped, OccGridEnv)
         env.close()
         assert isinstance(space, spaces.Dict)
-        if not image_keys(space):
+        if occgrid and not image_keys(space):
             raise ConfigError(
                 f"observation_keys {list(config.observation_keys)} hold no map image for the "
                 "CNN: add 'local_map' (env_kwargs observe_local_map: true), 'ego_map' or 'map'"

@@ -1,0 +1,348 @@
+"""A learned choice of where to go: a PPO policy picks the frontier, a planner drives there.
+
+The split of Active Neural SLAM (Chaplot et al., ICLR 2020) and of learned frontier selection
+(Niroui et al., 2019): a learned *global* policy chooses a long-term goal on the robot's own
+map and a classical planner reaches it. Here the planner is the frontier explorer's
+(:class:`agents.frontier.FrontierExplorer`: Dijkstra over the own correlative map, the sonar
+steering, the blacklist and the looking-again when no frontier is in reach); what is learned
+is the choice among the frontier groups that the frontier explorer would score with
+explore_lite's rule. At every replan (each ``replan_interval`` control steps, 1 s by default,
+and whenever the goal is reached) the policy sees the :data:`CANDIDATES` cheapest groups by
+that rule, each as :data:`FEATURES` numbers (:func:`candidate_features`), and picks one.
+Choosing the first every time is the frontier explorer itself, so the policy learns when to
+depart from the hand-made rule; it never sees the true map or pose.
+
+- :class:`GoalPolicyExplorer` (``ppo_goal``) acts with a trained policy, deterministically.
+- :class:`FrontierChoiceEnv` (gym id ``agents.goal_policy:FrontierChoice-v0``) is the env it
+  is trained in: one step is one choice, run until the next replan, its reward the inner env's
+  reward summed over the control steps in between (the explore term sums to the coverage).
+  ``occgrid-train configs/ppo_goal.yaml`` trains it like any other config.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from agents.frontier import FrontierExplorer, FrontierGroups
+
+__all__ = [
+    "CANDIDATES",
+    "FEATURES",
+    "FrontierChoiceEnv",
+    "GoalPolicyExplorer",
+    "candidate_features",
+]
+
+#: The frontier groups a choice is among (the cheapest by explore_lite's rule).
+CANDIDATES = 4
+#: Numbers per candidate: valid, path length (m), size (m), straight distance (m), cos and
+#: sin of its bearing from the heading, its cost above the cheapest's, and how far its goal
+#: cell is from the goal being driven to (m, at most 1; 1 without one).
+FEATURES = 8
+#: Numbers about the whole map: the number of candidate groups / 10, the explored area (m^2).
+GLOBAL_FEATURES = 2
+OBSERVATION_SIZE = CANDIDATES * FEATURES + GLOBAL_FEATURES
+#: The observation key of the choice's features.
+KEY = "candidates"
+
+
+def candidate_features(
+    explorer: FrontierExplorer,
+    groups: FrontierGroups,
+    pose: np.ndarray,
+    previous_goal: tuple[int, int] | None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The policy's observation of a replan and the group label each action stands for.
+
+    Args:
+        explorer: The explorer whose own map ``groups`` were found on.
+        groups: The replan's frontier groups (:meth:`FrontierExplorer.frontier_groups`).
+        pose: The robot's estimated pose (x, y, theta).
+        previous_goal: The goal cell being driven to before this replan, or None.
+
+    Returns:
+        ``(features, labels)``: a float32 vector of :data:`OBSERVATION_SIZE` numbers and, for
+        each of the :data:`CANDIDATES` actions, the label of its group (an action beyond the
+        groups there are stands for the cheapest one).
+    """
+    grid = explorer.belief
+    res = grid.resolution
+    ranked = groups.candidates[:CANDIDATES]
+    labels = np.full(CANDIDATES, ranked[0], dtype=np.int64)
+    labels[: len(ranked)] = ranked
+    out = np.zeros(OBSERVATION_SIZE, dtype=np.float32)
+    r0, c0 = groups.origin
+    cheapest = float(groups.cost[ranked[0]])
+    theta = float(pose[2])
+    for i, label in enumerate(ranked):
+        row, col = divmod(int(groups.cell[label]), groups.width)
+        row, col = row + r0, col + c0
+        gx, gy = grid.cell_to_world(row, col)
+        dx, dy = gx - float(pose[0]), gy - float(pose[1])
+        bearing = math.atan2(dy, dx) - theta
+        if previous_goal is None:
+            moved = 1.0
+        else:
+            moved = min(1.0, math.hypot(row - previous_goal[0], col - previous_goal[1]) * res)
+        out[i * FEATURES : (i + 1) * FEATURES] = (
+            1.0,
+            groups.distance[label],
+            groups.size[label],
+            math.hypot(dx, dy),
+            math.cos(bearing),
+            math.sin(bearing),
+            groups.cost[label] - cheapest,
+            moved,
+        )
+    g = CANDIDATES * FEATURES
+    out[g] = len(groups.candidates) / 10.0
+    out[g + 1] = float(np.count_nonzero(grid.explored)) * res * res
+    return out, labels
+
+
+class GoalPolicyExplorer(FrontierExplorer):
+    """The frontier explorer with a trained policy choosing the frontier (``ppo_goal``).
+
+    Args:
+        env: The env to act in.
+        path: The policy's ``.zip`` (trained on :class:`FrontierChoiceEnv`); None: the shipped
+            ``agents/policies/ppo_goal.zip``.
+        vecnormalize_path: Its VecNormalize statistics; None looks beside the model; False:
+            trained without.
+        deterministic: Choose the most likely action (the default) or sample one.
+        device: Torch device for inference.
+        **overrides: Fields of :class:`agents.frontier.FrontierConfig`; they must be those
+            the policy was trained with to act as trained (the defaults, for the shipped one).
+
+    Attributes:
+        choices: How often each action was taken this episode (action 0 is the frontier
+            explorer's own choice).
+
+    Raises:
+        FileNotFoundError: if the model or its statistics are missing.
+        ValueError: if the model was not trained on this explorer's observation and actions.
+    """
+
+    name = "ppo_goal"
+
+    def __init__(
+        self,
+        env: gym.Env[Any, Any],
+        path: str | os.PathLike[str] | None = None,
+        vecnormalize_path: str | os.PathLike[str] | bool | None = None,
+        deterministic: bool = True,
+        device: str = "cpu",
+        **overrides: Any,
+    ) -> None:
+        super().__init__(env, **overrides)
+        # torch comes in with the policy, not with this module (the bench lists explorers).
+        from agents.ppo import load_policy, load_vecnormalize, vecnormalize_path_for
+
+        self.path = Path(path) if path is not None else DEFAULT_GOAL_POLICY
+        self.model = load_policy(self.path, device=device)
+        space = self.model.observation_space
+        if not (
+            isinstance(space, spaces.Dict)
+            and tuple(space.spaces) == (KEY,)
+            and space.spaces[KEY].shape == (OBSERVATION_SIZE,)
+            and isinstance(self.model.action_space, spaces.Discrete)
+            and int(self.model.action_space.n) == CANDIDATES
+        ):
+            raise ValueError(
+                f"PPO model {str(self.path)!r} was not trained on FrontierChoice-v0 (it needs "
+                f"a Dict observation {{{KEY!r}: ({OBSERVATION_SIZE},)}} and {CANDIDATES} "
+                f"discrete actions; it has {space} and {self.model.action_space})"
+            )
+        self.vecnormalize = None
+        if vecnormalize_path is None or vecnormalize_path is True:
+            found = vecnormalize_path_for(self.path)
+            if found is None:
+                raise FileNotFoundError(
+                    f"no VecNormalize statistics beside PPO model {str(self.path)!r}; pass "
+                    "vecnormalize_path=PATH, or vecnormalize_path=False for a model trained "
+                    "without VecNormalize"
+                )
+            self.vecnormalize = load_vecnormalize(found)
+        elif vecnormalize_path is not False:
+            self.vecnormalize = load_vecnormalize(vecnormalize_path)
+        self.deterministic = bool(deterministic)
+        self.choices = np.zeros(CANDIDATES, dtype=np.int64)
+
+    def reset(self, seed: int | None = None) -> None:
+        """Start a new episode (see :meth:`FrontierExplorer.reset`)."""
+        super().reset(seed)
+        self.choices[:] = 0
+
+    def plan(self, pose: np.ndarray) -> tuple[int, int] | None:
+        """Let the policy choose among the cheapest frontier groups; returns the goal cell."""
+        previous = self.goal
+        groups = self.frontier_groups(pose)
+        if groups is not None:
+            features, labels = candidate_features(self, groups, pose, previous)
+            action = self.decide(features)
+            self.choices[action] += 1
+            self.head_for(groups, int(labels[action]))
+        return self.goal
+
+    def decide(self, features: np.ndarray) -> int:
+        """The policy's action for one replan's features."""
+        obs: dict[str, np.ndarray] = {KEY: features}
+        if self.vecnormalize is not None:
+            obs = self.vecnormalize.normalize_obs(obs)
+        action, _ = self.model.predict(
+            {KEY: obs[KEY][None]}, deterministic=self.deterministic
+        )
+        return int(np.asarray(action).reshape(-1)[0])
+
+
+class FrontierChoiceEnv(gym.Env[dict[str, np.ndarray], np.int64]):
+    """The env a frontier-choosing policy is trained in: one step, one choice of frontier.
+
+    Wraps an occgrid env and a :class:`agents.frontier.FrontierExplorer` that plans on its
+    own map; between two replans the explorer drives, exactly as :class:`GoalPolicyExplorer`
+    does when it acts (the same calls in the same order, so the policy sees in training what
+    it sees in use).
+
+    Args:
+        env_id: The occgrid env (default ``OccGrid-Random-v0``).
+        episode_steps: Its episode length in control steps (None: the registered one).
+        explorer: Fields of :class:`agents.frontier.FrontierConfig` for the planner.
+        **env_kwargs: The occgrid env's keyword arguments (``world``, ``reward``, ...).
+
+    Observation: ``{"candidates": float32 (OBSERVATION_SIZE,)}`` (:func:`candidate_features`).
+    Action: which of the :data:`CANDIDATES` cheapest groups to head for. Reward: the inner
+    env's rewards summed over the control steps the choice was driven. ``info``: the inner
+    env's last info, with ``env_steps`` (control steps this choice took).
+
+    Episodes end when the inner one does. At a reset, the explorer drives (with no choice to
+    make) until it first finds a frontier group; that happens at the first step unless the
+    robot starts with nothing in reach.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": []}
+
+    def __init__(
+        self,
+        env_id: str = "OccGrid-Random-v0",
+        episode_steps: int | None = None,
+        explorer: dict[str, Any] | None = None,
+        **env_kwargs: Any,
+    ) -> None:
+        import occgrid_env  # noqa: F401  (registers the env ids)
+
+        if episode_steps is not None:
+            env_kwargs["max_episode_steps"] = episode_steps
+        self.env = gym.make(env_id, **env_kwargs)
+        self.explorer = FrontierExplorer(self.env, **(explorer or {}))
+        self.observation_space = spaces.Dict(
+            {KEY: spaces.Box(-np.inf, np.inf, (OBSERVATION_SIZE,), dtype=np.float32)}
+        )
+        self.action_space = spaces.Discrete(CANDIDATES)
+        self._obs: dict[str, np.ndarray] = {}
+        self._pose = np.zeros(3)
+        self._pending: tuple[FrontierGroups, tuple[int, int] | None] | None = None
+        self._labels = np.zeros(CANDIDATES, dtype=np.int64)
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        super().reset(seed=seed)
+        self._obs, info = self.env.reset(seed=seed, options=options)
+        if seed is not None:
+            self.env.action_space.seed(seed)
+        # The explorer's own randomness (its wandering) from this env's: seeded once, the
+        # episodes after the first differ and replay.
+        self.explorer.reset(seed=int(self.np_random.integers(2**31)))
+        self._pending = None
+        features = self._to_next_choice()
+        while features is None and not self._done:
+            # Nothing to choose yet: drive until there is (or the episode ends).
+            features = self._drive_on()
+        info = dict(self._info) if self._info else dict(info)
+        return {KEY: self._final_features() if features is None else features}, info
+
+    def step(
+        self, action: Any
+    ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        if self._pending is None:
+            raise RuntimeError("step() before reset(), or after the episode ended")
+        a = int(np.asarray(action).reshape(-1)[0])
+        if not 0 <= a < CANDIDATES:
+            raise ValueError(f"action must be in 0..{CANDIDATES - 1}, got {action!r}")
+        groups, previous = self._pending
+        self._pending = None
+        ex = self.explorer
+        ex.head_for(groups, int(self._labels[a]))
+        ex._note_new_goal(previous)
+        self._reward, self._steps = 0.0, 0
+        features = self._drive_on()
+        while features is None and not self._done:
+            features = self._drive_on()
+        info = dict(self._info)
+        info["env_steps"] = self._steps
+        obs = {KEY: self._final_features() if features is None else features}
+        return obs, self._reward, self._terminated, self._truncated, info
+
+    @property
+    def _done(self) -> bool:
+        return self._terminated or self._truncated
+
+    def _to_next_choice(self) -> np.ndarray | None:
+        """Sense the current observation; the features if a choice is due now, else None."""
+        self._terminated = self._truncated = False
+        self._reward, self._steps = 0.0, 0
+        self._info: dict[str, Any] = {}
+        return self._sense_and_plan()
+
+    def _sense_and_plan(self) -> np.ndarray | None:
+        ex = self.explorer
+        pose, reached = ex._sense(self._obs)
+        self._pose = pose
+        if not ex._plan_due(reached):
+            return None
+        previous = ex.goal
+        groups = ex.frontier_groups(pose)
+        if groups is None:
+            ex._note_new_goal(previous)
+            return None
+        features, self._labels = candidate_features(ex, groups, pose, previous)
+        self._pending = (groups, previous)
+        return features
+
+    def _drive_on(self) -> np.ndarray | None:
+        """One control step: drive, step the env, sense; the features if a choice is due."""
+        wheels = self.explorer._drive(self._obs, self._pose)
+        self._obs, reward, terminated, truncated, self._info = self.env.step(wheels)
+        self._reward += float(reward)
+        self._steps += 1
+        self._terminated, self._truncated = bool(terminated), bool(truncated)
+        if self._done:
+            return None
+        return self._sense_and_plan()
+
+    def _final_features(self) -> np.ndarray:
+        """The features at an episode's end (what a truncated episode's value is bootstrapped
+        from): the groups as they are now, or zeros where none is in reach."""
+        ex = self.explorer
+        pose, _ = ex._sense(self._obs)
+        previous = ex.goal
+        groups = ex.frontier_groups(pose)
+        if groups is None:
+            return np.zeros(OBSERVATION_SIZE, dtype=np.float32)
+        return candidate_features(ex, groups, pose, previous)[0]
+
+    def close(self) -> None:
+        self.env.close()
+
+
+#: The shipped frontier-choosing policy.
+DEFAULT_GOAL_POLICY = Path(__file__).resolve().parent / "policies" / "ppo_goal.zip"
+
+gym.register("FrontierChoice-v0", entry_point=FrontierChoiceEnv, disable_env_checker=True)
