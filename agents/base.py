@@ -207,5 +207,6 @@ for _name, _target in {
     "random": "agents.reactive:RandomWalkExplorer",
     "wall_follower": "agents.reactive:WallFollowerExplorer",
     "ppo": "agents.ppo:PPOExplorer",
+    "ppo_goal": "agents.goal_policy:GoalPolicyExplorer",
 }.items():
     register_explorer(_name, _target)

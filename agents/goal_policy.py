@@ -122,6 +122,7 @@ class GoalPolicyExplorer(FrontierExplorer):
             the policy was trained with to act as trained (the defaults, for the shipped one).
 
     Attributes:
+        model_path: The policy's ``.zip``.
         choices: How often each action was taken this episode (action 0 is the frontier
             explorer's own choice).
 
@@ -145,8 +146,8 @@ class GoalPolicyExplorer(FrontierExplorer):
         # torch comes in with the policy, not with this module (the bench lists explorers).
         from agents.ppo import load_policy, load_vecnormalize, vecnormalize_path_for
 
-        self.path = Path(path) if path is not None else DEFAULT_GOAL_POLICY
-        self.model = load_policy(self.path, device=device)
+        self.model_path = Path(path) if path is not None else DEFAULT_GOAL_POLICY
+        self.model = load_policy(self.model_path, device=device)
         space = self.model.observation_space
         if not (
             isinstance(space, spaces.Dict)
@@ -156,16 +157,16 @@ class GoalPolicyExplorer(FrontierExplorer):
             and int(self.model.action_space.n) == CANDIDATES
         ):
             raise ValueError(
-                f"PPO model {str(self.path)!r} was not trained on FrontierChoice-v0 (it needs "
+                f"PPO model {str(self.model_path)!r} was not trained on FrontierChoice-v0 (it needs "
                 f"a Dict observation {{{KEY!r}: ({OBSERVATION_SIZE},)}} and {CANDIDATES} "
                 f"discrete actions; it has {space} and {self.model.action_space})"
             )
         self.vecnormalize = None
         if vecnormalize_path is None or vecnormalize_path is True:
-            found = vecnormalize_path_for(self.path)
+            found = vecnormalize_path_for(self.model_path)
             if found is None:
                 raise FileNotFoundError(
-                    f"no VecNormalize statistics beside PPO model {str(self.path)!r}; pass "
+                    f"no VecNormalize statistics beside PPO model {str(self.model_path)!r}; pass "
                     "vecnormalize_path=PATH, or vecnormalize_path=False for a model trained "
                     "without VecNormalize"
                 )
@@ -196,9 +197,7 @@ class GoalPolicyExplorer(FrontierExplorer):
         obs: dict[str, np.ndarray] = {KEY: features}
         if self.vecnormalize is not None:
             obs = self.vecnormalize.normalize_obs(obs)
-        action, _ = self.model.predict(
-            {KEY: obs[KEY][None]}, deterministic=self.deterministic
-        )
+        action, _ = self.model.predict({KEY: obs[KEY][None]}, deterministic=self.deterministic)
         return int(np.asarray(action).reshape(-1)[0])
 
 
@@ -241,7 +240,7 @@ class FrontierChoiceEnv(gym.Env[dict[str, np.ndarray], np.int64]):
             env_kwargs["max_episode_steps"] = episode_steps
         self.env = gym.make(env_id, **env_kwargs)
         self.explorer = FrontierExplorer(self.env, **(explorer or {}))
-        self.observation_space = spaces.Dict(
+        self.observation_space = spaces.Dict(  # type: ignore[assignment]
             {KEY: spaces.Box(-np.inf, np.inf, (OBSERVATION_SIZE,), dtype=np.float32)}
         )
         self.action_space = spaces.Discrete(CANDIDATES)
@@ -268,9 +267,7 @@ class FrontierChoiceEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         info = dict(self._info) if self._info else dict(info)
         return {KEY: self._final_features() if features is None else features}, info
 
-    def step(
-        self, action: Any
-    ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+    def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         if self._pending is None:
             raise RuntimeError("step() before reset(), or after the episode ended")
         a = int(np.asarray(action).reshape(-1)[0])

@@ -89,7 +89,10 @@ ResultT = TypeVar("ResultT")
 
 
 #: What a built-in explorer's module imports beyond the core dependencies.
-_EXTRA_MODULES = {"ppo": ("torch", "stable_baselines3")}
+_EXTRA_MODULES = {
+    "ppo": ("torch", "stable_baselines3"),
+    "ppo_goal": ("torch", "stable_baselines3"),
+}
 
 
 def _module_available(name: str) -> bool:

@@ -1,0 +1,180 @@
+"""The learned choice of frontier: its training env, its explorer, its training config."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from agents.frontier import FrontierExplorer
+from agents.goal_policy import (
+    CANDIDATES,
+    KEY,
+    OBSERVATION_SIZE,
+    FrontierChoiceEnv,
+    GoalPolicyExplorer,
+)
+from agents.training.config import load_train_config
+from agents.training.envs import validate
+from occgrid_env.config import ConfigError
+
+ROOT = Path(__file__).resolve().parents[1]
+WORLD = {"kind": "mixed", "size": 1.0, "corridor_width": 0.15, "clutter": 0.3}
+
+
+def choice_env(**kwargs: Any) -> FrontierChoiceEnv:
+    return FrontierChoiceEnv(world=WORLD, episode_steps=kwargs.pop("episode_steps", 600), **kwargs)
+
+
+def explorer_seed(seed: int) -> int:
+    """The seed FrontierChoiceEnv gives its explorer at the first reset with ``seed``."""
+    rng, _ = gym.utils.seeding.np_random(seed)
+    return int(rng.integers(2**31))
+
+
+def frontier_run(seed: int, steps: int) -> tuple[list[np.ndarray], float]:
+    """The frontier explorer on its own in the env FrontierChoiceEnv wraps: true poses."""
+    env = gym.make("OccGrid-Random-v0", world=WORLD, max_episode_steps=steps)
+    explorer = FrontierExplorer(env)
+    obs, info = env.reset(seed=seed)
+    env.action_space.seed(seed)
+    explorer.reset(seed=explorer_seed(seed))
+    poses = [np.asarray(info["true_pose"])]
+    done = False
+    while not done:
+        obs, _, terminated, truncated, info = env.step(explorer.act(obs))
+        poses.append(np.asarray(info["true_pose"]))
+        done = terminated or truncated
+    env.close()
+    return poses, float(info["coverage"])
+
+
+def test_always_choosing_the_cheapest_group_is_the_frontier_explorer() -> None:
+    expected, coverage = frontier_run(seed=5, steps=400)
+    env = choice_env(episode_steps=400)
+    obs, info = env.reset(seed=5)
+    at = [0]  # control steps done before each choice
+    poses = [np.asarray(info["true_pose"])]
+    done = False
+    while not done:
+        obs, _, terminated, truncated, info = env.step(0)
+        at.append(at[-1] + info["env_steps"])
+        poses.append(np.asarray(info["true_pose"]))
+        done = terminated or truncated
+    env.close()
+    assert at[-1] == len(expected) - 1
+    assert len(at) > 40  # a choice at each replan
+    # After every choice's control steps the robot stands where the frontier explorer's does.
+    for step, pose in zip(at, poses, strict=True):
+        assert np.array_equal(pose, expected[step])
+    assert info["coverage"] == coverage
+
+
+def test_choices_reward_and_replay() -> None:
+    def episode(actions: np.ndarray) -> tuple[list[np.ndarray], list[float], list[int]]:
+        env = choice_env(episode_steps=300)
+        obs, _ = env.reset(seed=3)
+        seen, rewards, lengths = [obs[KEY]], [], []
+        for a in actions:
+            obs, reward, terminated, truncated, info = env.step(int(a))
+            seen.append(obs[KEY])
+            rewards.append(reward)
+            lengths.append(info["env_steps"])
+            if terminated or truncated:
+                break
+        env.close()
+        return seen, rewards, lengths
+
+    actions = np.random.default_rng(0).integers(CANDIDATES, size=400)
+    first = episode(actions)
+    again = episode(actions)
+    assert all(np.array_equal(a, b) for a, b in zip(first[0], again[0], strict=True))
+    assert first[1] == again[1] and first[2] == again[2]
+    features = first[0][0]
+    assert features.shape == (OBSERVATION_SIZE,) and features.dtype == np.float32
+    assert features[0] == 1.0  # the cheapest group is always there to choose
+    # One choice is driven until the next replan: at most replan_interval control steps.
+    assert sum(first[2]) == 300 and max(first[2]) <= 10 and min(first[2]) >= 1
+    # The reward is the env's summed over those steps: coverage gained, minus contacts.
+    assert sum(first[1]) > 0.1
+
+
+def test_a_bad_action_or_a_step_before_reset_is_refused() -> None:
+    env = choice_env()
+    with pytest.raises(RuntimeError, match="before reset"):
+        env.step(0)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must be in 0..3"):
+        env.step(CANDIDATES)
+    env.close()
+
+
+@pytest.fixture(scope="module")
+def untrained_policy(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A PPO model of the right spaces (untrained), saved without VecNormalize."""
+    from stable_baselines3 import PPO
+
+    env = choice_env()
+    model = PPO("MultiInputPolicy", env, n_steps=8, batch_size=8, seed=0, device="cpu")
+    path = tmp_path_factory.mktemp("goal") / "policy.zip"
+    model.save(path)
+    env.close()
+    return path
+
+
+def test_the_explorer_acts_with_a_policy_and_refuses_a_wheel_policy(
+    untrained_policy: Path,
+) -> None:
+    env = gym.make("OccGrid-Tiny-v0")
+    explorer = GoalPolicyExplorer(env, path=untrained_policy, vecnormalize_path=False)
+    obs, _ = env.reset(seed=1)
+    explorer.reset(seed=1)
+    for _ in range(60):
+        obs, *_ = env.step(explorer.act(obs))
+    assert explorer.choices.sum() >= 6  # a choice at each replan, every 10 steps at least
+    env.close()
+    shipped_wheel_policy = ROOT / "agents" / "policies" / "ppo_random.zip"
+    with pytest.raises(ValueError, match="not trained on FrontierChoice-v0"):
+        GoalPolicyExplorer(gym.make("OccGrid-Tiny-v0"), path=shipped_wheel_policy)
+    with pytest.raises(FileNotFoundError, match="VecNormalize"):
+        GoalPolicyExplorer(gym.make("OccGrid-Tiny-v0"), path=untrained_policy)
+
+
+def test_the_explorer_choosing_the_cheapest_group_is_the_frontier_explorer(
+    untrained_policy: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(GoalPolicyExplorer, "decide", lambda self, features: 0)
+    runs = []
+    for cls in (FrontierExplorer, GoalPolicyExplorer):
+        env = gym.make("OccGrid-Tiny-v0", max_episode_steps=300)
+        kwargs = (
+            {"path": untrained_policy, "vecnormalize_path": False}
+            if cls is not FrontierExplorer
+            else {}
+        )
+        explorer = cls(env, **kwargs)
+        obs, info = env.reset(seed=2)
+        explorer.reset(seed=2)
+        poses = []
+        done = False
+        while not done:
+            obs, _, terminated, truncated, info = env.step(explorer.act(obs))
+            poses.append(info["true_pose"])
+            done = terminated or truncated
+        runs.append(np.array(poses))
+        env.close()
+    assert np.array_equal(runs[0], runs[1])
+
+
+def test_the_training_config_validates_and_a_bad_module_fails() -> None:
+    config = load_train_config(ROOT / "configs" / "ppo_goal.yaml", {})
+    space = validate(config)
+    assert tuple(space.spaces) == (KEY,)
+    bad = load_train_config(
+        ROOT / "configs" / "ppo_goal.yaml", {"env_id": "agents.no_such_module:FrontierChoice-v0"}
+    )
+    with pytest.raises(ConfigError, match="cannot import agents.no_such_module"):
+        validate(bad)
