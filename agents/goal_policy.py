@@ -34,6 +34,7 @@ from agents.frontier import FrontierExplorer, FrontierGroups
 
 __all__ = [
     "CANDIDATES",
+    "CommittedFrontierExplorer",
     "FEATURES",
     "FrontierChoiceEnv",
     "GoalPolicyExplorer",
@@ -49,6 +50,8 @@ FEATURES = 8
 #: Numbers about the whole map: the number of candidate groups / 10, the explored area (m^2).
 GLOBAL_FEATURES = 2
 OBSERVATION_SIZE = CANDIDATES * FEATURES + GLOBAL_FEATURES
+#: A chosen group is kept while it has a cell this close to the goal cell (m).
+KEEP_RADIUS = 0.05
 #: The observation key of the choice's features.
 KEY = "candidates"
 
@@ -107,7 +110,79 @@ def candidate_features(
     return out, labels
 
 
-class GoalPolicyExplorer(FrontierExplorer):
+class CommittedFrontierExplorer(FrontierExplorer):
+    """The frontier explorer that keeps to a chosen group until it is reached or gone.
+
+    The frontier explorer chooses afresh at every replan; a choice made by a policy is made
+    only when there is none to keep: at the first replan, when the goal is reached (within
+    ``goal_tolerance``), and when no kept frontier group has a cell within
+    :data:`KEEP_RADIUS` of the goal (it was explored, blacklisted, or out of reach). Between
+    those, each replan heads again for the kept group's nearest reachable cell along a fresh
+    path. A deterministic choice made again every second from what the robot sees can
+    alternate between two groups for good; one kept until it is reached cannot.
+
+    :meth:`decide` picks among the :data:`CANDIDATES` cheapest groups; here it picks the
+    cheapest, which makes this explore_lite's rule applied only when a goal is done with.
+
+    Attributes:
+        decisions: Choices made this episode.
+    """
+
+    name = "frontier_committed"
+
+    def __init__(self, env: gym.Env[Any, Any], **overrides: Any) -> None:
+        super().__init__(env, **overrides)
+        self.decisions = 0
+
+    def reset(self, seed: int | None = None) -> None:
+        """Start a new episode (see :meth:`FrontierExplorer.reset`)."""
+        super().reset(seed)
+        self.decisions = 0
+
+    def plan(self, pose: np.ndarray) -> tuple[int, int] | None:
+        """Keep to the chosen group, or choose one; returns the goal cell."""
+        previous = self.goal
+        groups = self.frontier_groups(pose)
+        if groups is not None:
+            label = self.kept_group(groups, pose, previous)
+            if label is None:
+                features, labels = candidate_features(self, groups, pose, previous)
+                label = int(labels[self.decide(features)])
+                self.decisions += 1
+            self.head_for(groups, label)
+        return self.goal
+
+    def kept_group(
+        self, groups: FrontierGroups, pose: np.ndarray, previous: tuple[int, int] | None
+    ) -> int | None:
+        """The kept group with a cell nearest the previous goal, within KEEP_RADIUS, unless
+        that goal is reached; None: a choice is due."""
+        if previous is None or self.frontiers is None:
+            return None
+        grid = self.belief
+        gx, gy = grid.cell_to_world(*previous)
+        if math.hypot(gx - float(pose[0]), gy - float(pose[1])) < self.config.goal_tolerance:
+            return None
+        reach = int(math.ceil(KEEP_RADIUS / grid.resolution))
+        r, c = previous
+        r0, c0 = max(0, r - reach), max(0, c - reach)
+        window = self.frontiers[r0 : r + reach + 1, c0 : c + reach + 1]
+        rr, cc = np.nonzero(window)
+        if rr.size == 0:
+            return None
+        squared = (rr + r0 - r) ** 2 + (cc + c0 - c) ** 2
+        k = int(np.argmin(squared))
+        if squared[k] > reach * reach:
+            return None
+        label = int(window[rr[k], cc[k]])
+        return label if np.isfinite(groups.cost[label]) else None
+
+    def decide(self, features: np.ndarray) -> int:
+        """The action for one choice's features: 0, the cheapest group."""
+        return 0
+
+
+class GoalPolicyExplorer(CommittedFrontierExplorer):
     """The frontier explorer with a trained policy choosing the frontier (``ppo_goal``).
 
     Args:
@@ -157,8 +232,8 @@ class GoalPolicyExplorer(FrontierExplorer):
             and int(self.model.action_space.n) == CANDIDATES
         ):
             raise ValueError(
-                f"PPO model {str(self.model_path)!r} was not trained on FrontierChoice-v0 (it needs "
-                f"a Dict observation {{{KEY!r}: ({OBSERVATION_SIZE},)}} and {CANDIDATES} "
+                f"PPO model {str(self.model_path)!r} was not trained on FrontierChoice-v0 (it "
+                f"needs a Dict observation {{{KEY!r}: ({OBSERVATION_SIZE},)}} and {CANDIDATES} "
                 f"discrete actions; it has {space} and {self.model.action_space})"
             )
         self.vecnormalize = None
@@ -181,24 +256,15 @@ class GoalPolicyExplorer(FrontierExplorer):
         super().reset(seed)
         self.choices[:] = 0
 
-    def plan(self, pose: np.ndarray) -> tuple[int, int] | None:
-        """Let the policy choose among the cheapest frontier groups; returns the goal cell."""
-        previous = self.goal
-        groups = self.frontier_groups(pose)
-        if groups is not None:
-            features, labels = candidate_features(self, groups, pose, previous)
-            action = self.decide(features)
-            self.choices[action] += 1
-            self.head_for(groups, int(labels[action]))
-        return self.goal
-
     def decide(self, features: np.ndarray) -> int:
         """The policy's action for one replan's features."""
         obs: dict[str, np.ndarray] = {KEY: features}
         if self.vecnormalize is not None:
             obs = self.vecnormalize.normalize_obs(obs)
         action, _ = self.model.predict({KEY: obs[KEY][None]}, deterministic=self.deterministic)
-        return int(np.asarray(action).reshape(-1)[0])
+        choice = int(np.asarray(action).reshape(-1)[0])
+        self.choices[choice] += 1
+        return choice
 
 
 class FrontierChoiceEnv(gym.Env[dict[str, np.ndarray], np.int64]):
@@ -239,7 +305,7 @@ class FrontierChoiceEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         if episode_steps is not None:
             env_kwargs["max_episode_steps"] = episode_steps
         self.env = gym.make(env_id, **env_kwargs)
-        self.explorer = FrontierExplorer(self.env, **(explorer or {}))
+        self.explorer = CommittedFrontierExplorer(self.env, **(explorer or {}))
         self.observation_space = spaces.Dict(  # type: ignore[assignment]
             {KEY: spaces.Box(-np.inf, np.inf, (OBSERVATION_SIZE,), dtype=np.float32)}
         )
@@ -306,10 +372,14 @@ class FrontierChoiceEnv(gym.Env[dict[str, np.ndarray], np.int64]):
             return None
         previous = ex.goal
         groups = ex.frontier_groups(pose)
-        if groups is None:
+        label = None if groups is None else ex.kept_group(groups, pose, previous)
+        if groups is None or label is not None:
+            if groups is not None and label is not None:
+                ex.head_for(groups, label)
             ex._note_new_goal(previous)
             return None
         features, self._labels = candidate_features(ex, groups, pose, previous)
+        ex.decisions += 1
         self._pending = (groups, previous)
         return features
 
