@@ -9,11 +9,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from agents.frontier import FrontierExplorer
 from agents.goal_policy import (
     CANDIDATES,
     KEY,
     OBSERVATION_SIZE,
+    CommittedFrontierExplorer,
     FrontierChoiceEnv,
     GoalPolicyExplorer,
 )
@@ -36,9 +36,10 @@ def explorer_seed(seed: int) -> int:
 
 
 def frontier_run(seed: int, steps: int) -> tuple[list[np.ndarray], float]:
-    """The frontier explorer on its own in the env FrontierChoiceEnv wraps: true poses."""
+    """The committed frontier explorer (always the cheapest group) on its own in the env
+    FrontierChoiceEnv wraps: its true poses and final coverage."""
     env = gym.make("OccGrid-Random-v0", world=WORLD, max_episode_steps=steps)
-    explorer = FrontierExplorer(env)
+    explorer = CommittedFrontierExplorer(env)
     obs, info = env.reset(seed=seed)
     env.action_space.seed(seed)
     explorer.reset(seed=explorer_seed(seed))
@@ -52,7 +53,7 @@ def frontier_run(seed: int, steps: int) -> tuple[list[np.ndarray], float]:
     return poses, float(info["coverage"])
 
 
-def test_always_choosing_the_cheapest_group_is_the_frontier_explorer() -> None:
+def test_always_choosing_the_cheapest_group_replays_the_committed_explorer() -> None:
     expected, coverage = frontier_run(seed=5, steps=400)
     env = choice_env(episode_steps=400)
     obs, info = env.reset(seed=5)
@@ -66,8 +67,8 @@ def test_always_choosing_the_cheapest_group_is_the_frontier_explorer() -> None:
         done = terminated or truncated
     env.close()
     assert at[-1] == len(expected) - 1
-    assert len(at) > 40  # a choice at each replan
-    # After every choice's control steps the robot stands where the frontier explorer's does.
+    assert len(at) > 10
+    # After every choice's control steps the robot stands where the explorer's does.
     for step, pose in zip(at, poses, strict=True):
         assert np.array_equal(pose, expected[step])
     assert info["coverage"] == coverage
@@ -96,8 +97,9 @@ def test_choices_reward_and_replay() -> None:
     features = first[0][0]
     assert features.shape == (OBSERVATION_SIZE,) and features.dtype == np.float32
     assert features[0] == 1.0  # the cheapest group is always there to choose
-    # One choice is driven until the next replan: at most replan_interval control steps.
-    assert sum(first[2]) == 300 and max(first[2]) <= 10 and min(first[2]) >= 1
+    # A choice is kept over several replans (every 10 control steps) until reached or gone.
+    assert sum(first[2]) == 300 and min(first[2]) >= 1
+    assert len(first[2]) < 300 / 10
     # The reward is the env's summed over those steps: coverage gained, minus contacts.
     assert sum(first[1]) > 0.1
 
@@ -134,7 +136,8 @@ def test_the_explorer_acts_with_a_policy_and_refuses_a_wheel_policy(
     explorer.reset(seed=1)
     for _ in range(60):
         obs, *_ = env.step(explorer.act(obs))
-    assert explorer.choices.sum() >= 6  # a choice at each replan, every 10 steps at least
+    # Every choice the policy made is counted, and made when a goal was done with.
+    assert explorer.choices.sum() == explorer.decisions >= 1
     env.close()
     shipped_wheel_policy = ROOT / "agents" / "policies" / "ppo_random.zip"
     with pytest.raises(ValueError, match="not trained on FrontierChoice-v0"):
@@ -143,16 +146,16 @@ def test_the_explorer_acts_with_a_policy_and_refuses_a_wheel_policy(
         GoalPolicyExplorer(gym.make("OccGrid-Tiny-v0"), path=untrained_policy)
 
 
-def test_the_explorer_choosing_the_cheapest_group_is_the_frontier_explorer(
+def test_the_explorer_choosing_the_cheapest_group_is_the_committed_explorer(
     untrained_policy: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.setattr(GoalPolicyExplorer, "decide", lambda self, features: 0)
     runs = []
-    for cls in (FrontierExplorer, GoalPolicyExplorer):
+    for cls in (CommittedFrontierExplorer, GoalPolicyExplorer):
         env = gym.make("OccGrid-Tiny-v0", max_episode_steps=300)
         kwargs = (
             {"path": untrained_policy, "vecnormalize_path": False}
-            if cls is not FrontierExplorer
+            if cls is GoalPolicyExplorer
             else {}
         )
         explorer = cls(env, **kwargs)
@@ -178,3 +181,49 @@ def test_the_training_config_validates_and_a_bad_module_fails() -> None:
     )
     with pytest.raises(ConfigError, match="cannot import agents.no_such_module"):
         validate(bad)
+
+
+def test_a_choice_is_kept_until_its_goal_is_reached_or_gone(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A chooser that alternates every time it is asked cannot make the robot alternate: it
+    is asked only when the goal is reached or its group is gone, far fewer times than the
+    frontier explorer replans."""
+    asked: list[int] = []
+
+    def alternate(self: CommittedFrontierExplorer, features: np.ndarray) -> int:
+        asked.append(len(asked) % 2)
+        return asked[-1]
+
+    monkeypatch.setattr(CommittedFrontierExplorer, "decide", alternate)
+    env = gym.make("OccGrid-Maze-v0", max_episode_steps=600)
+    explorer = CommittedFrontierExplorer(env)
+    obs, _ = env.reset(seed=0)
+    explorer.reset(seed=0)
+    goals = []
+    for _ in range(600):
+        obs, *_ = env.step(explorer.act(obs))
+        goals.append(explorer.goal)
+    env.close()
+    replans = 600 // explorer.config.replan_interval
+    assert explorer.decisions == len(asked) and 0 < explorer.decisions < replans / 2
+    # The robot went somewhere: the goals it drove to lie well apart.
+    cells = np.array([g for g in goals if g is not None])
+    assert np.ptp(cells, axis=0).max() * explorer.belief.resolution > 0.3
+
+
+def test_a_reached_goal_asks_for_a_new_choice() -> None:
+    env = gym.make("OccGrid-Tiny-v0")
+    explorer = CommittedFrontierExplorer(env)
+    obs, _ = env.reset(seed=0)
+    explorer.reset(seed=0)
+    obs, *_ = env.step(explorer.act(obs))
+    pose = explorer.pose
+    goal = explorer.goal
+    assert pose is not None and goal is not None
+    groups = explorer.frontier_groups(pose)
+    assert groups is not None
+    assert explorer.kept_group(groups, pose, goal) is not None  # its group is still there
+    here = explorer.belief.world_to_cell(float(pose[0]), float(pose[1]))
+    assert explorer.kept_group(groups, pose, here) is None  # reached: choose again
+    env.close()
