@@ -208,5 +208,6 @@ for _name, _target in {
     "wall_follower": "agents.reactive:WallFollowerExplorer",
     "ppo": "agents.ppo:PPOExplorer",
     "ppo_goal": "agents.goal_policy:GoalPolicyExplorer",
+    "frontier_committed": "agents.goal_policy:CommittedFrontierExplorer",
 }.items():
     register_explorer(_name, _target)

@@ -124,14 +124,24 @@ class CommittedFrontierExplorer(FrontierExplorer):
     :meth:`decide` picks among the :data:`CANDIDATES` cheapest groups; here it picks the
     cheapest, which makes this explore_lite's rule applied only when a goal is done with.
 
+    Args:
+        env: The env to act in.
+        keep_goals: Keep a chosen group as above (the default); False: choose at every
+            replan, as the frontier explorer does (then, choosing the cheapest, it is the
+            frontier explorer).
+        **overrides: Fields of :class:`agents.frontier.FrontierConfig`.
+
     Attributes:
         decisions: Choices made this episode.
     """
 
     name = "frontier_committed"
 
-    def __init__(self, env: gym.Env[Any, Any], **overrides: Any) -> None:
+    def __init__(self, env: gym.Env[Any, Any], keep_goals: bool = True, **overrides: Any) -> None:
         super().__init__(env, **overrides)
+        if not isinstance(keep_goals, bool):
+            raise TypeError(f"keep_goals must be true or false, got {keep_goals!r}")
+        self.keep_goals = keep_goals
         self.decisions = 0
 
     def reset(self, seed: int | None = None) -> None:
@@ -157,7 +167,7 @@ class CommittedFrontierExplorer(FrontierExplorer):
     ) -> int | None:
         """The kept group with a cell nearest the previous goal, within KEEP_RADIUS, unless
         that goal is reached; None: a choice is due."""
-        if previous is None or self.frontiers is None:
+        if not self.keep_goals or previous is None or self.frontiers is None:
             return None
         grid = self.belief
         gx, gy = grid.cell_to_world(*previous)
@@ -193,6 +203,9 @@ class GoalPolicyExplorer(CommittedFrontierExplorer):
             trained without.
         deterministic: Choose the most likely action (the default) or sample one.
         device: Torch device for inference.
+        keep_goals: Keep a chosen group until it is reached or gone (see
+            :class:`CommittedFrontierExplorer`); as the policy was trained (True for the
+            shipped one).
         **overrides: Fields of :class:`agents.frontier.FrontierConfig`; they must be those
             the policy was trained with to act as trained (the defaults, for the shipped one).
 
@@ -215,9 +228,10 @@ class GoalPolicyExplorer(CommittedFrontierExplorer):
         vecnormalize_path: str | os.PathLike[str] | bool | None = None,
         deterministic: bool = True,
         device: str = "cpu",
+        keep_goals: bool = True,
         **overrides: Any,
     ) -> None:
-        super().__init__(env, **overrides)
+        super().__init__(env, keep_goals=keep_goals, **overrides)
         # torch comes in with the policy, not with this module (the bench lists explorers).
         from agents.ppo import load_policy, load_vecnormalize, vecnormalize_path_for
 
@@ -279,6 +293,8 @@ class FrontierChoiceEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         env_id: The occgrid env (default ``OccGrid-Random-v0``).
         episode_steps: Its episode length in control steps (None: the registered one).
         explorer: Fields of :class:`agents.frontier.FrontierConfig` for the planner.
+        keep_goals: A choice is due only when no goal is kept (True, see
+            :class:`CommittedFrontierExplorer`), or at every replan (False).
         **env_kwargs: The occgrid env's keyword arguments (``world``, ``reward``, ...).
 
     Observation: ``{"candidates": float32 (OBSERVATION_SIZE,)}`` (:func:`candidate_features`).
@@ -298,6 +314,7 @@ class FrontierChoiceEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         env_id: str = "OccGrid-Random-v0",
         episode_steps: int | None = None,
         explorer: dict[str, Any] | None = None,
+        keep_goals: bool = True,
         **env_kwargs: Any,
     ) -> None:
         import occgrid_env  # noqa: F401  (registers the env ids)
@@ -305,7 +322,9 @@ class FrontierChoiceEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         if episode_steps is not None:
             env_kwargs["max_episode_steps"] = episode_steps
         self.env = gym.make(env_id, **env_kwargs)
-        self.explorer = CommittedFrontierExplorer(self.env, **(explorer or {}))
+        self.explorer = CommittedFrontierExplorer(
+            self.env, keep_goals=keep_goals, **(explorer or {})
+        )
         self.observation_space = spaces.Dict(  # type: ignore[assignment]
             {KEY: spaces.Box(-np.inf, np.inf, (OBSERVATION_SIZE,), dtype=np.float32)}
         )
