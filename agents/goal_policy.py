@@ -204,8 +204,8 @@ class GoalPolicyExplorer(CommittedFrontierExplorer):
         deterministic: Choose the most likely action (the default) or sample one.
         device: Torch device for inference.
         keep_goals: Keep a chosen group until it is reached or gone (see
-            :class:`CommittedFrontierExplorer`); as the policy was trained (True for the
-            shipped one).
+            :class:`CommittedFrontierExplorer`), or choose at every replan (False, the
+            default); as the policy was trained (False for the shipped one).
         **overrides: Fields of :class:`agents.frontier.FrontierConfig`; they must be those
             the policy was trained with to act as trained (the defaults, for the shipped one).
 
@@ -228,7 +228,7 @@ class GoalPolicyExplorer(CommittedFrontierExplorer):
         vecnormalize_path: str | os.PathLike[str] | bool | None = None,
         deterministic: bool = True,
         device: str = "cpu",
-        keep_goals: bool = True,
+        keep_goals: bool = False,
         **overrides: Any,
     ) -> None:
         super().__init__(env, keep_goals=keep_goals, **overrides)
@@ -294,7 +294,7 @@ class FrontierChoiceEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         episode_steps: Its episode length in control steps (None: the registered one).
         explorer: Fields of :class:`agents.frontier.FrontierConfig` for the planner.
         keep_goals: A choice is due only when no goal is kept (True, see
-            :class:`CommittedFrontierExplorer`), or at every replan (False).
+            :class:`CommittedFrontierExplorer`), or at every replan (False, the default).
         **env_kwargs: The occgrid env's keyword arguments (``world``, ``reward``, ...).
 
     Observation: ``{"candidates": float32 (OBSERVATION_SIZE,)}`` (:func:`candidate_features`).
@@ -314,7 +314,7 @@ class FrontierChoiceEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         env_id: str = "OccGrid-Random-v0",
         episode_steps: int | None = None,
         explorer: dict[str, Any] | None = None,
-        keep_goals: bool = True,
+        keep_goals: bool = False,
         **env_kwargs: Any,
     ) -> None:
         import occgrid_env  # noqa: F401  (registers the env ids)

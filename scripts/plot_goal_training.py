@@ -70,7 +70,11 @@ def main() -> None:
     config = yaml.safe_load((args.runs[0] / "config.yaml").read_text())
     from occgrid_env.config import make_config
 
-    inner = {k: v for k, v in config["env_kwargs"].items() if k not in ("env_id", "episode_steps")}
+    inner = {
+        k: v
+        for k, v in config["env_kwargs"].items()
+        if k not in ("env_id", "episode_steps", "explorer", "keep_goals")
+    }
     dt = float(make_config(**inner).robot.control_dt)
     grid = None
     curves = []

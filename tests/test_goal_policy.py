@@ -9,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from agents.frontier import FrontierExplorer
 from agents.goal_policy import (
     CANDIDATES,
     KEY,
@@ -35,11 +36,11 @@ def explorer_seed(seed: int) -> int:
     return int(rng.integers(2**31))
 
 
-def frontier_run(seed: int, steps: int) -> tuple[list[np.ndarray], float]:
-    """The committed frontier explorer (always the cheapest group) on its own in the env
+def frontier_run(seed: int, steps: int, keep_goals: bool) -> tuple[list[np.ndarray], float]:
+    """The frontier explorer (or, keeping its goals, the committed one) on its own in the env
     FrontierChoiceEnv wraps: its true poses and final coverage."""
     env = gym.make("OccGrid-Random-v0", world=WORLD, max_episode_steps=steps)
-    explorer = CommittedFrontierExplorer(env)
+    explorer = CommittedFrontierExplorer(env) if keep_goals else FrontierExplorer(env)
     obs, info = env.reset(seed=seed)
     env.action_space.seed(seed)
     explorer.reset(seed=explorer_seed(seed))
@@ -53,9 +54,13 @@ def frontier_run(seed: int, steps: int) -> tuple[list[np.ndarray], float]:
     return poses, float(info["coverage"])
 
 
-def test_always_choosing_the_cheapest_group_replays_the_committed_explorer() -> None:
-    expected, coverage = frontier_run(seed=5, steps=400)
-    env = choice_env(episode_steps=400)
+@pytest.mark.parametrize("keep_goals", [False, True], ids=["every_replan", "kept"])
+def test_always_choosing_the_cheapest_group_replays_the_frontier_explorer(
+    keep_goals: bool,
+) -> None:
+    """Action 0 at every replan is the frontier explorer; kept, the committed explorer."""
+    expected, coverage = frontier_run(seed=5, steps=400, keep_goals=keep_goals)
+    env = choice_env(episode_steps=400, keep_goals=keep_goals)
     obs, info = env.reset(seed=5)
     at = [0]  # control steps done before each choice
     poses = [np.asarray(info["true_pose"])]
@@ -67,7 +72,7 @@ def test_always_choosing_the_cheapest_group_replays_the_committed_explorer() -> 
         done = terminated or truncated
     env.close()
     assert at[-1] == len(expected) - 1
-    assert len(at) > 10
+    assert len(at) > (10 if keep_goals else 40)  # every replan is a choice, or fewer
     # After every choice's control steps the robot stands where the explorer's does.
     for step, pose in zip(at, poses, strict=True):
         assert np.array_equal(pose, expected[step])
@@ -75,8 +80,10 @@ def test_always_choosing_the_cheapest_group_replays_the_committed_explorer() -> 
 
 
 def test_choices_reward_and_replay() -> None:
-    def episode(actions: np.ndarray) -> tuple[list[np.ndarray], list[float], list[int]]:
-        env = choice_env(episode_steps=300)
+    def episode(
+        actions: np.ndarray, keep_goals: bool = False
+    ) -> tuple[list[np.ndarray], list[float], list[int]]:
+        env = choice_env(episode_steps=300, keep_goals=keep_goals)
         obs, _ = env.reset(seed=3)
         seen, rewards, lengths = [obs[KEY]], [], []
         for a in actions:
@@ -97,9 +104,11 @@ def test_choices_reward_and_replay() -> None:
     features = first[0][0]
     assert features.shape == (OBSERVATION_SIZE,) and features.dtype == np.float32
     assert features[0] == 1.0  # the cheapest group is always there to choose
-    # A choice is kept over several replans (every 10 control steps) until reached or gone.
-    assert sum(first[2]) == 300 and min(first[2]) >= 1
-    assert len(first[2]) < 300 / 10
+    # A choice is driven until the next replan, at most replan_interval control steps...
+    assert sum(first[2]) == 300 and max(first[2]) <= 10 and min(first[2]) >= 1
+    # ... or, kept, over several replans until it is reached or gone.
+    kept = episode(actions, keep_goals=True)
+    assert sum(kept[2]) == 300 and len(kept[2]) < 300 / 10
     # The reward is the env's summed over those steps: coverage gained, minus contacts.
     assert sum(first[1]) > 0.1
 
@@ -151,10 +160,10 @@ def test_the_explorer_choosing_the_cheapest_group_is_the_committed_explorer(
 ) -> None:
     monkeypatch.setattr(GoalPolicyExplorer, "decide", lambda self, features: 0)
     runs = []
-    for cls in (CommittedFrontierExplorer, GoalPolicyExplorer):
+    for cls in (CommittedFrontierExplorer, GoalPolicyExplorer):  # both keeping their goals
         env = gym.make("OccGrid-Tiny-v0", max_episode_steps=300)
         kwargs = (
-            {"path": untrained_policy, "vecnormalize_path": False}
+            {"path": untrained_policy, "vecnormalize_path": False, "keep_goals": True}
             if cls is GoalPolicyExplorer
             else {}
         )
