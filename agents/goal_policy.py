@@ -14,9 +14,13 @@ depart from the hand-made rule; it never sees the true map or pose.
 
 - :class:`GoalPolicyExplorer` (``ppo_goal``) acts with a trained policy, deterministically.
 - :class:`FrontierChoiceEnv` (gym id ``agents.goal_policy:FrontierChoice-v0``) is the env it
-  is trained in: one step is one choice, run until the next replan, its reward the inner env's
-  reward summed over the control steps in between (the explore term sums to the coverage).
-  ``occgrid-train configs/ppo_goal.yaml`` trains it like any other config.
+  is trained in: one step is one choice, run until the next choice is due, its reward the
+  inner env's reward summed over the control steps in between (the explore term sums to the
+  coverage). ``occgrid-train configs/ppo_goal.yaml`` trains it like any other config.
+- With ``keep_goals=True`` a choice is due only when the goal is reached or its group gone
+  (:class:`CommittedFrontierExplorer`, ``frontier_committed`` with explore_lite's choice):
+  a deterministic choice made afresh every second can alternate between two groups for good.
+  The shipped policy was trained and acts without it (docs/ppo.md has both).
 """
 
 from __future__ import annotations
