@@ -106,6 +106,11 @@ __all__ = [
 ]
 
 
+def tensorboard_folder(out_dir: str | Path) -> Path:
+    """Where a run's TensorBoard events go: ``OUT/tb``."""
+    return Path(out_dir) / "tb"
+
+
 def build_model(config: TrainConfig, venv: VecEnv) -> OnPolicyAlgorithm:
     """A fresh policy: NatureCNN (``cnn_output_dim``) on each map key, MLP heads.
 
@@ -144,7 +149,7 @@ def build_model(config: TrainConfig, venv: VecEnv) -> OnPolicyAlgorithm:
         max_grad_norm=p.max_grad_norm,
         target_kl=p.target_kl,
         policy_kwargs=policy_kwargs,
-        tensorboard_log=str(Path(config.out_dir) / "tb"),
+        tensorboard_log=str(tensorboard_folder(config.out_dir)),
         seed=config.seed,
         device=config.device,
         verbose=config.verbose,
@@ -253,7 +258,7 @@ def train(config: TrainConfig, resume: bool | None = None) -> OnPolicyAlgorithm:
         model, stats, path = loaded
         # A saved model remembers the TensorBoard folder it was trained with; a run moved or
         # copied elsewhere logs into its own folder, not back into the old one.
-        model.tensorboard_log = str(out / "tb")
+        model.tensorboard_log = str(tensorboard_folder(out))
         trim_episode_log(episodes_csv, model.num_timesteps)
         print(f"resuming {out} from {path.name} at {model.num_timesteps} steps", flush=True)
 
