@@ -237,7 +237,7 @@ class GoalPolicyExplorer(CommittedFrontierExplorer):
     ) -> None:
         super().__init__(env, keep_goals=keep_goals, **overrides)
         # torch comes in with the policy, not with this module (the bench lists explorers).
-        from agents.ppo import load_policy, load_vecnormalize, vecnormalize_path_for
+        from agents.ppo import load_policy, model_statistics
 
         self.model_path = Path(path) if path is not None else DEFAULT_GOAL_POLICY
         self.model = load_policy(self.model_path, device=device)
@@ -254,18 +254,7 @@ class GoalPolicyExplorer(CommittedFrontierExplorer):
                 f"needs a Dict observation {{{KEY!r}: ({OBSERVATION_SIZE},)}} and {CANDIDATES} "
                 f"discrete actions; it has {space} and {self.model.action_space})"
             )
-        self.vecnormalize = None
-        if vecnormalize_path is None or vecnormalize_path is True:
-            found = vecnormalize_path_for(self.model_path)
-            if found is None:
-                raise FileNotFoundError(
-                    f"no VecNormalize statistics beside PPO model {str(self.model_path)!r}; pass "
-                    "vecnormalize_path=PATH, or vecnormalize_path=False for a model trained "
-                    "without VecNormalize"
-                )
-            self.vecnormalize = load_vecnormalize(found)
-        elif vecnormalize_path is not False:
-            self.vecnormalize = load_vecnormalize(vecnormalize_path)
+        self.vecnormalize = model_statistics(self.model_path, vecnormalize_path)
         self.deterministic = bool(deterministic)
         self.choices = np.zeros(CANDIDATES, dtype=np.int64)
 

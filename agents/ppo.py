@@ -63,6 +63,7 @@ __all__ = [
     "convert_vecnormalize",
     "load_policy",
     "load_vecnormalize",
+    "model_statistics",
     "own_map_observation",
     "policy_observation_space",
     "save_vecnormalize",
@@ -725,6 +726,32 @@ def load_policy(path: str | os.PathLike[str], device: str = "cpu") -> OnPolicyAl
         ) from exc
 
 
+def model_statistics(
+    model_path: Path, vecnormalize_path: str | os.PathLike[str] | bool | None
+) -> NormalizeStats | None:
+    """A model's VecNormalize statistics, as the explorers take ``vecnormalize_path``.
+
+    None or True: those beside the model (:func:`vecnormalize_path_for`); False: none (a
+    model trained without VecNormalize); a path: that file.
+
+    Raises:
+        FileNotFoundError: if none lie beside the model, saying where it looked.
+    """
+    if vecnormalize_path is None or vecnormalize_path is True:
+        found = vecnormalize_path_for(model_path)
+        if found is None:
+            raise FileNotFoundError(
+                f"no VecNormalize statistics beside PPO model {str(model_path)!r} (looked for "
+                f"{model_path.stem}{STATS_SUFFIX} and vecnormalize.npz); pass "
+                "vecnormalize_path=PATH, or vecnormalize_path=False for a model trained "
+                "without VecNormalize"
+            )
+        return load_vecnormalize(found)
+    if vecnormalize_path is False:
+        return None
+    return load_vecnormalize(vecnormalize_path)
+
+
 #: ``PPOExplorer(mapper_kind=MODEL_MAPPER)``: the own map the model says it acts on.
 MODEL_MAPPER = "model"
 
@@ -864,19 +891,7 @@ class PPOExplorer(Explorer):
         self._recovering = 0
         self.recoveries = 0  # recoveries this episode
 
-        self.vecnormalize: NormalizeStats | None = None
-        if vecnormalize_path is None or vecnormalize_path is True:
-            found = vecnormalize_path_for(self.path)
-            if found is None:
-                raise FileNotFoundError(
-                    f"no VecNormalize statistics beside PPO model {str(self.path)!r} (looked for "
-                    f"{self.path.stem}{STATS_SUFFIX} and vecnormalize.npz); pass "
-                    "vecnormalize_path=PATH, or vecnormalize_path=False for a model trained "
-                    "without VecNormalize"
-                )
-            self.vecnormalize = load_vecnormalize(found)
-        elif vecnormalize_path is not False:
-            self.vecnormalize = load_vecnormalize(vecnormalize_path)
+        self.vecnormalize = model_statistics(self.path, vecnormalize_path)
 
         policy_space = self.model.observation_space
         if not isinstance(policy_space, spaces.Dict):
