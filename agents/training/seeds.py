@@ -290,8 +290,7 @@ def seeds_markdown(folders: Sequence[Path], finished: Sequence[dict[str, Any]]) 
         steps, _ = _episodes(Path(folder))
         trained = int(steps[-1]) if steps.size else 0  # at the last finished episode
         lines.append(
-            f"| {result['seed']} | {trained:,} | {100 * final:.1f} | "
-            f"{result['wall_s'] / 60:.1f} |"
+            f"| {result['seed']} | {trained:,} | {100 * final:.1f} | {result['wall_s'] / 60:.1f} |"
         )
     n = int(np.isfinite(finals).sum())
     lines.append("")
