@@ -282,15 +282,16 @@ def seeds_markdown(folders: Sequence[Path], finished: Sequence[dict[str, Any]]) 
         "",
         f"Final coverage: mean of the last {LAST_EPISODES} training episodes of each seed.",
         "",
-        "| seed | steps trained (SB3 timesteps) | final coverage % | wall (min) |",
+        "| seed | env steps | final coverage % | wall (min) |",
         "|---:|---:|---:|---:|",
     ]
     finals = final_coverages(folders)
     for folder, result, final in zip(folders, finished, finals, strict=True):
         steps, _ = _episodes(Path(folder))
-        trained = int(steps[-1]) if steps.size else 0  # at the last finished episode
+        env_steps = int(steps[-1]) if steps.size else 0
         lines.append(
-            f"| {result['seed']} | {trained:,} | {100 * final:.1f} | {result['wall_s'] / 60:.1f} |"
+            f"| {result['seed']} | {env_steps:,} | {100 * final:.1f} | "
+            f"{result['wall_s'] / 60:.1f} |"
         )
     n = int(np.isfinite(finals).sum())
     lines.append("")
