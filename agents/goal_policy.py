@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -42,6 +43,7 @@ __all__ = [
     "FEATURES",
     "FrontierChoiceEnv",
     "GoalPolicyExplorer",
+    "PendingChoice",
     "candidate_features",
 ]
 
@@ -114,6 +116,15 @@ def candidate_features(
     return out, labels
 
 
+@dataclass(frozen=True)
+class PendingChoice:
+    """A replan's choice to make: the groups, the policy's features, each action's label."""
+
+    groups: FrontierGroups
+    features: np.ndarray
+    labels: np.ndarray
+
+
 class CommittedFrontierExplorer(FrontierExplorer):
     """The frontier explorer that keeps to a chosen group until it is reached or gone.
 
@@ -155,16 +166,31 @@ class CommittedFrontierExplorer(FrontierExplorer):
 
     def plan(self, pose: np.ndarray) -> tuple[int, int] | None:
         """Keep to the chosen group, or choose one; returns the goal cell."""
+        choice = self.choice_due(pose)
+        if choice is not None:
+            self.make_choice(choice, self.decide(choice.features))
+        return self.goal
+
+    def choice_due(self, pose: np.ndarray) -> PendingChoice | None:
+        """Replan from ``pose``: head again for the kept group, or return the choice to make.
+
+        None: no choice is due (the kept group, a viewpoint or no goal is set).
+        """
         previous = self.goal
         groups = self.frontier_groups(pose)
-        if groups is not None:
-            label = self.kept_group(groups, pose, previous)
-            if label is None:
-                features, labels = candidate_features(self, groups, pose, previous)
-                label = int(labels[self.decide(features)])
-                self.decisions += 1
+        if groups is None:
+            return None
+        label = self.kept_group(groups, pose, previous)
+        if label is not None:
             self.head_for(groups, label)
-        return self.goal
+            return None
+        features, labels = candidate_features(self, groups, pose, previous)
+        return PendingChoice(groups, features, labels)
+
+    def make_choice(self, choice: PendingChoice, action: int) -> None:
+        """Head for the group ``action`` stands for in ``choice``."""
+        self.decisions += 1
+        self.head_for(choice.groups, int(choice.labels[action]))
 
     def kept_group(
         self, groups: FrontierGroups, pose: np.ndarray, previous: tuple[int, int] | None
@@ -324,8 +350,8 @@ class FrontierChoiceEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         self.action_space = spaces.Discrete(CANDIDATES)
         self._obs: dict[str, np.ndarray] = {}
         self._pose = np.zeros(3)
-        self._pending: tuple[FrontierGroups, tuple[int, int] | None] | None = None
-        self._labels = np.zeros(CANDIDATES, dtype=np.int64)
+        self._pending: PendingChoice | None = None
+        self._previous: tuple[int, int] | None = None  # the goal before the pending choice
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -351,11 +377,9 @@ class FrontierChoiceEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         a = int(np.asarray(action).reshape(-1)[0])
         if not 0 <= a < CANDIDATES:
             raise ValueError(f"action must be in 0..{CANDIDATES - 1}, got {action!r}")
-        groups, previous = self._pending
-        self._pending = None
-        ex = self.explorer
-        ex.head_for(groups, int(self._labels[a]))
-        ex._note_new_goal(previous)
+        choice, self._pending = self._pending, None
+        self.explorer.make_choice(choice, a)
+        self.explorer._note_new_goal(self._previous)
         self._reward, self._steps = 0.0, 0
         features = self._drive_on()
         while features is None and not self._done:
@@ -382,18 +406,12 @@ class FrontierChoiceEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         self._pose = pose
         if not ex._plan_due(reached):
             return None
-        previous = ex.goal
-        groups = ex.frontier_groups(pose)
-        label = None if groups is None else ex.kept_group(groups, pose, previous)
-        if groups is None or label is not None:
-            if groups is not None and label is not None:
-                ex.head_for(groups, label)
-            ex._note_new_goal(previous)
+        self._previous = ex.goal
+        self._pending = ex.choice_due(pose)
+        if self._pending is None:
+            ex._note_new_goal(self._previous)
             return None
-        features, self._labels = candidate_features(ex, groups, pose, previous)
-        ex.decisions += 1
-        self._pending = (groups, previous)
-        return features
+        return self._pending.features
 
     def _drive_on(self) -> np.ndarray | None:
         """One control step: drive, step the env, sense; the features if a choice is due."""
