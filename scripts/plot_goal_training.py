@@ -15,7 +15,6 @@ come from the env's own RNG). Prints the figures it draws.
 from __future__ import annotations
 
 import argparse
-import csv
 import statistics
 from pathlib import Path
 from typing import Any
@@ -26,28 +25,22 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-import yaml  # noqa: E402
+
+from agents.training.plots import read_episodes  # noqa: E402
 
 WINDOW = 20
 
 
-def episodes(folder: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Decisions trained at each episode's end and the episode's env steps."""
-    with (folder / "episodes.csv").open() as f:
-        rows = list(csv.DictReader(f))
-    if not rows:
+def episodes(folder: Path) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """Choices trained at each episode's end, the episode's control steps, the run's config."""
+    log = read_episodes(folder)
+    if not log.rows:
         raise SystemExit(f"{folder}/episodes.csv has no episodes")
-    return (
-        np.array([int(r["timesteps"]) for r in rows]),
-        np.array([int(r["env_steps"]) for r in rows]),
-    )
+    return log.steps, np.array([int(r["env_steps"]) for r in log.rows]), log.config
 
 
-def frontier_reference(env_kwargs: dict[str, Any], n: int) -> list[int]:
-    """Env steps of the frontier explorer's episodes (action 0 every time) on n layouts."""
-    import agents.goal_policy  # noqa: F401  (registers FrontierChoice-v0)
-
-    env = gym.make("agents.goal_policy:FrontierChoice-v0", **env_kwargs)
+def frontier_reference(env: gym.Env[Any, Any], n: int) -> list[int]:
+    """Control steps of the frontier explorer's episodes (action 0 every time) on n layouts."""
     lengths = []
     for seed in range(100, 100 + n):
         env.reset(seed=seed)
@@ -57,7 +50,6 @@ def frontier_reference(env_kwargs: dict[str, Any], n: int) -> list[int]:
             steps += info["env_steps"]
             done = terminated or truncated
         lengths.append(steps)
-    env.close()
     return lengths
 
 
@@ -67,28 +59,21 @@ def main() -> None:
     parser.add_argument("--out", type=Path, required=True, help="the PNG to write")
     parser.add_argument("--reference", type=int, default=20, help="frontier layouts (0: none)")
     args = parser.parse_args()
-    config = yaml.safe_load((args.runs[0] / "config.yaml").read_text())
-    from occgrid_env.config import make_config
+    logs = [episodes(folder) for folder in args.runs]
+    config = logs[0][2]
+    import agents.goal_policy  # noqa: F401  (registers FrontierChoice-v0)
 
-    inner = {
-        k: v
-        for k, v in config["env_kwargs"].items()
-        if k not in ("env_id", "episode_steps", "explorer", "keep_goals")
-    }
-    dt = float(make_config(**inner).robot.control_dt)
-    grid = None
+    env = gym.make(config["env_id"], **config["env_kwargs"])
+    dt = float(env.unwrapped.explorer.control_dt)  # type: ignore[attr-defined]
+    # A common grid of choices trained, up to where the shortest run ends.
+    grid = np.linspace(logs[0][0][WINDOW - 1], min(steps[-1] for steps, _, _ in logs), 50)
     curves = []
-    for folder in args.runs:
-        steps, lengths = episodes(folder)
+    for folder, (steps, lengths, _) in zip(args.runs, logs, strict=True):
         minutes = lengths * dt / 60
         smooth = np.convolve(minutes, np.ones(WINDOW) / WINDOW, mode="valid")
-        at = steps[WINDOW - 1 :]
-        if grid is None:
-            grid = np.linspace(at[0], min(s[-1] for s in (episodes(f)[0] for f in args.runs)), 50)
-        curves.append(np.interp(grid, at, smooth))
+        curves.append(np.interp(grid, steps[WINDOW - 1 :], smooth))
         first, last = minutes[:WINDOW].mean(), minutes[-WINDOW:].mean()
         print(f"{folder}: first {WINDOW} episodes {first:.2f} min, last {WINDOW} {last:.2f} min")
-    assert grid is not None
     stack = np.array(curves)
     fig, ax = plt.subplots(figsize=(7, 4))
     for folder, curve in zip(args.runs, stack, strict=True):
@@ -96,7 +81,7 @@ def main() -> None:
     ax.fill_between(grid, stack.min(0), stack.max(0), color="0.85")
     ax.plot(grid, stack.mean(0), color="k", lw=2, label=f"mean of {len(args.runs)}")
     if args.reference > 0:
-        ref = frontier_reference(config["env_kwargs"], args.reference)
+        ref = frontier_reference(env, args.reference)
         ref_min = statistics.fmean(ref) * dt / 60
         print(f"frontier (action 0) on {args.reference} layouts: {ref_min:.2f} min")
         ax.axhline(ref_min, color="tab:red", ls="--", label="frontier explorer")
@@ -108,6 +93,7 @@ def main() -> None:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=110)
     print(f"wrote {args.out}")
+    env.close()
 
 
 if __name__ == "__main__":
