@@ -17,10 +17,14 @@ depart from the hand-made rule; it never sees the true map or pose.
   is trained in: one step is one choice, run until the next choice is due, its reward the
   inner env's reward summed over the control steps in between (the explore term sums to the
   coverage). ``occgrid-train configs/ppo_goal.yaml`` trains it like any other config.
-- With ``keep_goals=True`` a choice is due only when the goal is reached or its group gone
-  (:class:`CommittedFrontierExplorer`, ``frontier_committed`` with explore_lite's choice):
-  a deterministic choice made afresh every second can alternate between two groups for good.
-  The shipped policy was trained and acts without it (docs/ppo.md has both).
+- ``keep_goals`` says when a chosen group is let go (:data:`KEEP_MODES`). A deterministic
+  choice made afresh every second can alternate between two groups for good; with
+  ``"until_reached"`` (or True) a choice is due only when the goal is reached or its group
+  gone (:class:`CommittedFrontierExplorer`, ``frontier_committed`` with explore_lite's
+  choice); with ``"unless_cheaper"`` a choice is made at every replan but replaces the kept
+  group only by one that explore_lite's rule scores no dearer (so choosing the cheapest is
+  still the frontier explorer, and a switch back to a group left for a cheaper one needs that
+  group to have become the cheaper of the two again). docs/ppo.md has what each does.
 """
 
 from __future__ import annotations
@@ -60,6 +64,23 @@ OBSERVATION_SIZE = CANDIDATES * FEATURES + GLOBAL_FEATURES
 KEEP_RADIUS = 0.05
 #: The observation key of the choice's features.
 KEY = "candidates"
+#: When a chosen group is let go: ``"never"`` kept (a choice at every replan, False),
+#: ``"until_reached"`` (True: a choice only when the goal is reached or its group gone),
+#: ``"unless_cheaper"`` (a choice at every replan, which may replace the kept group only by
+#: one no dearer by explore_lite's rule).
+KEEP_MODES = ("never", "until_reached", "unless_cheaper")
+
+
+def keep_mode(value: bool | str) -> str:
+    """``keep_goals`` as one of :data:`KEEP_MODES` (False and True are its first two)."""
+    if isinstance(value, bool):
+        return KEEP_MODES[1] if value else KEEP_MODES[0]
+    if value not in KEEP_MODES:
+        raise ValueError(
+            f"keep_goals must be one of {', '.join(map(repr, KEEP_MODES))}, true or false; "
+            f"got {value!r}"
+        )
+    return str(value)
 
 
 def candidate_features(
@@ -118,11 +139,13 @@ def candidate_features(
 
 @dataclass(frozen=True)
 class PendingChoice:
-    """A replan's choice to make: the groups, the policy's features, each action's label."""
+    """A replan's choice to make: the groups, the policy's features, each action's label,
+    and the kept group a choice may replace only by one no dearer (None: any choice goes)."""
 
     groups: FrontierGroups
     features: np.ndarray
     labels: np.ndarray
+    kept: int | None = None
 
 
 class CommittedFrontierExplorer(FrontierExplorer):
@@ -141,9 +164,11 @@ class CommittedFrontierExplorer(FrontierExplorer):
 
     Args:
         env: The env to act in.
-        keep_goals: Keep a chosen group as above (the default); False: choose at every
-            replan, as the frontier explorer does (then, choosing the cheapest, it is the
-            frontier explorer).
+        keep_goals: Keep a chosen group as above (True or ``"until_reached"``, the default);
+            False or ``"never"``: choose at every replan, as the frontier explorer does (then,
+            choosing the cheapest, it is the frontier explorer); ``"unless_cheaper"``: choose
+            at every replan, but keep the kept group unless the choice is no dearer by
+            explore_lite's rule (choosing the cheapest, this too is the frontier explorer).
         **overrides: Fields of :class:`agents.frontier.FrontierConfig`.
 
     Attributes:
@@ -152,11 +177,11 @@ class CommittedFrontierExplorer(FrontierExplorer):
 
     name = "frontier_committed"
 
-    def __init__(self, env: gym.Env[Any, Any], keep_goals: bool = True, **overrides: Any) -> None:
+    def __init__(
+        self, env: gym.Env[Any, Any], keep_goals: bool | str = True, **overrides: Any
+    ) -> None:
+        self.keep_goals = keep_mode(keep_goals)
         super().__init__(env, **overrides)
-        if not isinstance(keep_goals, bool):
-            raise TypeError(f"keep_goals must be true or false, got {keep_goals!r}")
-        self.keep_goals = keep_goals
         self.decisions = 0
 
     def reset(self, seed: int | None = None) -> None:
@@ -181,23 +206,28 @@ class CommittedFrontierExplorer(FrontierExplorer):
         if groups is None:
             return None
         label = self.kept_group(groups, pose, previous)
-        if label is not None:
+        if label is not None and self.keep_goals == "until_reached":
             self.head_for(groups, label)
             return None
         features, labels = candidate_features(self, groups, pose, previous)
-        return PendingChoice(groups, features, labels)
+        return PendingChoice(groups, features, labels, kept=label)
 
     def make_choice(self, choice: PendingChoice, action: int) -> None:
-        """Head for the group ``action`` stands for in ``choice``."""
+        """Head for the group ``action`` stands for in ``choice`` (or for the kept group,
+        where the choice may not replace it: dearer by explore_lite's rule)."""
         self.decisions += 1
-        self.head_for(choice.groups, int(choice.labels[action]))
+        label = int(choice.labels[action])
+        kept = choice.kept
+        if kept is not None and choice.groups.cost[label] > choice.groups.cost[kept]:
+            label = kept
+        self.head_for(choice.groups, label)
 
     def kept_group(
         self, groups: FrontierGroups, pose: np.ndarray, previous: tuple[int, int] | None
     ) -> int | None:
         """The kept group with a cell nearest the previous goal, within KEEP_RADIUS, unless
         that goal is reached; None: a choice is due."""
-        if not self.keep_goals or previous is None or self.frontiers is None:
+        if self.keep_goals == "never" or previous is None or self.frontiers is None:
             return None
         grid = self.belief
         gx, gy = grid.cell_to_world(*previous)
@@ -233,9 +263,9 @@ class GoalPolicyExplorer(CommittedFrontierExplorer):
             trained without.
         deterministic: Choose the most likely action (the default) or sample one.
         device: Torch device for inference.
-        keep_goals: Keep a chosen group until it is reached or gone (see
-            :class:`CommittedFrontierExplorer`), or choose at every replan (False, the
-            default); as the policy was trained (False for the shipped one).
+        keep_goals: When a chosen group is let go, one of :data:`KEEP_MODES` (see
+            :class:`CommittedFrontierExplorer`; False is ``"never"``, the default): as the
+            policy was trained (``"never"`` for the shipped one).
         **overrides: Fields of :class:`agents.frontier.FrontierConfig`; they must be those
             the policy was trained with to act as trained (the defaults, for the shipped one).
 
@@ -258,7 +288,7 @@ class GoalPolicyExplorer(CommittedFrontierExplorer):
         vecnormalize_path: str | os.PathLike[str] | bool | None = None,
         deterministic: bool = True,
         device: str = "cpu",
-        keep_goals: bool = False,
+        keep_goals: bool | str = False,
         **overrides: Any,
     ) -> None:
         super().__init__(env, keep_goals=keep_goals, **overrides)
@@ -312,8 +342,8 @@ class FrontierChoiceEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         env_id: The occgrid env (default ``OccGrid-Random-v0``).
         episode_steps: Its episode length in control steps (None: the registered one).
         explorer: Fields of :class:`agents.frontier.FrontierConfig` for the planner.
-        keep_goals: A choice is due only when no goal is kept (True, see
-            :class:`CommittedFrontierExplorer`), or at every replan (False, the default).
+        keep_goals: When a chosen group is let go, one of :data:`KEEP_MODES` (see
+            :class:`CommittedFrontierExplorer`; False is ``"never"``, the default).
         **env_kwargs: The occgrid env's keyword arguments (``world``, ``reward``, ...).
 
     Observation: ``{"candidates": float32 (OBSERVATION_SIZE,)}`` (:func:`candidate_features`).
@@ -333,7 +363,7 @@ class FrontierChoiceEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         env_id: str = "OccGrid-Random-v0",
         episode_steps: int | None = None,
         explorer: dict[str, Any] | None = None,
-        keep_goals: bool = False,
+        keep_goals: bool | str = False,
         **env_kwargs: Any,
     ) -> None:
         import occgrid_env  # noqa: F401  (registers the env ids)

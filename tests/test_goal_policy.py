@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +18,7 @@ from agents.goal_policy import (
     CommittedFrontierExplorer,
     FrontierChoiceEnv,
     GoalPolicyExplorer,
+    PendingChoice,
 )
 from agents.training.config import load_train_config
 from agents.training.envs import validate
@@ -36,11 +38,14 @@ def explorer_seed(seed: int) -> int:
     return int(rng.integers(2**31))
 
 
-def frontier_run(seed: int, steps: int, keep_goals: bool) -> tuple[list[np.ndarray], float]:
-    """The frontier explorer (or, keeping its goals, the committed one) on its own in the env
-    FrontierChoiceEnv wraps: its true poses and final coverage."""
+def frontier_run(seed: int, steps: int, keep_goals: str) -> tuple[list[np.ndarray], float]:
+    """The frontier explorer (or, keeping its goals until reached, the committed one) on its
+    own in the env FrontierChoiceEnv wraps: its true poses and final coverage."""
     env = gym.make("OccGrid-Random-v0", world=WORLD, max_episode_steps=steps)
-    explorer = CommittedFrontierExplorer(env) if keep_goals else FrontierExplorer(env)
+    if keep_goals == "until_reached":
+        explorer: FrontierExplorer = CommittedFrontierExplorer(env)
+    else:
+        explorer = FrontierExplorer(env)
     obs, info = env.reset(seed=seed)
     env.action_space.seed(seed)
     explorer.reset(seed=explorer_seed(seed))
@@ -54,11 +59,12 @@ def frontier_run(seed: int, steps: int, keep_goals: bool) -> tuple[list[np.ndarr
     return poses, float(info["coverage"])
 
 
-@pytest.mark.parametrize("keep_goals", [False, True], ids=["every_replan", "kept"])
+@pytest.mark.parametrize("keep_goals", ["never", "until_reached", "unless_cheaper"])
 def test_always_choosing_the_cheapest_group_replays_the_frontier_explorer(
-    keep_goals: bool,
+    keep_goals: str,
 ) -> None:
-    """Action 0 at every replan is the frontier explorer; kept, the committed explorer."""
+    """Action 0 at every replan is the frontier explorer (kept until reached, the committed
+    explorer): the cheapest group may always replace a kept one."""
     expected, coverage = frontier_run(seed=5, steps=400, keep_goals=keep_goals)
     env = choice_env(episode_steps=400, keep_goals=keep_goals)
     obs, info = env.reset(seed=5)
@@ -72,7 +78,8 @@ def test_always_choosing_the_cheapest_group_replays_the_frontier_explorer(
         done = terminated or truncated
     env.close()
     assert at[-1] == len(expected) - 1
-    assert len(at) > (10 if keep_goals else 40)  # every replan is a choice, or fewer
+    # every replan is a choice, or fewer
+    assert len(at) > (10 if keep_goals == "until_reached" else 40)
     # After every choice's control steps the robot stands where the explorer's does.
     for step, pose in zip(at, poses, strict=True):
         assert np.array_equal(pose, expected[step])
@@ -111,6 +118,59 @@ def test_choices_reward_and_replay() -> None:
     assert sum(kept[2]) == 300 and len(kept[2]) < 300 / 10
     # The reward is the env's summed over those steps: coverage gained, minus contacts.
     assert sum(first[1]) > 0.1
+
+
+def test_a_kept_group_is_replaced_only_by_one_no_dearer() -> None:
+    """``unless_cheaper``: every choice heads for a group no dearer than the kept one (or
+    the kept one itself), and a dearer choice is refused; with ``never`` it is taken."""
+
+    def headed(keep_goals: str) -> tuple[list[tuple[float, float | None, bool]], int]:
+        env = choice_env(episode_steps=300, keep_goals=keep_goals)
+        explorer = env.explorer
+        seen: list[tuple[float, float | None, bool]] = []
+        goals: list[tuple[int, int] | None] = []
+        make_choice, head_for = explorer.make_choice, explorer.head_for
+        went: list[int] = []
+
+        def spy(choice: PendingChoice, action: int) -> None:
+            make_choice(choice, action)
+            goals.append(explorer.goal)
+            cost = choice.groups.cost
+            kept = None if choice.kept is None else float(cost[choice.kept])
+            seen.append((float(cost[went[-1]]), kept, went[-1] == choice.labels[action]))
+
+        def heading(groups: Any, label: int) -> None:
+            went.append(label)
+            head_for(groups, label)
+
+        explorer.make_choice = spy  # type: ignore[method-assign]
+        explorer.head_for = heading  # type: ignore[method-assign]
+        env.reset(seed=3)
+        done = False
+        actions = iter(np.random.default_rng(1).integers(CANDIDATES, size=400))
+        while not done:
+            *_, terminated, truncated, _ = env.step(next(actions))
+            done = terminated or truncated
+        env.close()
+        # Goals changed by more than the blacklist radius (new goals, not the kept one again).
+        moved = [
+            a is None or b is None or math.hypot(a[0] - b[0], a[1] - b[1]) > 4
+            for a, b in zip(goals, goals[1:], strict=False)
+        ]
+        return seen, sum(moved)
+
+    kept, kept_changes = headed("unless_cheaper")
+    assert all(k is None or c <= k for c, k, _ in kept)
+    assert sum(k is not None for _, k, _ in kept) > 10  # most choices had a group to keep
+    assert not all(taken for *_, taken in kept)  # some were refused
+    free, free_changes = headed("never")
+    assert all(taken for *_, taken in free)
+    assert kept_changes < free_changes
+
+
+def test_an_unknown_keep_mode_is_refused() -> None:
+    with pytest.raises(ValueError, match="keep_goals must be one of 'never'"):
+        choice_env(keep_goals="sometimes")
 
 
 def test_a_bad_action_or_a_step_before_reset_is_refused() -> None:
