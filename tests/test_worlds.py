@@ -29,6 +29,7 @@ from occgrid_env.worlds import (
 from occgrid_env.worlds import builtin as builtin_module
 from occgrid_env.worlds import ros as ros_module
 
+ROOT = Path(__file__).resolve().parents[1]
 RADIUS = ROBOT_RADIUS + GENERATOR_MARGIN  # the disc of the generator's guarantees (28.5 mm)
 EIGHT = np.ones((3, 3), dtype=bool)
 
@@ -384,6 +385,22 @@ def test_shipped_example_map_loads() -> None:
     assert world.shape[0] >= 3 and world.resolution > 0
     x, y, _ = world.sample_free_pose(np.random.default_rng(0), RADIUS)
     assert world.reachable_free((x, y), RADIUS).sum() > 0.5 * (~world.occupied).sum()
+
+
+@pytest.mark.parametrize(
+    ("name", "free_m2"),
+    [("turtlebot3_world", 1.79), ("small_house", 4.03), ("bookstore", 3.96)],
+)
+def test_ros_maps_from_elsewhere_load_and_are_one_place(name: str, free_m2: float) -> None:
+    """assets/rosmaps: SLAM maps made by others (a one-pixel wall, specks, unknown around)
+    load at their README's size, and every start a seed draws reaches nearly all the space
+    the robot fits in."""
+    world = load_world(ROOT / "assets" / "rosmaps" / f"{name}.yaml")
+    assert (~world.occupied).sum() * world.resolution**2 == pytest.approx(free_m2, abs=0.005)
+    fits = world.configuration_free(RADIUS).sum()
+    for seed in range(3):
+        x, y, _ = world.sample_free_pose(np.random.default_rng(seed), RADIUS)
+        assert world.reachable_free((x, y), RADIUS).sum() > 0.98 * fits
 
 
 # --------------------------------------------------------------------------------------------
