@@ -241,10 +241,14 @@ def test_the_explorer_choosing_the_cheapest_group_is_the_committed_explorer(
     assert np.array_equal(runs[0], runs[1])
 
 
-def test_the_training_config_validates_and_a_bad_module_fails() -> None:
-    config = load_train_config(ROOT / "configs" / "ppo_goal.yaml", {})
+@pytest.mark.parametrize("name", ["ppo_goal.yaml", "ppo_goal_keep.yaml", "ppo_goal_cheaper.yaml"])
+def test_the_training_configs_validate(name: str) -> None:
+    config = load_train_config(ROOT / "configs" / name, {})
     space = validate(config)
     assert tuple(space.spaces) == (KEY,)
+
+
+def test_a_bad_module_fails() -> None:
     bad = load_train_config(
         ROOT / "configs" / "ppo_goal.yaml", {"env_id": "agents.no_such_module:FrontierChoice-v0"}
     )

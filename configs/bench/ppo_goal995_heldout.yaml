@@ -7,9 +7,9 @@
 #   occgrid-bench run --spec configs/bench/ppo_goal995_heldout.yaml --out out/ppo_goal995 --jobs 2
 #   # the same with --seed-start 8100000: layouts and run seeds never evaluated before
 explorers:
-  - {name: ppo_goal, path: runs/ppo_goal995/seed_0/final_model.zip, label: goal-0}
-  - {name: ppo_goal, path: runs/ppo_goal995/seed_1/final_model.zip, label: goal-1}
-  - {name: ppo_goal, path: runs/ppo_goal995/seed_2/final_model.zip, label: goal-2}
+  - {name: ppo_goal, path: runs/ppo_goal995/seed_0/final_model.zip, options: {keep_goals: never}, label: goal-0}
+  - {name: ppo_goal, path: runs/ppo_goal995/seed_1/final_model.zip, options: {keep_goals: never}, label: goal-1}
+  - {name: ppo_goal, path: runs/ppo_goal995/seed_2/final_model.zip, options: {keep_goals: never}, label: goal-2}
 groups:
   goal: [goal-0, goal-1, goal-2]
 worlds:
