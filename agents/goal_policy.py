@@ -45,10 +45,13 @@ __all__ = [
     "CANDIDATES",
     "CommittedFrontierExplorer",
     "FEATURES",
+    "FEATURE_SETS",
     "FrontierChoiceEnv",
     "GoalPolicyExplorer",
     "PendingChoice",
     "candidate_features",
+    "observation_size",
+    "unsensed_fraction",
 ]
 
 #: The frontier groups a choice is among (the cheapest by explore_lite's rule).
@@ -60,6 +63,26 @@ FEATURES = 8
 #: Numbers about the whole map: the number of candidate groups / 10, the explored area (m^2).
 GLOBAL_FEATURES = 2
 OBSERVATION_SIZE = CANDIDATES * FEATURES + GLOBAL_FEATURES
+#: What a candidate is described by: ``"rule"``, the :data:`FEATURES` numbers above (what
+#: explore_lite's rule is made of); ``"gain"``, those and two more that the rule does not
+#: weigh: the unsensed fraction of the disc of :data:`GAIN_RADIUS` around its goal cell (what
+#: going there may still show, a next-best-view planner's information gain) and how far its
+#: goal cell is from the nearest other group's (m, at most 1: a lone group left now is a trip
+#: back later).
+FEATURE_SETS = {"rule": FEATURES, "gain": FEATURES + 2}
+#: The disc of the ``"gain"`` features' unsensed fraction (m).
+GAIN_RADIUS = 0.10
+
+
+def observation_size(features: str) -> int:
+    """The length of a choice's observation with the feature set ``features``."""
+    if features not in FEATURE_SETS:
+        raise ValueError(
+            f"features must be one of {', '.join(map(repr, FEATURE_SETS))}; got {features!r}"
+        )
+    return CANDIDATES * FEATURE_SETS[features] + GLOBAL_FEATURES
+
+
 #: A chosen group is kept while it has a cell this close to the goal cell (m).
 KEEP_RADIUS = 0.05
 #: The observation key of the choice's features.
@@ -88,6 +111,7 @@ def candidate_features(
     groups: FrontierGroups,
     pose: np.ndarray,
     previous_goal: tuple[int, int] | None,
+    features: str = "rule",
 ) -> tuple[np.ndarray, np.ndarray]:
     """The policy's observation of a replan and the group label each action stands for.
 
@@ -96,21 +120,27 @@ def candidate_features(
         groups: The replan's frontier groups (:meth:`FrontierExplorer.frontier_groups`).
         pose: The robot's estimated pose (x, y, theta).
         previous_goal: The goal cell being driven to before this replan, or None.
+        features: The feature set, one of :data:`FEATURE_SETS`.
 
     Returns:
-        ``(features, labels)``: a float32 vector of :data:`OBSERVATION_SIZE` numbers and, for
+        ``(features, labels)``: a float32 vector of :func:`observation_size` numbers and, for
         each of the :data:`CANDIDATES` actions, the label of its group (an action beyond the
         groups there are stands for the cheapest one).
     """
     grid = explorer.belief
     res = grid.resolution
+    per = FEATURE_SETS[features]
     ranked = groups.candidates[:CANDIDATES]
     labels = np.full(CANDIDATES, ranked[0], dtype=np.int64)
     labels[: len(ranked)] = ranked
-    out = np.zeros(OBSERVATION_SIZE, dtype=np.float32)
+    out = np.zeros(observation_size(features), dtype=np.float32)
     r0, c0 = groups.origin
     cheapest = float(groups.cost[ranked[0]])
     theta = float(pose[2])
+    if per > FEATURES:
+        # Every candidate group's goal cell (grid row, col), for the distance to the nearest.
+        flat = groups.cell[groups.candidates].astype(np.int64)
+        others = np.stack([flat // groups.width + r0, flat % groups.width + c0], axis=1)
     for i, label in enumerate(ranked):
         row, col = divmod(int(groups.cell[label]), groups.width)
         row, col = row + r0, col + c0
@@ -121,7 +151,7 @@ def candidate_features(
             moved = 1.0
         else:
             moved = min(1.0, math.hypot(row - previous_goal[0], col - previous_goal[1]) * res)
-        out[i * FEATURES : (i + 1) * FEATURES] = (
+        out[i * per : i * per + FEATURES] = (
             1.0,
             groups.distance[label],
             groups.size[label],
@@ -131,10 +161,27 @@ def candidate_features(
             groups.cost[label] - cheapest,
             moved,
         )
-    g = CANDIDATES * FEATURES
+        if per > FEATURES:
+            gaps = np.hypot(others[:, 0] - row, others[:, 1] - col) * res
+            gaps = gaps[groups.candidates != label]
+            out[i * per + FEATURES] = unsensed_fraction(grid.explored, row, col, GAIN_RADIUS / res)
+            out[i * per + FEATURES + 1] = min(1.0, float(gaps.min())) if gaps.size else 1.0
+    g = CANDIDATES * per
     out[g] = len(groups.candidates) / 10.0
     out[g + 1] = float(np.count_nonzero(grid.explored)) * res * res
     return out, labels
+
+
+def unsensed_fraction(explored: np.ndarray, row: int, col: int, radius: float) -> float:
+    """The fraction of the disc of ``radius`` cells around (row, col) not yet sensed (the
+    grid's outside counts as unsensed)."""
+    reach = int(math.ceil(radius))
+    dr, dc = np.mgrid[-reach : reach + 1, -reach : reach + 1]
+    disc = dr * dr + dc * dc <= radius * radius
+    rr, cc = dr[disc] + row, dc[disc] + col
+    inside = (rr >= 0) & (rr < explored.shape[0]) & (cc >= 0) & (cc < explored.shape[1])
+    sensed = np.count_nonzero(explored[rr[inside], cc[inside]])
+    return 1.0 - sensed / rr.size
 
 
 @dataclass(frozen=True)
@@ -169,6 +216,8 @@ class CommittedFrontierExplorer(FrontierExplorer):
             choosing the cheapest, it is the frontier explorer); ``"unless_cheaper"``: choose
             at every replan, but keep the kept group unless the choice is no dearer by
             explore_lite's rule (choosing the cheapest, this too is the frontier explorer).
+        features: What :meth:`decide` is shown of each candidate, one of
+            :data:`FEATURE_SETS` (``"rule"``, the default).
         **overrides: Fields of :class:`agents.frontier.FrontierConfig`.
 
     Attributes:
@@ -178,9 +227,15 @@ class CommittedFrontierExplorer(FrontierExplorer):
     name = "frontier_committed"
 
     def __init__(
-        self, env: gym.Env[Any, Any], keep_goals: bool | str = True, **overrides: Any
+        self,
+        env: gym.Env[Any, Any],
+        keep_goals: bool | str = True,
+        features: str = "rule",
+        **overrides: Any,
     ) -> None:
         self.keep_goals = keep_mode(keep_goals)
+        observation_size(features)  # a bad name fails here
+        self.features = features
         super().__init__(env, **overrides)
         self.decisions = 0
 
@@ -209,7 +264,7 @@ class CommittedFrontierExplorer(FrontierExplorer):
         if label is not None and self.keep_goals == "until_reached":
             self.head_for(groups, label)
             return None
-        features, labels = candidate_features(self, groups, pose, previous)
+        features, labels = candidate_features(self, groups, pose, previous, self.features)
         return PendingChoice(groups, features, labels, kept=label)
 
     def make_choice(self, choice: PendingChoice, action: int) -> None:
@@ -269,6 +324,9 @@ class GoalPolicyExplorer(CommittedFrontierExplorer):
         **overrides: Fields of :class:`agents.frontier.FrontierConfig`; they must be those
             the policy was trained with to act as trained (the defaults, for the shipped one).
 
+    The feature set (:data:`FEATURE_SETS`) is the model's: the one its observation's length
+    says.
+
     Attributes:
         model_path: The policy's ``.zip``.
         choices: How often each action was taken this episode (action 0 is the frontier
@@ -298,18 +356,26 @@ class GoalPolicyExplorer(CommittedFrontierExplorer):
         self.model_path = Path(path) if path is not None else DEFAULT_GOAL_POLICY
         self.model = load_policy(self.model_path, device=device)
         space = self.model.observation_space
+        sizes = {observation_size(name): name for name in FEATURE_SETS}
+        inner = space.spaces.get(KEY) if isinstance(space, spaces.Dict) else None
+        shape = inner.shape if inner is not None else None
         if not (
             isinstance(space, spaces.Dict)
             and tuple(space.spaces) == (KEY,)
-            and space.spaces[KEY].shape == (OBSERVATION_SIZE,)
+            and shape is not None
+            and len(shape) == 1
+            and shape[0] in sizes
             and isinstance(self.model.action_space, spaces.Discrete)
             and int(self.model.action_space.n) == CANDIDATES
         ):
             raise ValueError(
                 f"PPO model {str(self.model_path)!r} was not trained on FrontierChoice-v0 (it "
-                f"needs a Dict observation {{{KEY!r}: ({OBSERVATION_SIZE},)}} and {CANDIDATES} "
-                f"discrete actions; it has {space} and {self.model.action_space})"
+                f"needs a Dict observation {{{KEY!r}: (N,)}} with N one of "
+                f"{', '.join(f'{n} ({name!r} features)' for n, name in sizes.items())} and "
+                f"{CANDIDATES} discrete actions; it has {space} and {self.model.action_space})"
             )
+        # The feature set is the one the model was trained on (its observation's length).
+        self.features = sizes[shape[0]]
         self.vecnormalize = model_statistics(self.model_path, vecnormalize_path)
         self.deterministic = bool(deterministic)
         self.choices = np.zeros(CANDIDATES, dtype=np.int64)
@@ -344,9 +410,12 @@ class FrontierChoiceEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         explorer: Fields of :class:`agents.frontier.FrontierConfig` for the planner.
         keep_goals: When a chosen group is let go, one of :data:`KEEP_MODES` (see
             :class:`CommittedFrontierExplorer`; False is ``"never"``, the default).
+        features: What the policy sees of each candidate, one of :data:`FEATURE_SETS`
+            (``"rule"``, the default).
         **env_kwargs: The occgrid env's keyword arguments (``world``, ``reward``, ...).
 
-    Observation: ``{"candidates": float32 (OBSERVATION_SIZE,)}`` (:func:`candidate_features`).
+    Observation: ``{"candidates": float32 (observation_size(features),)}``
+    (:func:`candidate_features`).
     Action: which of the :data:`CANDIDATES` cheapest groups to head for. Reward: the inner
     env's rewards summed over the control steps the choice was driven. ``info``: the inner
     env's last info, with ``env_steps`` (control steps this choice took).
@@ -364,6 +433,7 @@ class FrontierChoiceEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         episode_steps: int | None = None,
         explorer: dict[str, Any] | None = None,
         keep_goals: bool | str = False,
+        features: str = "rule",
         **env_kwargs: Any,
     ) -> None:
         import occgrid_env  # noqa: F401  (registers the env ids)
@@ -372,10 +442,10 @@ class FrontierChoiceEnv(gym.Env[dict[str, np.ndarray], np.int64]):
             env_kwargs["max_episode_steps"] = episode_steps
         self.env = gym.make(env_id, **env_kwargs)
         self.explorer = CommittedFrontierExplorer(
-            self.env, keep_goals=keep_goals, **(explorer or {})
+            self.env, keep_goals=keep_goals, features=features, **(explorer or {})
         )
         self.observation_space = spaces.Dict(  # type: ignore[assignment]
-            {KEY: spaces.Box(-np.inf, np.inf, (OBSERVATION_SIZE,), dtype=np.float32)}
+            {KEY: spaces.Box(-np.inf, np.inf, (observation_size(features),), dtype=np.float32)}
         )
         self.action_space = spaces.Discrete(CANDIDATES)
         self._obs: dict[str, np.ndarray] = {}
@@ -462,8 +532,8 @@ class FrontierChoiceEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         previous = ex.goal
         groups = ex.frontier_groups(pose)
         if groups is None:
-            return np.zeros(OBSERVATION_SIZE, dtype=np.float32)
-        return candidate_features(ex, groups, pose, previous)[0]
+            return np.zeros(observation_size(ex.features), dtype=np.float32)
+        return candidate_features(ex, groups, pose, previous, ex.features)[0]
 
     def close(self) -> None:
         self.env.close()

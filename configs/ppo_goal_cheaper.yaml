@@ -3,7 +3,7 @@
 # a choice at every replan, as there, but a deterministic policy can no longer alternate
 # between two groups every second (configs/ppo_goal.yaml's validation pick did, for good, in a
 # fresh 1.5 m maze). Choosing the cheapest every time is still the frontier explorer.
-#   occgrid-train configs/ppo_goal_cheaper.yaml --seeds 0 1 2 --jobs 3 --out runs/ppo_goal_cheaper \
+#   occgrid-train configs/ppo_goal_cheaper.yaml --seeds 0 1 2 3 --jobs 4 --out runs/ppo_goal_cheaper \
 #       --no-progress-bar
 # Differences from configs/ppo_goal.yaml (marked 'differs'): keep_goals, out_dir.
 env_id: agents.goal_policy:FrontierChoice-v0

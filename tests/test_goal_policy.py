@@ -13,12 +13,17 @@ import pytest
 from agents.frontier import FrontierExplorer
 from agents.goal_policy import (
     CANDIDATES,
+    FEATURE_SETS,
+    FEATURES,
+    GLOBAL_FEATURES,
     KEY,
     OBSERVATION_SIZE,
     CommittedFrontierExplorer,
     FrontierChoiceEnv,
     GoalPolicyExplorer,
     PendingChoice,
+    observation_size,
+    unsensed_fraction,
 )
 from agents.training.config import load_train_config
 from agents.training.envs import validate
@@ -173,6 +178,56 @@ def test_an_unknown_keep_mode_is_refused() -> None:
         choice_env(keep_goals="sometimes")
 
 
+def test_the_unsensed_fraction_of_a_disc() -> None:
+    explored = np.zeros((40, 40), dtype=bool)
+    assert unsensed_fraction(explored, 20, 20, 5.0) == 1.0
+    explored[:, :21] = True  # the left half and the centre column
+    half = unsensed_fraction(explored, 20, 20, 5.0)
+    assert 0.4 < half < 0.5
+    explored[:] = True
+    assert unsensed_fraction(explored, 20, 20, 5.0) == 0.0
+    # Beyond the grid is unsensed: a disc at the corner is mostly outside (3 quadrants).
+    assert unsensed_fraction(explored, 0, 0, 5.0) > 0.6
+
+
+def test_the_gain_features_add_to_the_rule_features_and_change_nothing_else() -> None:
+    """With ``features="gain"`` each candidate has two numbers more; the rule's numbers, the
+    choices and the drive are those of ``"rule"``."""
+    actions = np.random.default_rng(2).integers(CANDIDATES, size=200)
+
+    def episode(features: str) -> tuple[list[np.ndarray], list[float]]:
+        env = choice_env(episode_steps=300, features=features)
+        assert env.observation_space[KEY].shape == (observation_size(features),)
+        obs, _ = env.reset(seed=4)
+        seen, rewards = [obs[KEY]], []
+        for a in actions:
+            obs, reward, terminated, truncated, _ = env.step(int(a))
+            seen.append(obs[KEY])
+            rewards.append(reward)
+            if terminated or truncated:
+                break
+        env.close()
+        return seen, rewards
+
+    rule, gain = episode("rule"), episode("gain")
+    assert rule[1] == gain[1]
+    per = FEATURE_SETS["gain"]
+    extra = []
+    for a, b in zip(rule[0], gain[0], strict=True):
+        assert b.shape == (observation_size("gain"),)
+        for i in range(CANDIDATES):
+            assert np.array_equal(
+                a[i * FEATURES : (i + 1) * FEATURES], b[i * per : i * per + FEATURES]
+            )
+            extra.append(b[i * per + FEATURES : (i + 1) * per][None])
+        assert np.array_equal(a[-GLOBAL_FEATURES:], b[-GLOBAL_FEATURES:])
+    values = np.concatenate(extra)
+    assert values.min() >= 0.0 and values.max() <= 1.0
+    assert np.unique(values[:, 0]).size > 5 and np.unique(values[:, 1]).size > 5  # they vary
+    with pytest.raises(ValueError, match="features must be one of 'rule', 'gain'"):
+        choice_env(features="all")
+
+
 def test_a_bad_action_or_a_step_before_reset_is_refused() -> None:
     env = choice_env()
     with pytest.raises(RuntimeError, match="before reset"):
@@ -207,6 +262,19 @@ def test_the_explorer_acts_with_a_policy_and_refuses_a_wheel_policy(
         obs, *_ = env.step(explorer.act(obs))
     # Every choice the policy made is counted, and made when a goal was done with.
     assert explorer.choices.sum() == explorer.decisions >= 1
+    assert explorer.features == "rule"
+    from stable_baselines3 import PPO  # a model of the "gain" features is read as one
+
+    gain_env = choice_env(features="gain")
+    gain_path = untrained_policy.with_name("gain.zip")
+    PPO("MultiInputPolicy", gain_env, n_steps=8, batch_size=8, seed=0).save(gain_path)
+    gain_env.close()
+    gained = GoalPolicyExplorer(env, path=gain_path, vecnormalize_path=False)
+    obs, _ = env.reset(seed=1)
+    gained.reset(seed=1)
+    for _ in range(60):
+        obs, *_ = env.step(gained.act(obs))
+    assert gained.features == "gain" and gained.decisions >= 1
     env.close()
     shipped_wheel_policy = ROOT / "agents" / "policies" / "ppo_random.zip"
     with pytest.raises(ValueError, match="not trained on FrontierChoice-v0"):
@@ -241,7 +309,9 @@ def test_the_explorer_choosing_the_cheapest_group_is_the_committed_explorer(
     assert np.array_equal(runs[0], runs[1])
 
 
-@pytest.mark.parametrize("name", ["ppo_goal.yaml", "ppo_goal_keep.yaml", "ppo_goal_cheaper.yaml"])
+@pytest.mark.parametrize(
+    "name", ["ppo_goal.yaml", "ppo_goal_keep.yaml", "ppo_goal_cheaper.yaml", "ppo_goal_gain.yaml"]
+)
 def test_the_training_configs_validate(name: str) -> None:
     config = load_train_config(ROOT / "configs" / name, {})
     space = validate(config)
