@@ -8,7 +8,9 @@ steering, the blacklist and the looking-again when no frontier is in reach); wha
 is the choice among the frontier groups that the frontier explorer would score with
 explore_lite's rule. At every replan (each ``replan_interval`` control steps, 1 s by default,
 and whenever the goal is reached) the policy sees the :data:`CANDIDATES` cheapest groups by
-that rule, each as :data:`FEATURES` numbers (:func:`candidate_features`), and picks one.
+that rule, each as :data:`FEATURES` numbers (:func:`candidate_features`; with
+``features="gain"`` two more that the rule does not weigh, :data:`FEATURE_SETS`), and picks
+one.
 Choosing the first every time is the frontier explorer itself, so the policy learns when to
 depart from the hand-made rule; it never sees the true map or pose.
 
