@@ -321,8 +321,9 @@ class GoalPolicyExplorer(CommittedFrontierExplorer):
         deterministic: Choose the most likely action (the default) or sample one.
         device: Torch device for inference.
         keep_goals: When a chosen group is let go, one of :data:`KEEP_MODES` (see
-            :class:`CommittedFrontierExplorer`; False is ``"never"``, the default): as the
-            policy was trained (``"never"`` for the shipped one).
+            :class:`CommittedFrontierExplorer`; False is ``"never"``): as the policy was
+            trained (``"unless_cheaper"``, the default, for the shipped one; ``"never"`` for
+            ``configs/ppo_goal.yaml``'s models).
         **overrides: Fields of :class:`agents.frontier.FrontierConfig`; they must be those
             the policy was trained with to act as trained (the defaults, for the shipped one).
 
@@ -348,7 +349,7 @@ class GoalPolicyExplorer(CommittedFrontierExplorer):
         vecnormalize_path: str | os.PathLike[str] | bool | None = None,
         deterministic: bool = True,
         device: str = "cpu",
-        keep_goals: bool | str = False,
+        keep_goals: bool | str = "unless_cheaper",
         **overrides: Any,
     ) -> None:
         super().__init__(env, keep_goals=keep_goals, **overrides)

@@ -11,6 +11,8 @@ env_kwargs:
     explore: 1.0
     collision: -0.01
     time: 0.0
+  keep_goals: unless_cheaper
+  features: gain
 max_episode_steps: null
 action_repeat: 1
 wheel_actions: null
@@ -51,11 +53,11 @@ curriculum: []
 init_from: null
 init_new_channels: false
 total_timesteps: 100000
-seed: 0
+seed: 1
 eval_freq: 25000
 n_eval_episodes: 3
 checkpoint_freq: 25000
-out_dir: runs/ppo_goal/seed_0
+out_dir: runs/ppo_goal_gain/seed_1
 progress_bar: false
 device: cpu
 torch_threads: 1

@@ -2,7 +2,8 @@
 # its three training seeds, deterministic, a choice at every replan as trained, beside value
 # iteration (the paper's explorer) and the frontier explorer (the same planner choosing the
 # cheapest group every time): ppo_heldout.yaml's layouts, budgets and seeds (docs/ppo.md, "A
-# learned choice of frontier"). Seed 0, the validation pick, is agents/policies/ppo_goal.zip.
+# learned choice of frontier"). Seed 0, the validation pick, was agents/policies/ppo_goal.zip
+# until c227a06.
 #   occgrid-train configs/ppo_goal.yaml --seeds 0 1 2 --jobs 3 --out runs/ppo_goal --no-progress-bar
 #   occgrid-bench run --spec configs/bench/ppo_goal_heldout.yaml --out out/ppo_goal --jobs 2
 #   # the same with --seed-start 8100000: layouts and run seeds never evaluated before
