@@ -389,7 +389,13 @@ def test_shipped_example_map_loads() -> None:
 
 @pytest.mark.parametrize(
     ("name", "free_m2"),
-    [("turtlebot3_world", 1.79), ("small_house", 4.03), ("bookstore", 3.96)],
+    [
+        ("turtlebot3_world", 1.79),
+        ("small_house", 4.03),
+        ("bookstore", 3.96),
+        ("validation/small_warehouse", 3.35),
+        ("validation/kitchen", 1.13),
+    ],
 )
 def test_ros_maps_from_elsewhere_load_and_are_one_place(name: str, free_m2: float) -> None:
     """assets/rosmaps: SLAM maps made by others (a one-pixel wall, specks, unknown around)
