@@ -12,7 +12,6 @@ env_kwargs:
     collision: -0.01
     time: 0.0
   keep_goals: unless_cheaper
-  features: gain
 max_episode_steps: null
 action_repeat: 1
 wheel_actions: null
@@ -53,11 +52,11 @@ curriculum: []
 init_from: null
 init_new_channels: false
 total_timesteps: 100000
-seed: 1
+seed: 3
 eval_freq: 25000
 n_eval_episodes: 3
 checkpoint_freq: 25000
-out_dir: runs/ppo_goal_gain/seed_1
+out_dir: runs/ppo_goal_cheaper/seed_3
 progress_bar: false
 device: cpu
 torch_threads: 1

@@ -4,6 +4,7 @@
 # paper's explorer), the frontier explorer (the same planner choosing the cheapest group every
 # time) and configs/ppo_goal.yaml's seed 0 (choosing afresh at every replan, as trained):
 # ppo_heldout.yaml's layouts, budgets and seeds (docs/ppo.md, "A learned choice of frontier").
+# Seed 3, the pick of the validation layouts with real maps among them, is agents/policies/ppo_goal.zip.
 #   occgrid-train configs/ppo_goal_cheaper.yaml --seeds 0 1 2 3 --jobs 4 --out runs/ppo_goal_cheaper \
 #       --no-progress-bar
 #   occgrid-bench run --spec configs/bench/ppo_goal_cheaper_heldout.yaml --out out/ppo_goal_cheaper --jobs 2

@@ -3,7 +3,8 @@
 # and acting with keep_goals: unless_cheaper, its three training seeds, deterministic; beside
 # value iteration (the paper's explorer) and the frontier explorer (the same planner choosing
 # the cheapest group every time): ppo_heldout.yaml's layouts, budgets and seeds (docs/ppo.md,
-# "A learned choice of frontier"). Seed 1, the validation pick, is agents/policies/ppo_goal.zip.
+# "A learned choice of frontier"). Seed 1, the pick of the procedural validation layouts, was
+# agents/policies/ppo_goal.zip from 3b3ee38 to 9bb7dab.
 #   occgrid-train configs/ppo_goal_gain.yaml --seeds 0 1 2 --jobs 3 --out runs/ppo_goal_gain \
 #       --no-progress-bar
 #   occgrid-bench run --spec configs/bench/ppo_goal_gain_heldout.yaml --out out/ppo_goal_gain --jobs 2
