@@ -31,6 +31,7 @@ depart from the hand-made rule; it never sees the true map or pose.
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 from dataclasses import dataclass
@@ -64,7 +65,6 @@ CANDIDATES = 4
 FEATURES = 8
 #: Numbers about the whole map: the number of candidate groups / 10, the explored area (m^2).
 GLOBAL_FEATURES = 2
-OBSERVATION_SIZE = CANDIDATES * FEATURES + GLOBAL_FEATURES
 #: What a candidate is described by: ``"rule"``, the :data:`FEATURES` numbers above (what
 #: explore_lite's rule is made of); ``"gain"``, those and two more that the rule does not
 #: weigh: the unsensed fraction of the disc of :data:`GAIN_RADIUS` around its goal cell (what
@@ -84,6 +84,9 @@ def observation_size(features: str) -> int:
         )
     return CANDIDATES * FEATURE_SETS[features] + GLOBAL_FEATURES
 
+
+#: The length of a choice's observation with the ``"rule"`` features.
+OBSERVATION_SIZE = observation_size("rule")
 
 #: A chosen group is kept while it has a cell this close to the goal cell (m).
 KEEP_RADIUS = 0.05
@@ -177,13 +180,22 @@ def candidate_features(
 def unsensed_fraction(explored: np.ndarray, row: int, col: int, radius: float) -> float:
     """The fraction of the disc of ``radius`` cells around (row, col) not yet sensed (the
     grid's outside counts as unsensed)."""
-    reach = int(math.ceil(radius))
-    dr, dc = np.mgrid[-reach : reach + 1, -reach : reach + 1]
-    disc = dr * dr + dc * dc <= radius * radius
-    rr, cc = dr[disc] + row, dc[disc] + col
+    dr, dc = _disc_offsets(radius)
+    rr, cc = dr + row, dc + col
     inside = (rr >= 0) & (rr < explored.shape[0]) & (cc >= 0) & (cc < explored.shape[1])
     sensed = np.count_nonzero(explored[rr[inside], cc[inside]])
     return 1.0 - sensed / rr.size
+
+
+@functools.lru_cache(maxsize=8)
+def _disc_offsets(radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column offsets of the cells within ``radius`` cells of a centre (read-only)."""
+    reach = int(math.ceil(radius))
+    dr, dc = np.mgrid[-reach : reach + 1, -reach : reach + 1]
+    disc = dr * dr + dc * dc <= radius * radius
+    rows, cols = dr[disc], dc[disc]
+    rows.flags.writeable = cols.flags.writeable = False
+    return rows, cols
 
 
 @dataclass(frozen=True)
@@ -352,7 +364,6 @@ class GoalPolicyExplorer(CommittedFrontierExplorer):
         keep_goals: bool | str = "unless_cheaper",
         **overrides: Any,
     ) -> None:
-        super().__init__(env, keep_goals=keep_goals, **overrides)
         # torch comes in with the policy, not with this module (the bench lists explorers).
         from agents.ppo import load_policy, model_statistics
 
@@ -378,7 +389,7 @@ class GoalPolicyExplorer(CommittedFrontierExplorer):
                 f"{CANDIDATES} discrete actions; it has {space} and {self.model.action_space})"
             )
         # The feature set is the one the model was trained on (its observation's length).
-        self.features = sizes[shape[0]]
+        super().__init__(env, keep_goals=keep_goals, features=sizes[shape[0]], **overrides)
         self.vecnormalize = model_statistics(self.model_path, vecnormalize_path)
         self.deterministic = bool(deterministic)
         self.choices = np.zeros(CANDIDATES, dtype=np.int64)
