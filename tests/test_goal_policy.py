@@ -91,22 +91,28 @@ def test_always_choosing_the_cheapest_group_replays_the_frontier_explorer(
     assert info["coverage"] == coverage
 
 
+def choice_episode(
+    actions: np.ndarray, seed: int, **kwargs: Any
+) -> tuple[list[np.ndarray], list[float], list[int]]:
+    """A 300-step episode of the choice env (``kwargs`` for it) taking ``actions`` in turn:
+    the observations, rewards and control steps of each choice."""
+    env = choice_env(episode_steps=300, **kwargs)
+    obs, _ = env.reset(seed=seed)
+    seen, rewards, lengths = [obs[KEY]], [], []
+    for a in actions:
+        obs, reward, terminated, truncated, info = env.step(int(a))
+        seen.append(obs[KEY])
+        rewards.append(reward)
+        lengths.append(info["env_steps"])
+        if terminated or truncated:
+            break
+    env.close()
+    return seen, rewards, lengths
+
+
 def test_choices_reward_and_replay() -> None:
-    def episode(
-        actions: np.ndarray, keep_goals: bool = False
-    ) -> tuple[list[np.ndarray], list[float], list[int]]:
-        env = choice_env(episode_steps=300, keep_goals=keep_goals)
-        obs, _ = env.reset(seed=3)
-        seen, rewards, lengths = [obs[KEY]], [], []
-        for a in actions:
-            obs, reward, terminated, truncated, info = env.step(int(a))
-            seen.append(obs[KEY])
-            rewards.append(reward)
-            lengths.append(info["env_steps"])
-            if terminated or truncated:
-                break
-        env.close()
-        return seen, rewards, lengths
+    def episode(actions: np.ndarray, keep_goals: bool = False) -> Any:
+        return choice_episode(actions, seed=3, keep_goals=keep_goals)
 
     actions = np.random.default_rng(0).integers(CANDIDATES, size=400)
     first = episode(actions)
@@ -195,22 +201,13 @@ def test_the_gain_features_add_to_the_rule_features_and_change_nothing_else() ->
     choices and the drive are those of ``"rule"``."""
     actions = np.random.default_rng(2).integers(CANDIDATES, size=200)
 
-    def episode(features: str) -> tuple[list[np.ndarray], list[float]]:
-        env = choice_env(episode_steps=300, features=features)
+    for features in FEATURE_SETS:
+        env = choice_env(features=features)
         assert env.observation_space[KEY].shape == (observation_size(features),)
-        obs, _ = env.reset(seed=4)
-        seen, rewards = [obs[KEY]], []
-        for a in actions:
-            obs, reward, terminated, truncated, _ = env.step(int(a))
-            seen.append(obs[KEY])
-            rewards.append(reward)
-            if terminated or truncated:
-                break
         env.close()
-        return seen, rewards
-
-    rule, gain = episode("rule"), episode("gain")
-    assert rule[1] == gain[1]
+    rule = choice_episode(actions, seed=4, features="rule")
+    gain = choice_episode(actions, seed=4, features="gain")
+    assert rule[1] == gain[1] and rule[2] == gain[2]
     per = FEATURE_SETS["gain"]
     extra = []
     for a, b in zip(rule[0], gain[0], strict=True):
