@@ -65,6 +65,11 @@ class WallHeadingConfig:
         min_concentration: Least resultant length of the pieces' directions times four
             (0: spread evenly, 1: all at one angle modulo 90 degrees) for the walls to
             count as rectilinear.
+        confirm_segments: If larger than ``learn_segments``, the pieces' resultant is
+            taken again once this many pieces are in, and a positive decision undone
+            (nothing more measured) if it then falls below ``min_concentration``: the
+            first seconds see one or two walls of any world, so a lower threshold can be
+            used (0, the default: decide once).
     """
 
     enabled: bool = True
@@ -73,6 +78,7 @@ class WallHeadingConfig:
     min_pieces: int = 2
     learn_segments: int = 300
     min_concentration: float = 0.6
+    confirm_segments: int = 0
 
     def __post_init__(self) -> None:
         if not isinstance(self.enabled, bool):
@@ -83,6 +89,8 @@ class WallHeadingConfig:
             raise ValueError(f"gate must be in (0, pi/4) rad, got {self.gate}")
         if self.min_pieces < 1 or self.learn_segments < 1:
             raise ValueError("min_pieces and learn_segments must be >= 1")
+        if self.confirm_segments < 0:
+            raise ValueError(f"confirm_segments must be >= 0, got {self.confirm_segments}")
         if not 0 <= self.min_concentration <= 1:
             raise ValueError(f"min_concentration must be in [0, 1], got {self.min_concentration}")
 
@@ -137,6 +145,7 @@ class WallHeading:
         self.measurements = 0
         self._resultant = np.zeros(2)
         self._seen = 0
+        self._confirmed = False
 
     @property
     def decided(self) -> bool:
@@ -172,7 +181,10 @@ class WallHeading:
         if not self.decided or self.direction is None:  # the 4x directions' resultant
             four = 4 * angles
             quad = (float(np.cos(four).sum()), float(np.sin(four).sum()))
-        if not self.decided:
+        if not self.decided or self._confirming:
+            if self.decided:
+                four = 4 * angles
+                quad = (float(np.cos(four).sum()), float(np.sin(four).sum()))
             self._resultant[0] += quad[0]
             self._resultant[1] += quad[1]
             self._seen += len(angles)
@@ -198,10 +210,29 @@ class WallHeading:
         self.measurements += 1
         return error, self.direction_var + noise
 
+    @property
+    def _confirming(self) -> bool:
+        """Whether a positive decision is still to be confirmed over more pieces."""
+        return (
+            self.decided
+            and self.direction is not None
+            and self._seen < self.config.confirm_segments
+        )
+
     def _decide(self) -> bool:
-        """Take the decision once enough pieces are in; whether the walls are rectilinear."""
+        """Take the decision once enough pieces are in; whether the walls are rectilinear.
+
+        With ``confirm_segments``, a positive decision is taken again once that many pieces
+        are in, and undone (nothing more measured) if the walls then fall short.
+        """
         cfg = self.config
         if not self.decided and self._seen >= cfg.learn_segments:
+            self.concentration = float(np.hypot(*self._resultant) / self._seen)
+            if self.concentration < cfg.min_concentration:
+                self.direction = None
+            self._confirmed = self._seen >= cfg.confirm_segments
+        elif self.rectilinear and not self._confirmed and self._seen >= cfg.confirm_segments:
+            self._confirmed = True
             self.concentration = float(np.hypot(*self._resultant) / self._seen)
             if self.concentration < cfg.min_concentration:
                 self.direction = None

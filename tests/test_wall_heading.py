@@ -78,6 +78,43 @@ def test_hexagonal_walls_are_not_rectilinear() -> None:
     assert wh.decided and not wh.rectilinear
 
 
+def test_a_decision_confirmed_over_more_pieces_is_undone_where_the_walls_turn_out_curved() -> None:
+    """The first 150 pieces lie on rectilinear walls (passing the test), the next ones on
+    curved walls: with ``confirm_segments`` the decision is taken again at 600 pieces and
+    undone; without, the heading goes on being measured against the curved walls."""
+    results = {}
+    for confirm in (0, 600):
+        rng = np.random.default_rng(11)
+        config = WallHeadingConfig(
+            learn_segments=150, min_concentration=0.45, confirm_segments=confirm
+        )
+        wh = WallHeading(config)
+        for _ in range(50):
+            wh.measure(0.0, 1e-6, wall_pieces(rng, rectilinear(rng, 0.0, 3), 0.0))
+        assert wh.rectilinear
+        later = []
+        for _ in range(400):
+            curved = rng.uniform(-math.pi, math.pi, 3)
+            later.append(wh.measure(0.0, 1e-6, wall_pieces(rng, curved, 0.0)))
+        results[confirm] = (wh.rectilinear, later)
+    still, later = results[0]
+    assert still and any(r is not None for r in later[-100:])
+    undone, later = results[600]
+    assert not undone and all(r is None for r in later[-100:])
+    assert 0 < sum(r is not None for r in later) < 150  # measured only until the re-check
+
+
+def test_a_confirmed_rectilinear_world_keeps_its_measurements() -> None:
+    rng = np.random.default_rng(12)
+    config = WallHeadingConfig(learn_segments=150, min_concentration=0.45, confirm_segments=600)
+    wh = WallHeading(config)
+    found = [
+        wh.measure(0.0, 1e-6, wall_pieces(rng, rectilinear(rng, 0.0, 3), 0.0)) for _ in range(400)
+    ]
+    assert wh.rectilinear and wh.concentration is not None and wh.concentration > 0.45
+    assert sum(r is not None for r in found[-100:]) > 80
+
+
 def test_disabled_or_without_pieces_nothing_happens() -> None:
     rng = np.random.default_rng(7)
     off = WallHeading(WallHeadingConfig(enabled=False, learn_segments=10))
@@ -95,6 +132,7 @@ def test_disabled_or_without_pieces_nothing_happens() -> None:
         ({"gate": 1.0}, "gate"),
         ({"min_pieces": 0}, "min_pieces"),
         ({"min_concentration": 1.5}, "min_concentration"),
+        ({"confirm_segments": -1}, "confirm_segments"),
         ({"enabled": "yes"}, "enabled"),
     ],
 )
