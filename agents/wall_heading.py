@@ -129,7 +129,8 @@ class WallHeading:
         direction: The walls' direction modulo 90 degrees (rad, in about [-pi/4, pi/4)),
             once a scan has shown walls; ``None`` before, or if they are not rectilinear.
         direction_var: Its variance (rad^2; infinite before).
-        concentration: The resultant length the decision was taken on (``None`` before).
+        concentration: The resultant length the decision was taken on (``None`` before;
+            with ``confirm_segments``, the one it was taken again on).
         measurements: Heading measurements made so far.
     """
 
@@ -178,13 +179,11 @@ class WallHeading:
         if not cfg.enabled or len(pieces) == 0 or (self.decided and self.direction is None):
             return None
         angles = heading + np.arctan2(pieces[:, 1], pieces[:, 0])
-        if not self.decided or self.direction is None:  # the 4x directions' resultant
+        counting = not self.decided or self._confirming
+        if counting or self.direction is None:  # the 4x directions' resultant
             four = 4 * angles
             quad = (float(np.cos(four).sum()), float(np.sin(four).sum()))
-        if not self.decided or self._confirming:
-            if self.decided:
-                four = 4 * angles
-                quad = (float(np.cos(four).sum()), float(np.sin(four).sum()))
+        if counting:
             self._resultant[0] += quad[0]
             self._resultant[1] += quad[1]
             self._seen += len(angles)
