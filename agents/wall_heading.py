@@ -146,7 +146,6 @@ class WallHeading:
         self.measurements = 0
         self._resultant = np.zeros(2)
         self._seen = 0
-        self._confirmed = False
 
     @property
     def decided(self) -> bool:
@@ -187,6 +186,10 @@ class WallHeading:
             self._resultant[0] += quad[0]
             self._resultant[1] += quad[1]
             self._seen += len(angles)
+            if self.decided and self._seen >= cfg.confirm_segments:  # the pass taken again
+                self._judge()
+                if self.direction is None:
+                    return None
         if self.direction is None:
             if len(angles) >= cfg.min_pieces:  # the first direction: this scan's
                 rough = 0.25 * math.atan2(quad[1], quad[0])
@@ -221,21 +224,18 @@ class WallHeading:
     def _decide(self) -> bool:
         """Take the decision once enough pieces are in; whether the walls are rectilinear.
 
-        With ``confirm_segments``, a positive decision is taken again once that many pieces
-        are in, and undone (nothing more measured) if the walls then fall short.
+        (With ``confirm_segments``, :meth:`measure` takes a pass again once that many pieces
+        are in, and undoes it if the walls then fall short.)
         """
-        cfg = self.config
-        if not self.decided and self._seen >= cfg.learn_segments:
-            self.concentration = float(np.hypot(*self._resultant) / self._seen)
-            if self.concentration < cfg.min_concentration:
-                self.direction = None
-            self._confirmed = self._seen >= cfg.confirm_segments
-        elif self.rectilinear and not self._confirmed and self._seen >= cfg.confirm_segments:
-            self._confirmed = True
-            self.concentration = float(np.hypot(*self._resultant) / self._seen)
-            if self.concentration < cfg.min_concentration:
-                self.direction = None
+        if not self.decided and self._seen >= self.config.learn_segments:
+            self._judge()
         return self.rectilinear
+
+    def _judge(self) -> None:
+        """The pieces' resultant length so far; below the bar, the walls are not rectilinear."""
+        self.concentration = float(np.hypot(*self._resultant) / self._seen)
+        if self.concentration < self.config.min_concentration:
+            self.direction = None
 
     def _near_axes(self, angles: np.ndarray, direction: float) -> np.ndarray:
         """The angles' differences from the nearest of ``direction + k * 90 deg`` (rad),
