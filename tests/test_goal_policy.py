@@ -111,12 +111,9 @@ def choice_episode(
 
 
 def test_choices_reward_and_replay() -> None:
-    def episode(actions: np.ndarray, keep_goals: bool = False) -> Any:
-        return choice_episode(actions, seed=3, keep_goals=keep_goals)
-
     actions = np.random.default_rng(0).integers(CANDIDATES, size=400)
-    first = episode(actions)
-    again = episode(actions)
+    first = choice_episode(actions, seed=3, keep_goals=False)
+    again = choice_episode(actions, seed=3, keep_goals=False)
     assert all(np.array_equal(a, b) for a, b in zip(first[0], again[0], strict=True))
     assert first[1] == again[1] and first[2] == again[2]
     features = first[0][0]
@@ -125,7 +122,7 @@ def test_choices_reward_and_replay() -> None:
     # A choice is driven until the next replan, at most replan_interval control steps...
     assert sum(first[2]) == 300 and max(first[2]) <= 10 and min(first[2]) >= 1
     # ... or, kept, over several replans until it is reached or gone.
-    kept = episode(actions, keep_goals=True)
+    kept = choice_episode(actions, seed=3, keep_goals=True)
     assert sum(kept[2]) == 300 and len(kept[2]) < 300 / 10
     # The reward is the env's summed over those steps: coverage gained, minus contacts.
     assert sum(first[1]) > 0.1
