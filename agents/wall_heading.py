@@ -24,7 +24,11 @@ known start pose the heading is exact), as a Kalman filter would: scans taken wh
 heading is sure move it most. Above ``min_concentration`` it goes on to measure: the pieces
 of wall within ``gate`` of the walls' directions (not corners, curved obstacles, oblique
 walls) give the heading error as their median, with variance ``sigma**2 / n`` plus the
-direction's, which the pose filter fuses like any other measurement.
+direction's, which the pose filter fuses like any other measurement. A resultant that is
+neither clearly high nor clearly low (from ``defer_concentration`` to ``min_concentration``)
+puts the decision off until ``defer_segments`` pieces have shown more of the world: on real
+maps drawn at an angle to their pixels the walls are stepped and their pieces spread, while
+over more walls a curved or oblique world's resultant falls.
 
 Measured with the value-iteration explorer over 300 simulated s
 (``scripts/eval_localization.py``, default odometry): over 20 runs on the maze, the office
@@ -64,12 +68,16 @@ class WallHeadingConfig:
             learnt and the heading left alone.
         min_concentration: Least resultant length of the pieces' directions times four
             (0: spread evenly, 1: all at one angle modulo 90 degrees) for the walls to
-            count as rectilinear.
-        confirm_segments: If larger than ``learn_segments``, the pieces' resultant is
-            taken again once this many pieces are in, and a positive decision undone
-            (nothing more measured) if it then falls below ``min_concentration``: the
-            first seconds see one or two walls of any world, so a lower threshold can be
-            used (0, the default: decide once).
+            count as rectilinear after ``learn_segments`` pieces.
+        defer_concentration: A resultant length from this up to ``min_concentration``
+            after ``learn_segments`` pieces puts the decision off until ``defer_segments``
+            pieces are in, when it is taken against this lower bar. The first seconds show
+            one or two walls of any world, and a map drawn at an angle to its pixels has
+            stepped walls whose pieces spread; over more walls a rectilinear world's
+            resultant rises and a curved or oblique one's falls. Equal to
+            ``min_concentration``: decide once, after ``learn_segments`` pieces.
+        defer_segments: Pieces of wall after which a decision put off is taken (at least
+            ``learn_segments``).
     """
 
     enabled: bool = True
@@ -78,7 +86,8 @@ class WallHeadingConfig:
     min_pieces: int = 2
     learn_segments: int = 300
     min_concentration: float = 0.6
-    confirm_segments: int = 0
+    defer_concentration: float = 0.45
+    defer_segments: int = 1000
 
     def __post_init__(self) -> None:
         if not isinstance(self.enabled, bool):
@@ -89,10 +98,18 @@ class WallHeadingConfig:
             raise ValueError(f"gate must be in (0, pi/4) rad, got {self.gate}")
         if self.min_pieces < 1 or self.learn_segments < 1:
             raise ValueError("min_pieces and learn_segments must be >= 1")
-        if self.confirm_segments < 0:
-            raise ValueError(f"confirm_segments must be >= 0, got {self.confirm_segments}")
         if not 0 <= self.min_concentration <= 1:
             raise ValueError(f"min_concentration must be in [0, 1], got {self.min_concentration}")
+        if not 0 <= self.defer_concentration <= self.min_concentration:
+            raise ValueError(
+                "defer_concentration must be in [0, min_concentration = "
+                f"{self.min_concentration}], got {self.defer_concentration}"
+            )
+        if self.defer_segments < self.learn_segments:
+            raise ValueError(
+                f"defer_segments must be >= learn_segments = {self.learn_segments}, "
+                f"got {self.defer_segments}"
+            )
 
 
 def _median(values: np.ndarray) -> float:
@@ -119,8 +136,10 @@ class WallHeading:
     fix the direction and scans taken after a drift correct the heading. (The correlation
     the shared innovation leaves between the two is not kept.) The heading is corrected only
     once the first ``learn_segments`` pieces have shown the walls to be rectilinear (the
-    resultant length of four times their directions at least ``min_concentration``);
-    until then only ``psi`` is learnt, and if they are not, nothing more is done.
+    resultant length of four times their directions at least ``min_concentration``; a
+    resultant from ``defer_concentration`` up puts the decision off until
+    ``defer_segments`` pieces, when that lower bar holds); until then only ``psi`` is
+    learnt, and if they are not, nothing more is done.
 
     Args:
         config: Settings.
@@ -129,8 +148,8 @@ class WallHeading:
         direction: The walls' direction modulo 90 degrees (rad, in about [-pi/4, pi/4)),
             once a scan has shown walls; ``None`` before, or if they are not rectilinear.
         direction_var: Its variance (rad^2; infinite before).
-        concentration: The resultant length the decision was taken on (``None`` before;
-            with ``confirm_segments``, the one it was taken again on).
+        concentration: The resultant length the decision was taken on (``None`` before,
+            and while it is put off).
         measurements: Heading measurements made so far.
     """
 
@@ -178,18 +197,13 @@ class WallHeading:
         if not cfg.enabled or len(pieces) == 0 or (self.decided and self.direction is None):
             return None
         angles = heading + np.arctan2(pieces[:, 1], pieces[:, 0])
-        counting = not self.decided or self._confirming
-        if counting or self.direction is None:  # the 4x directions' resultant
+        if not self.decided or self.direction is None:  # the 4x directions' resultant
             four = 4 * angles
             quad = (float(np.cos(four).sum()), float(np.sin(four).sum()))
-        if counting:
+        if not self.decided:
             self._resultant[0] += quad[0]
             self._resultant[1] += quad[1]
             self._seen += len(angles)
-            if self.decided and self._seen >= cfg.confirm_segments:  # the pass taken again
-                self._judge()
-                if self.direction is None:
-                    return None
         if self.direction is None:
             if len(angles) >= cfg.min_pieces:  # the first direction: this scan's
                 rough = 0.25 * math.atan2(quad[1], quad[0])
@@ -212,30 +226,27 @@ class WallHeading:
         self.measurements += 1
         return error, self.direction_var + noise
 
-    @property
-    def _confirming(self) -> bool:
-        """Whether a positive decision is still to be confirmed over more pieces."""
-        return (
-            self.decided
-            and self.direction is not None
-            and self._seen < self.config.confirm_segments
-        )
-
     def _decide(self) -> bool:
         """Take the decision once enough pieces are in; whether the walls are rectilinear.
 
-        (With ``confirm_segments``, :meth:`measure` takes a pass again once that many pieces
-        are in, and undoes it if the walls then fall short.)
+        After ``learn_segments`` pieces a resultant length of ``min_concentration`` or more
+        passes and one below ``defer_concentration`` fails; one between puts the decision
+        off (nothing measured yet, the direction still learnt) until ``defer_segments``
+        pieces, when ``defer_concentration`` is the bar.
         """
-        if not self.decided and self._seen >= self.config.learn_segments:
-            self._judge()
-        return self.rectilinear
-
-    def _judge(self) -> None:
-        """The pieces' resultant length so far; below the bar, the walls are not rectilinear."""
-        self.concentration = float(np.hypot(*self._resultant) / self._seen)
-        if self.concentration < self.config.min_concentration:
+        cfg = self.config
+        if self.decided or self._seen < cfg.learn_segments:
+            return self.rectilinear
+        resultant = float(np.hypot(*self._resultant) / self._seen)
+        bar = cfg.min_concentration
+        if self._seen >= cfg.defer_segments:
+            bar = cfg.defer_concentration
+        elif cfg.defer_concentration <= resultant < bar:
+            return False  # put off
+        self.concentration = resultant
+        if resultant < bar:
             self.direction = None
+        return self.rectilinear
 
     def _near_axes(self, angles: np.ndarray, direction: float) -> np.ndarray:
         """The angles' differences from the nearest of ``direction + k * 90 deg`` (rad),

@@ -78,41 +78,76 @@ def test_hexagonal_walls_are_not_rectilinear() -> None:
     assert wh.decided and not wh.rectilinear
 
 
-def test_a_decision_confirmed_over_more_pieces_is_undone_where_the_walls_turn_out_curved() -> None:
-    """The first 150 pieces lie on rectilinear walls (passing the test), the next ones on
-    curved walls: with ``confirm_segments`` the decision is taken again at 600 pieces and
-    undone; without, the heading goes on being measured against the curved walls."""
-    results = {}
-    for confirm in (0, 600):
-        rng = np.random.default_rng(11)
-        config = WallHeadingConfig(
-            learn_segments=150, min_concentration=0.45, confirm_segments=confirm
-        )
-        wh = WallHeading(config)
-        for _ in range(50):
-            wh.measure(0.0, 1e-6, wall_pieces(rng, rectilinear(rng, 0.0, 3), 0.0))
-        assert wh.rectilinear
-        later = []
-        for _ in range(400):
-            curved = rng.uniform(-math.pi, math.pi, 3)
-            later.append(wh.measure(0.0, 1e-6, wall_pieces(rng, curved, 0.0)))
-        results[confirm] = (wh.rectilinear, later)
-    still, later = results[0]
-    assert still and any(r is not None for r in later[-100:])
-    undone, later = results[600]
-    assert not undone and all(r is None for r in later[-100:])
-    assert 0 < sum(r is not None for r in later) < 150  # measured only until the re-check
+def doubtful(rng: np.random.Generator, n: int) -> np.ndarray:
+    """Directions of walls at 0 + k * 90 deg with one piece in five at any angle (specks
+    of furniture, stepped walls): a resultant length of about 0.5, between the bars."""
+    angles = rectilinear(rng, 0.0, n)
+    return np.where(rng.random(n) < 0.2, rng.uniform(-math.pi, math.pi, n), angles)
 
 
-def test_a_confirmed_rectilinear_world_keeps_its_measurements() -> None:
+DEFERRING = WallHeadingConfig(learn_segments=150, defer_segments=600)
+
+
+@pytest.mark.parametrize("later_walls", ["rectilinear", "curved"])
+def test_a_doubtful_start_puts_the_decision_off_until_more_walls_are_seen(
+    later_walls: str,
+) -> None:
+    """The first 150 pieces are between the bars: nothing is decided or measured, the
+    direction still learnt; by 600 pieces rectilinear walls have raised the resultant
+    (the heading is measured from then on) and curved ones have lowered it (never)."""
+    rng = np.random.default_rng(18)
+    wh = WallHeading(DEFERRING)
+    found = [wh.measure(0.0, 1e-6, wall_pieces(rng, doubtful(rng, 3), 0.0)) for _ in range(60)]
+    assert not wh.decided and wh.concentration is None  # 180 pieces seen
+    assert wh.direction is not None and abs(wh.direction) < 2 * DEG
+    later = []
+    for _ in range(250):
+        if later_walls == "rectilinear":
+            angles = rectilinear(rng, 0.0, 3)
+        else:
+            angles = rng.uniform(-math.pi, math.pi, 3)
+        later.append(wh.measure(0.0, 1e-6, wall_pieces(rng, angles, 0.0)))
+    assert all(r is None for r in found)
+    assert wh.decided and 0.0 < wh.concentration < DEFERRING.min_concentration
+    if later_walls == "rectilinear":
+        assert wh.rectilinear and wh.concentration >= DEFERRING.defer_concentration
+        assert sum(r is not None for r in later[-100:]) > 80
+    else:
+        assert not wh.rectilinear and wh.direction is None
+        assert all(r is None for r in later)
+
+
+@pytest.mark.parametrize(
+    ("defer_concentration", "decided_at_once"), [(0.45, False), (0.6, True), (0.0, False)]
+)
+def test_the_band_that_puts_the_decision_off(
+    defer_concentration: float, decided_at_once: bool
+) -> None:
+    """With ``defer_concentration`` equal to ``min_concentration`` a doubtful start is
+    decided (and failed) after ``learn_segments`` pieces, as with one bar."""
     rng = np.random.default_rng(12)
-    config = WallHeadingConfig(learn_segments=150, min_concentration=0.45, confirm_segments=600)
-    wh = WallHeading(config)
-    found = [
-        wh.measure(0.0, 1e-6, wall_pieces(rng, rectilinear(rng, 0.0, 3), 0.0)) for _ in range(400)
-    ]
-    assert wh.rectilinear and wh.concentration is not None and wh.concentration > 0.45
-    assert sum(r is not None for r in found[-100:]) > 80
+    wh = WallHeading(
+        WallHeadingConfig(
+            learn_segments=150, defer_segments=600, defer_concentration=defer_concentration
+        )
+    )
+    for _ in range(50):  # 150 pieces
+        wh.measure(0.0, 1e-6, wall_pieces(rng, doubtful(rng, 3), 0.0))
+    assert wh.decided is decided_at_once
+    if decided_at_once:
+        assert not wh.rectilinear
+
+
+def test_clear_starts_are_decided_at_once() -> None:
+    rng = np.random.default_rng(13)
+    clear = WallHeading(DEFERRING)
+    for _ in range(50):
+        clear.measure(0.0, 1e-6, wall_pieces(rng, rectilinear(rng, 0.0, 3), 0.0))
+    assert clear.rectilinear and clear.concentration >= DEFERRING.min_concentration
+    spread = WallHeading(DEFERRING)
+    for _ in range(50):
+        spread.measure(0.0, 1e-6, wall_pieces(rng, rng.uniform(-math.pi, math.pi, 3), 0.0))
+    assert spread.decided and not spread.rectilinear
 
 
 def test_disabled_or_without_pieces_nothing_happens() -> None:
@@ -132,7 +167,9 @@ def test_disabled_or_without_pieces_nothing_happens() -> None:
         ({"gate": 1.0}, "gate"),
         ({"min_pieces": 0}, "min_pieces"),
         ({"min_concentration": 1.5}, "min_concentration"),
-        ({"confirm_segments": -1}, "confirm_segments"),
+        ({"defer_concentration": 0.7}, "defer_concentration"),
+        ({"defer_concentration": -0.1}, "defer_concentration"),
+        ({"defer_segments": 100}, "defer_segments"),
         ({"enabled": "yes"}, "enabled"),
     ],
 )
