@@ -46,7 +46,7 @@ from agents.planning import (
 from agents.revisit import check_revisit_settings
 from agents.steering import Wander, drive, wrap_angle
 
-__all__ = ["FrontierConfig", "FrontierExplorer", "FrontierGroups"]
+__all__ = ["FrontierConfig", "FrontierExplorer", "FrontierGroups", "frontier_config"]
 
 _EIGHT = np.ones((3, 3), dtype=bool)
 
@@ -179,6 +179,20 @@ class FrontierConfig:
         check_calibration(self.odometry_calibration)
 
 
+def frontier_config(**overrides: Any) -> FrontierConfig:
+    """A :class:`FrontierConfig` with these settings, checked.
+
+    Raises:
+        TypeError: for a setting it does not have (the message lists the valid ones).
+        ValueError: for an impossible value.
+    """
+    fields = {f.name for f in dataclasses.fields(FrontierConfig)}
+    unknown = sorted(set(overrides) - fields)
+    if unknown:
+        raise TypeError(f"unknown setting(s) {unknown}; valid: {', '.join(sorted(fields))}")
+    return FrontierConfig(**overrides)
+
+
 class FrontierExplorer(MappingExplorer):
     """Go to the best frontier by the shortest path on the belief grid.
 
@@ -200,11 +214,7 @@ class FrontierExplorer(MappingExplorer):
 
     def __init__(self, env: gym.Env[Any, Any], **overrides: Any) -> None:
         super().__init__(env)
-        fields = {f.name for f in dataclasses.fields(FrontierConfig)}
-        unknown = sorted(set(overrides) - fields)
-        if unknown:
-            raise TypeError(f"unknown setting(s) {unknown}; valid: {', '.join(sorted(fields))}")
-        self.config = FrontierConfig(**overrides)
+        self.config = frontier_config(**overrides)
         self.distances: np.ndarray | None = None
         self.frontiers: np.ndarray | None = None
         self.goal: tuple[int, int] | None = None

@@ -42,7 +42,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from agents.frontier import FrontierExplorer, FrontierGroups
+from agents.frontier import FrontierExplorer, FrontierGroups, frontier_config
 
 __all__ = [
     "CANDIDATES",
@@ -364,6 +364,9 @@ class GoalPolicyExplorer(CommittedFrontierExplorer):
         keep_goals: bool | str = "unless_cheaper",
         **overrides: Any,
     ) -> None:
+        # Settings first, so that a bad one fails before the policy is loaded.
+        keep_mode(keep_goals)
+        frontier_config(**overrides)
         # torch comes in with the policy, not with this module (the bench lists explorers).
         from agents.ppo import load_policy, model_statistics
 

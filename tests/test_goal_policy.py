@@ -181,6 +181,22 @@ def test_an_unknown_keep_mode_is_refused() -> None:
         choice_env(keep_goals="sometimes")
 
 
+@pytest.mark.parametrize(
+    ("settings", "error", "match"),
+    [
+        ({"replan_periods": 3}, TypeError, "unknown setting.*replan_periods.*valid: "),
+        ({"keep_goals": "sometimes"}, ValueError, "keep_goals must be one of"),
+    ],
+)
+def test_a_bad_setting_of_the_goal_policy_fails_before_any_model_is_read(
+    settings: dict[str, object], error: type[Exception], match: str, tmp_path: Path
+) -> None:
+    """The settings are checked first: with no model at the path the error is still
+    the setting's, not a missing file's."""
+    with pytest.raises(error, match=match):
+        GoalPolicyExplorer(gym.make("OccGrid-Tiny-v0"), path=tmp_path / "none.zip", **settings)
+
+
 def test_the_unsensed_fraction_of_a_disc() -> None:
     explored = np.zeros((40, 40), dtype=bool)
     assert unsensed_fraction(explored, 20, 20, 5.0) == 1.0
