@@ -253,8 +253,9 @@ NOTEBOOKS["03_compare_explorers.ipynb"] = [
         """# Explorers compared
 
 A small benchmark through the same functions as `occgrid-bench`: every available explorer in
-the paper's open world and a generated maze, 2 seeds, 2 simulated minutes each. The full
-benchmark is `occgrid-bench --seeds 5 ...` (see the README).""",
+the paper's open world and a generated maze, 2 seeds, 2 simulated minutes each, run by 2
+worker processes side by side (`jobs`, as `occgrid-bench --jobs`). The full benchmark is
+`occgrid-bench --seeds 5 ...` (see the README).""",
     ),
     (
         "code",
@@ -268,7 +269,7 @@ from agents.bench import default_explorers, run_sweep
 out = Path(tempfile.mkdtemp(prefix="occgrid-nb-"))
 explorers = default_explorers()
 result = run_sweep(explorers, ["open", "gen:maze:1"], seeds=2, max_sim_time_s=120,
-                   out=out, progress=False)
+                   out=out, jobs=2, progress=False)  # 2 worker processes
 print(f"{len(result.ran)} runs in {result.wall_s:.0f} s (wall clock), outputs in {out}")""",
     ),
     ("code", """display(Markdown((out / "summary.md").read_text()))"""),
