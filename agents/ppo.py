@@ -68,6 +68,7 @@ __all__ = [
     "policy_observation_space",
     "save_vecnormalize",
     "saved_mapper_kind",
+    "to_memory_format",
     "vecnormalize_path_for",
 ]
 
@@ -708,7 +709,7 @@ def load_policy(path: str | os.PathLike[str], device: str = "cpu") -> OnPolicyAl
     try:
         saved = _saved_data(path).get("policy_kwargs") or {}
         policy_kwargs = dict(saved, optimizer_class=_NoOptimizer)
-        return algorithm_of(path).load(
+        model = algorithm_of(path).load(
             path,
             device=device,
             custom_objects={**_inference_only(), "policy_kwargs": policy_kwargs},
@@ -724,6 +725,18 @@ def load_policy(path: str | os.PathLike[str], device: str = "cpu") -> OnPolicyAl
         raise ValueError(
             f"PPO model file {str(path)!r} is not a stable-baselines3 PPO .zip: {exc}"
         ) from exc
+    # Act in the memory order it was trained in (agents.training.train.set_memory_format),
+    # so that a loaded model gives the trained one's actions to the last bit.
+    if getattr(model, "channels_last", False):
+        to_memory_format(model.policy, channels_last=True)
+    return model
+
+
+def to_memory_format(module: th.nn.Module, channels_last: bool) -> None:
+    """Store ``module``'s 4-D weights (convolutions) channels-last, or in PyTorch's default
+    order; the parameters stay the same objects, only their storage order changes."""
+    memory_format = th.channels_last if channels_last else th.contiguous_format
+    module.to(memory_format=memory_format)  # type: ignore[call-overload]  # not in the stubs
 
 
 def model_statistics(

@@ -131,6 +131,31 @@ def test_save_then_load_gives_identical_deterministic_actions(trained: tuple[Pat
         obs, *_ = env.step(action)
 
 
+def _conv_weights(policy: Any) -> list[Any]:
+    return [p for p in policy.parameters() if p.dim() == 4]
+
+
+def test_the_policy_trains_and_acts_with_its_convolutions_channels_last(
+    trained: tuple[Path, Any], tmp_path: Path
+) -> None:
+    """``channels_last`` (the default) keeps the CNN weights channels-last while training
+    and in the saved model as loaded for acting; false keeps PyTorch's default order."""
+    import torch as th
+
+    out, model = trained
+    assert model.channels_last is True
+    convs = _conv_weights(model.policy)
+    assert convs and all(p.is_contiguous(memory_format=th.channels_last) for p in convs)
+    assert not all(p.is_contiguous() for p in convs)
+    loaded = agents.ppo.load_policy(out / "final_model.zip").policy
+    assert all(p.is_contiguous(memory_format=th.channels_last) for p in _conv_weights(loaded))
+    plain = train(tiny_config(tmp_path, total_timesteps=64, eval_freq=0, channels_last=False))
+    assert plain.channels_last is False
+    assert all(p.is_contiguous() for p in _conv_weights(plain.policy))
+    reloaded = agents.ppo.load_policy(tmp_path / "final_model.zip")
+    assert all(p.is_contiguous() for p in _conv_weights(reloaded.policy))
+
+
 def test_the_explorers_sampled_actions_are_sb3_predicts(trained: tuple[Path, Any]) -> None:
     """The explorer predicts without SB3's per-call eval switch: the same samples, too."""
     import torch as th

@@ -316,6 +316,7 @@ _RESUMABLE = {
     "out_dir",
     "device",
     "torch_threads",
+    "channels_last",
 }
 
 

@@ -206,6 +206,10 @@ class TrainConfig:
             one each). 1 suits runs side by side (``--seeds --jobs``); a run alone on 2 cores
             with its envs in this process (``dummy``, ``vector``) learned about 1.25x
             faster by the wall clock with 2 (README, Performance).
+        channels_last: Keep the policy's convolution weights in channels-last memory order
+            (``torch.channels_last``), in which oneDNN's CPU convolutions run faster; the
+            same arithmetic up to float rounding (README, Performance). False: PyTorch's
+            default order.
         verbose: stable-baselines3 verbosity (0, 1, 2).
     """
 
@@ -235,6 +239,7 @@ class TrainConfig:
     progress_bar: bool = True
     device: str = "cpu"
     torch_threads: int = 1
+    channels_last: bool = True
     verbose: int = 1
 
     def __post_init__(self) -> None:
@@ -320,12 +325,9 @@ class TrainConfig:
                 self.init_from,
                 "the path of a model .zip saved by a training run, or null",
             )
-        check_value(
-            isinstance(self.init_new_channels, bool),
-            "init_new_channels",
-            self.init_new_channels,
-            "true or false",
-        )
+        for key in ("init_new_channels", "channels_last"):
+            value = getattr(self, key)
+            check_value(isinstance(value, bool), key, value, "true or false")
         check_value(self.algo in ALGOS, "algo", self.algo, " or ".join(f"'{a}'" for a in ALGOS))
         positive_int("total_timesteps", self.total_timesteps)
         check_value(is_integer(self.seed), "seed", self.seed, "an integer")

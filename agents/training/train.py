@@ -52,7 +52,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.vec_env import VecEnv
 
-from agents.ppo import STATS_SUFFIX, NormalizeStats
+from agents.ppo import STATS_SUFFIX, NormalizeStats, to_memory_format
 from agents.training.callbacks import (
     EntropyScheduleCallback,
     FixedSeedEvalCallback,
@@ -94,6 +94,7 @@ __all__ = [
     "PPOConfig",
     "TrainConfig",
     "build_model",
+    "set_memory_format",
     "latest_checkpoint",
     "load_train_config",
     "main",
@@ -109,6 +110,21 @@ __all__ = [
 def tensorboard_folder(out_dir: str | Path) -> Path:
     """Where a run's TensorBoard events go: ``OUT/tb``."""
     return Path(out_dir) / "tb"
+
+
+def set_memory_format(model: OnPolicyAlgorithm, config: TrainConfig) -> None:
+    """Put the policy's convolution weights in the memory order ``config`` asks for.
+
+    Channels-last (``config.channels_last``) is the order oneDNN's CPU convolutions run
+    fastest in: with ``configs/ppo_random.yaml`` (two 64 x 64 map images, minibatches of
+    256) PPO's gradient phase took 0.67x the time and ``learn`` 0.77x
+    (``scripts/bench_training.py``, README, Performance). The parameters stay the same objects (the optimizer
+    keeps them), only their storage order changes; a model saved from it loads anywhere,
+    and :func:`agents.ppo.load_policy` puts it back in the order it was trained in.
+    """
+    to_memory_format(model.policy, config.channels_last)
+    # Saved in the zip, so that agents.ppo.load_policy acts in the same order.
+    model.channels_last = config.channels_last  # type: ignore[attr-defined]
 
 
 def build_model(config: TrainConfig, venv: VecEnv) -> OnPolicyAlgorithm:
@@ -159,6 +175,7 @@ def build_model(config: TrainConfig, venv: VecEnv) -> OnPolicyAlgorithm:
     model.mapper_kind = (  # type: ignore[attr-defined]  # likewise
         config.explorer_mapper_kind or config.own_map_observations
     )
+    set_memory_format(model, config)
     return model
 
 
@@ -256,6 +273,7 @@ def train(config: TrainConfig, resume: bool | None = None) -> OnPolicyAlgorithm:
     loaded = load_checkpoint(out, config.device) if found is not None else None
     if loaded is not None:
         model, stats, path = loaded
+        set_memory_format(model, config)
         # A saved model remembers the TensorBoard folder it was trained with; a run moved or
         # copied elsewhere logs into its own folder, not back into the old one.
         model.tensorboard_log = str(tensorboard_folder(out))
