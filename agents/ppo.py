@@ -733,10 +733,29 @@ def load_policy(path: str | os.PathLike[str], device: str = "cpu") -> OnPolicyAl
 
 
 def to_memory_format(module: th.nn.Module, channels_last: bool) -> None:
-    """Store ``module``'s 4-D weights (convolutions) channels-last, or in PyTorch's default
-    order; the parameters stay the same objects, only their storage order changes."""
+    """Run ``module``'s convolutions channels-last, or in PyTorch's default order.
+
+    Channels-last stores the 4-D weights so and gives each ``Conv2d`` its input so (a
+    forward pre-hook; a no-op on an input already in that order, as every convolution's
+    after the first is). The parameters stay the same objects, only their storage order
+    changes; the arithmetic is the same up to float rounding.
+    """
     memory_format = th.channels_last if channels_last else th.contiguous_format
     module.to(memory_format=memory_format)  # type: ignore[call-overload]  # not in the stubs
+    for layer in module.modules():
+        if not isinstance(layer, th.nn.Conv2d):
+            continue
+        handle = layer.__dict__.pop("_channels_last_hook", None)
+        if handle is not None:
+            handle.remove()
+        if channels_last:
+            layer.__dict__["_channels_last_hook"] = layer.register_forward_pre_hook(
+                _channels_last_input
+            )
+
+
+def _channels_last_input(layer: th.nn.Module, args: tuple[Any, ...]) -> tuple[Any, ...]:
+    return (args[0].contiguous(memory_format=th.channels_last), *args[1:])
 
 
 def model_statistics(

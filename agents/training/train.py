@@ -115,12 +115,12 @@ def tensorboard_folder(out_dir: str | Path) -> Path:
 def set_memory_format(model: OnPolicyAlgorithm, config: TrainConfig) -> None:
     """Put the policy's convolution weights in the memory order ``config`` asks for.
 
-    Channels-last (``config.channels_last``) is the order oneDNN's CPU convolutions run
-    fastest in: with ``configs/ppo_random.yaml`` (two 64 x 64 map images, minibatches of
-    256) PPO's gradient phase took 0.67x the time and ``learn`` 0.77x
-    (``scripts/bench_training.py``, README, Performance). The parameters stay the same objects (the optimizer
-    keeps them), only their storage order changes; a model saved from it loads anywhere,
-    and :func:`agents.ppo.load_policy` puts it back in the order it was trained in.
+    Channels-last (``config.channels_last``, :func:`agents.ppo.to_memory_format`) is the
+    order oneDNN's CPU convolutions run fastest in: with ``configs/ppo_random.yaml`` (two
+    64 x 64 map images, minibatches of 256) PPO's gradient phase took 0.67x the time and
+    ``learn`` 0.77x with the weights alone in that order (``scripts/bench_training.py``;
+    README, Performance). A model saved from it loads anywhere, and
+    :func:`agents.ppo.load_policy` acts in the order it was trained in.
     """
     to_memory_format(model.policy, config.channels_last)
     # Saved in the zip, so that agents.ppo.load_policy acts in the same order.
