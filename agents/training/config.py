@@ -206,10 +206,10 @@ class TrainConfig:
             one each). 1 suits runs side by side (``--seeds --jobs``); a run alone on 2 cores
             with its envs in this process (``dummy``, ``vector``) learned about 1.25x
             faster by the wall clock with 2 (README, Performance).
-        channels_last: Keep the policy's convolution weights in channels-last memory order
-            (``torch.channels_last``), in which oneDNN's CPU convolutions run faster; the
-            same arithmetic up to float rounding (README, Performance). False: PyTorch's
-            default order.
+        channels_last: Run the policy's convolutions in channels-last memory order
+            (``torch.channels_last``, weights and inputs), in which oneDNN's CPU
+            convolutions run faster; the same arithmetic up to float rounding (README,
+            Performance). False: PyTorch's default order.
         verbose: stable-baselines3 verbosity (0, 1, 2).
     """
 

@@ -94,7 +94,6 @@ __all__ = [
     "PPOConfig",
     "TrainConfig",
     "build_model",
-    "set_memory_format",
     "latest_checkpoint",
     "load_train_config",
     "main",
@@ -102,6 +101,7 @@ __all__ = [
     "normalize_vec_env",
     "parse_set",
     "plot_training_curve",
+    "set_memory_format",
     "train",
     "validate",
 ]
