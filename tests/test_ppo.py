@@ -33,6 +33,7 @@ from agents.training.train import (  # noqa: E402
     latest_checkpoint,
     load_train_config,
     main,
+    set_memory_format,
     train,
 )
 from occgrid_env.config import ConfigError  # noqa: E402
@@ -140,8 +141,6 @@ def test_the_policy_trains_and_acts_with_its_convolutions_channels_last(
 ) -> None:
     """``channels_last`` (the default) keeps the CNN weights channels-last while training
     and in the saved model as loaded for acting; false keeps PyTorch's default order."""
-    import torch as th
-
     out, model = trained
     assert model.channels_last is True
     convs = _conv_weights(model.policy)
@@ -149,11 +148,15 @@ def test_the_policy_trains_and_acts_with_its_convolutions_channels_last(
     assert not all(p.is_contiguous() for p in convs)
     loaded = agents.ppo.load_policy(out / "final_model.zip").policy
     assert all(p.is_contiguous(memory_format=th.channels_last) for p in _conv_weights(loaded))
-    plain = train(tiny_config(tmp_path, total_timesteps=64, eval_freq=0, channels_last=False))
-    assert plain.channels_last is False
-    assert all(p.is_contiguous() for p in _conv_weights(plain.policy))
-    reloaded = agents.ppo.load_policy(tmp_path / "final_model.zip")
-    assert all(p.is_contiguous() for p in _conv_weights(reloaded.policy))
+    try:  # the same model in PyTorch's default order, saved and loaded so
+        set_memory_format(model, tiny_config(tmp_path, channels_last=False))
+        assert model.channels_last is False
+        assert all(p.is_contiguous() for p in _conv_weights(model.policy))
+        model.save(tmp_path / "plain.zip")
+        reloaded = agents.ppo.load_policy(tmp_path / "plain.zip").policy
+        assert all(p.is_contiguous() for p in _conv_weights(reloaded))
+    finally:  # the module's other tests share the model
+        set_memory_format(model, tiny_config(out))
 
 
 def test_the_explorers_sampled_actions_are_sb3_predicts(trained: tuple[Path, Any]) -> None:
