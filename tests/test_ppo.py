@@ -318,6 +318,13 @@ def test_load_policy_acts_as_ppo_load_without_building_an_optimizer(
         assert th.equal(loaded.policy.state_dict()[name], value), name
     assert ppo_module.policy_observation_space(path) == full.observation_space
     obs = {key: space.sample() for key, space in full.observation_space.spaces.items()}
+    # PPO.load keeps PyTorch's default order; load_policy acts in the order the model was
+    # trained in. The two orders sum in different orders on some CPUs (oneDNN picks other
+    # kernels), so they agree to float precision, and exactly once PPO.load's is converted.
+    assert loaded.channels_last is True
+    plain = full.predict(obs, deterministic=True)[0]
+    np.testing.assert_allclose(loaded.predict(obs, deterministic=True)[0], plain, atol=1e-5)
+    ppo_module.to_memory_format(full.policy, channels_last=True)
     np.testing.assert_array_equal(
         loaded.predict(obs, deterministic=True)[0], full.predict(obs, deterministic=True)[0]
     )
