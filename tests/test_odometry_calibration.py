@@ -2,22 +2,16 @@
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
 import pytest
-
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "odometry_figures.py"
+from script_modules import load_script  # tests/ is on sys.path (pytest's prepend import mode)
 
 
 @pytest.fixture(scope="module")
 def figures():
-    spec = importlib.util.spec_from_file_location("odometry_figures", SCRIPT)
-    assert spec and spec.loader
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("odometry_figures")
 
 
 def test_default_drive_matches_fig9_on_average_over_seeds(figures, tmp_path: Path) -> None:

@@ -2,25 +2,19 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
+from script_modules import load_script  # tests/ is on sys.path (pytest's prepend import mode)
 
 from occgrid_env.worlds.ros import load_ros_map, read_ros_map, save_ros_map
-
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "shrink_ros_map.py"
 
 
 @pytest.fixture(scope="module")
 def script():
-    spec = importlib.util.spec_from_file_location("shrink_ros_map", SCRIPT)
-    assert spec and spec.loader
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("shrink_ros_map")
 
 
 def _building(path: Path) -> np.ndarray:
