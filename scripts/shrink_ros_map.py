@@ -81,8 +81,9 @@ def shrink_ros_map(
         if value is not None and not (math.isfinite(value) and value > 0):
             raise ValueError(f"{name} must be a finite number > 0 (m), got {value}")
     target = Path(target)
-    if target.exists() and not force:
-        raise ValueError(f"{target} exists: pass force=True (--force) to overwrite it")
+    for path in (target, target.with_suffix(".pgm")):  # the map and its image
+        if path.exists() and not force:
+            raise ValueError(f"{path} exists: pass force=True (--force) to overwrite it")
     classes, _, _ = read_ros_map(source)
     cropped = crop_to_known(classes, margin)
     res = resolution if resolution is not None else float(size or 0.0) / max(cropped.shape)

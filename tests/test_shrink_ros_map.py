@@ -72,5 +72,8 @@ def test_bad_arguments_name_the_fix_and_an_existing_map_is_kept(script, tmp_path
     with pytest.raises(ValueError, match="exists: pass force=True"):
         script.shrink_ros_map(source, tmp_path / "kept.yaml", size=3.0)
     assert ((tmp_path / "kept.yaml").read_bytes(), (tmp_path / "kept.pgm").read_bytes()) == before
+    (tmp_path / "kept.yaml").unlink()  # its image alone is kept too
+    with pytest.raises(ValueError, match="kept.pgm exists"):
+        script.shrink_ros_map(source, tmp_path / "kept.yaml", size=3.0)
     script.shrink_ros_map(source, tmp_path / "kept.yaml", size=3.0, force=True)
     assert read_ros_map(tmp_path / "kept.yaml")[1] == pytest.approx(3.0 / 46)
