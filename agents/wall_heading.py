@@ -197,10 +197,10 @@ class WallHeading:
         if not cfg.enabled or len(pieces) == 0 or (self.decided and self.direction is None):
             return None
         angles = heading + np.arctan2(pieces[:, 1], pieces[:, 0])
-        if not self.decided or self.direction is None:  # the 4x directions' resultant
+        # Past the return above, no direction yet means no decision yet either.
+        if not self.decided:  # the 4x directions' resultant
             four = 4 * angles
             quad = (float(np.cos(four).sum()), float(np.sin(four).sum()))
-        if not self.decided:
             self._resultant[0] += quad[0]
             self._resultant[1] += quad[1]
             self._seen += len(angles)
