@@ -855,6 +855,7 @@ class PPOExplorer(Explorer):
     """
 
     name = "ppo"
+    relative_cost = 2.0
     matcher_settings: CorrelativeConfig | None = None
 
     def __init__(

@@ -53,6 +53,7 @@ class RandomWalkExplorer(Explorer):
     """
 
     name = "random"
+    relative_cost = 0.25
 
     def __init__(
         self,
@@ -133,6 +134,7 @@ class WallFollowerExplorer(Explorer):
     """
 
     name = "wall_follower"
+    relative_cost = 0.25
 
     def __init__(
         self,

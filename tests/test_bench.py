@@ -447,6 +447,44 @@ class ListOptionExplorer(Explorer):
         return self.wheel_actions[0]
 
 
+class PricedExplorer(ListOptionExplorer):
+    """ListOptionExplorer with a relative cost given as an option (the attribute's check)."""
+
+    def __init__(self, env: Any, relative_cost: Any = 1.0) -> None:
+        super().__init__(env, [[0.5, 0.5]])
+        self.relative_cost = relative_cost
+
+
+def test_sweep_starts_its_costliest_runs_first_and_reports_in_plan_order(tmp_path: Path) -> None:
+    # Longest-processing-time first: the runs whose explorer costs most per step (times the
+    # time limit) go to the workers first, so no worker waits on the other's long last run.
+    priced = f"{__name__}:PricedExplorer"
+    explorers = ["random", f"{priced}@relative_cost=3.0", "wall_follower", "value_iteration"]
+    specs = bench.sweep.plan_sweep(explorers, ["tiny"], 1, 3.0)
+    assert [s.relative_cost for s in specs] == [0.25, 3.0, 0.25, 1.0]
+    started: list[str] = []
+    result = bench.run_sweep(
+        explorers,
+        ["tiny"],
+        1,
+        3.0,
+        tmp_path,
+        jobs=1,
+        plots=False,
+        progress=False,
+        on_result=lambda spec, _: started.append(spec.explorer.name),
+    )
+    assert started == [priced, "value_iteration", "random", "wall_follower"]
+    assert [r["explorer"] for r in result.records] == [  # the report keeps the plan's order
+        "random",
+        f"{priced}@relative_cost=3.0",
+        "wall_follower",
+        "value_iteration",
+    ]
+    with pytest.raises(BenchSpecError, match="relative_cost must be a finite number > 0"):
+        bench.sweep.plan_sweep([f"{priced}@relative_cost=.nan"], ["tiny"], 1, 3.0)
+
+
 def test_module_class_explorer_with_list_option_from_cli_and_spec_file(tmp_path: Path) -> None:
     target = f"{__name__}:ListOptionExplorer"
     argv = ["--explorers", f"{target}@wheel_actions=[[0.5,0.5],[1,-1]],random"]

@@ -263,7 +263,7 @@ def explorer_env_kwargs(spec: ExplorerSpec) -> dict[str, Any]:
     return dict(hook(**kwargs))
 
 
-def validate_explorer(spec: ExplorerSpec, env_overrides: Mapping[str, Any] | None = None) -> None:
+def validate_explorer(spec: ExplorerSpec, env_overrides: Mapping[str, Any] | None = None) -> float:
     """Build the explorer on a tiny env and take one decision, so bad inputs fail early.
 
     Args:
@@ -272,6 +272,10 @@ def validate_explorer(spec: ExplorerSpec, env_overrides: Mapping[str, Any] | Non
             over what the explorer asks for, as its runs will have them: an explorer that
             cannot act in the env the sweep configures (a policy trained on 24 sonars, with
             ``--env sonar.n_beams=12``) fails here rather than in every run.
+
+    Returns:
+        The explorer's :attr:`~agents.base.Explorer.relative_cost` (how the sweep orders
+        its runs).
 
     Raises:
         BenchSpecError: Naming the explorer: a missing module, a missing or malformed policy
@@ -292,6 +296,10 @@ def validate_explorer(spec: ExplorerSpec, env_overrides: Mapping[str, Any] | Non
         action = np.asarray(explorer.act(obs), dtype=np.float64)
         if action.shape != (2,) or not np.all(np.isfinite(action)):
             raise ValueError(f"act() returned {action!r}, expected 2 finite wheel speeds")
+        cost = float(getattr(explorer, "relative_cost", 1.0))
+        if not (math.isfinite(cost) and cost > 0):
+            raise ValueError(f"relative_cost must be a finite number > 0, got {cost!r}")
+        return cost
     except BenchSpecError:
         raise
     except Exception as exc:  # any failure here is the explorer's input, reported by name
@@ -522,6 +530,9 @@ class RunSpec:
         coverage_target: The episode ends when the coverage reaches this.
         env: Env config overrides (nested, as :func:`check_env_overrides` returns them),
             merged over what the explorer asks for; empty for the defaults.
+        relative_cost: The explorer's :attr:`~agents.base.Explorer.relative_cost`, as its
+            check before the sweep read it (1.0 when unchecked). Not part of the run: only
+            the order a sweep starts its runs in depends on it (:attr:`expected_cost`).
     """
 
     explorer: ExplorerSpec
@@ -530,6 +541,13 @@ class RunSpec:
     max_sim_time_s: float
     coverage_target: float
     env: Mapping[str, Any] = field(default_factory=dict, hash=False)
+    relative_cost: float = field(default=1.0, compare=False)
+
+    @property
+    def expected_cost(self) -> float:
+        """A guess at the run's CPU time, in the value-iteration explorer's seconds of
+        simulated time: its explorer's relative cost times its time limit."""
+        return self.relative_cost * self.max_sim_time_s
 
     @property
     def key(self) -> str:

@@ -183,7 +183,8 @@ def plan_sweep(
         world_times: Per-world time limits (s) overriding ``max_sim_time_s``, keyed by the
             world spec as given or its canonical label.
         seed_start: The first seed (a held-out range, e.g. for validation layouts).
-        validate: Build each explorer and world once to check it.
+        validate: Build each explorer and world once to check it (which also reads each
+            explorer's ``relative_cost`` into its runs' specs; 1.0 without).
         env: Env config overrides for every run (``{"sonar": {"noise_std": 0.0}}``),
             checked by the env config's loader.
         workers: Where the checks run (all at once; the sweep's runs then find what they
@@ -220,12 +221,16 @@ def plan_sweep(
             times[label] = _check_seconds(value, f"--world-time {key}=")
     env_overrides = check_env_overrides(env or {})
     seed_range = range(seed_start, seed_start + seeds)
+    costs: dict[str, float] = {}  # explorer label -> its relative cost, read by its check
     if validate:
         checks = [
             _InputCheck(explorer, None, seed_range, env_overrides) for explorer in explorer_specs
         ]
         checks += [_InputCheck(None, world, seed_range, env_overrides) for world in world_specs]
-        (workers or Workers()).run_all(_check_input, checks)  # raises the first failure
+        checked = (workers or Workers()).run_all(_check_input, checks)  # the first failure
+        for explorer, cost in zip(explorer_specs, checked, strict=False):  # explorers first
+            assert cost is not None
+            costs[explorer.label] = cost
     return [
         RunSpec(
             explorer,
@@ -234,6 +239,7 @@ def plan_sweep(
             times.get(world.label, max_sim_time_s),
             float(coverage_target),
             env_overrides,
+            costs.get(explorer.label, 1.0),
         )
         for explorer in explorer_specs
         for world in world_specs
@@ -251,12 +257,13 @@ class _InputCheck:
     env: Mapping[str, Any]
 
 
-def _check_input(check: _InputCheck) -> None:
+def _check_input(check: _InputCheck) -> float | None:
+    """Check one explorer (returning its relative cost) or one world (None)."""
     if check.explorer is not None:
-        validate_explorer(check.explorer, check.env)
-    else:
-        assert check.world is not None
-        validate_world(check.world, check.seeds, check.env)
+        return validate_explorer(check.explorer, check.env)
+    assert check.world is not None
+    validate_world(check.world, check.seeds, check.env)
+    return None
 
 
 def _unique(specs: list[Any]) -> list[Any]:
@@ -706,6 +713,9 @@ def run_sweep(
             else:
                 todo.append(spec)
 
+        # Costliest first (stable otherwise), so the workers end about together; the
+        # outputs do not depend on the order (each run is seeded by its spec alone).
+        todo.sort(key=lambda spec: -spec.expected_cost)
         bar = _progress(len(specs), len(result.skipped), progress)
         try:
             if todo:
