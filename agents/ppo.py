@@ -271,7 +271,10 @@ def _predict_without_sb3s_checks(policy: Any) -> bool:
       transposes channel-last images or raises);
     * ``_predict``: ``get_distribution``'s steps (the same modules, in the same order, on
       the same preprocessing: images ``/ 255`` where ``normalize_images``, else ``float``),
-      then the distribution's ``get_actions``, so sampled actions draw the same numbers too.
+      then the distribution's ``get_actions``, so sampled actions draw the same numbers too;
+      a deterministic action of a Categorical (discrete wheels) is the argmax of its
+      probabilities computed as ``torch.distributions.Categorical`` computes them, without
+      building the distribution (its argument checks cost a tenth of a decision).
 
     Only for an ``ActorCriticPolicy`` whose ``_predict``, ``get_distribution`` and
     ``obs_to_tensor`` are SB3's and whose observation space is a Dict of Box spaces (what
@@ -280,6 +283,7 @@ def _predict_without_sb3s_checks(policy: Any) -> bool:
     Returns:
         Whether the shorter path was set.
     """
+    from stable_baselines3.common.distributions import CategoricalDistribution
     from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
     from stable_baselines3.common.preprocessing import is_image_space
 
@@ -300,6 +304,14 @@ def _predict_without_sb3s_checks(policy: Any) -> bool:
     }
     sb3_obs_to_tensor = policy.obs_to_tensor
     extractor, mlp = policy.pi_features_extractor, policy.mlp_extractor
+    # ``policy.device`` walks every module to find a parameter; ``Module.to`` keeps the
+    # parameter objects (it moves their data), so one parameter says where they all are.
+    parameter = next(policy.parameters())
+    categorical = (
+        type(policy.action_dist) is CategoricalDistribution
+        and type(policy)._get_action_dist_from_latent
+        is ActorCriticPolicy._get_action_dist_from_latent
+    )
 
     def obs_to_tensor(observation: Any) -> tuple[Any, bool]:
         if not isinstance(observation, dict) or observation.keys() != shapes.keys():
@@ -313,7 +325,7 @@ def _predict_without_sb3s_checks(policy: Any) -> bool:
                 vectorized = True
             if not array.flags.writeable:
                 array = array.copy()
-            tensors[key] = th.as_tensor(array.reshape((-1, *shape)), device=policy.device)
+            tensors[key] = th.as_tensor(array.reshape((-1, *shape)), device=parameter.device)
         return tensors, vectorized
 
     def _predict(observation: dict[str, th.Tensor], deterministic: bool = False) -> th.Tensor:
@@ -322,6 +334,12 @@ def _predict_without_sb3s_checks(policy: Any) -> bool:
             for key, tensor in observation.items()
         }
         latent = mlp.forward_actor(extractor(preprocessed))
+        if deterministic and categorical:
+            # CategoricalDistribution.mode() without building the distribution: the argmax
+            # of Categorical(logits=action_net(latent)).probs, the same operations in order.
+            logits = policy.action_net(latent)
+            logits = logits - logits.logsumexp(dim=-1, keepdim=True)
+            return th.argmax(th.softmax(logits, dim=-1), dim=1)
         distribution = policy._get_action_dist_from_latent(latent)
         return distribution.get_actions(deterministic=deterministic)  # type: ignore[no-any-return]
 
