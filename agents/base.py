@@ -49,9 +49,9 @@ class Explorer:
     #: Rough CPU time per env step against the value-iteration explorer's (1.0). Only the
     #: order of a benchmark sweep's runs depends on it: the costliest start first, so the
     #: workers end about together rather than one waiting for the other's long last run
-    #: (longest-processing-time-first scheduling). Measured per step in the default sweep:
-    #: value iteration and the frontier explorer about 1.4 ms, the wheel policy 2.3-2.6,
-    #: the random walk and the wall follower 0.33.
+    #: (longest-processing-time-first scheduling). Measured per step (env included) in the
+    #: default sweep: value iteration 1.2-1.7 ms, the frontier explorer 1.4-1.8, the wheel
+    #: policy 2.2-2.6, the random walk and the wall follower 0.30-0.34.
     relative_cost: float = 1.0
 
     def __init__(self, env: gym.Env[Any, Any]) -> None:
