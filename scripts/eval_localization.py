@@ -31,7 +31,11 @@ robot's bench calibration (:mod:`agents.calibration`, the explorers' default); t
 ``--true-heading`` is a probe of what the heading costs: after every step the correlative
 matcher's heading (``--mapper correlative`` or ``graph``) is set to the true heading (as a
 perfect compass would; no explorer has one), so the position error left is that of the
-distance and of the matching.
+distance and of the matching. ``--held-heading`` is the probe of what the heading's drift
+*after the first walls* costs: from the first scan whose pieces of wall set the walls'
+direction (:class:`agents.wall_heading.WallHeading`, in any world), the matcher's heading
+is set after every step to the true heading plus the error its own heading had at that
+scan, so that error is kept all along and no other.
 ``--jobs N`` runs N episodes side by side (one process each); the runs and
 their figures do not depend on it. The last line sums up: the mean and least own-map F1,
 how many runs reach F1 >= 0.85, the mean and largest own position errors and the heading
@@ -100,6 +104,7 @@ def run(
     env_overrides: dict[str, Any] | None = None,
     calibration: str = "bench",
     true_heading: bool = False,
+    held_heading: bool = False,
 ) -> dict[str, Any]:
     """One episode; returns the figures (``env_overrides``: nested env config keys;
     ``calibration``: the explorer's ``odometry_calibration``, applied to ``matcher``'s
@@ -114,6 +119,7 @@ def run(
     explorer.reset(seed=seed)
     u: Any = env.unwrapped
     err_odo, err_own, err_heading = [], [], []
+    held: float | None = None  # the heading error the held-heading probe keeps
     start = time.process_time()
     done = False
     while not done:
@@ -126,6 +132,11 @@ def run(
         err_heading.append(wrap_angle(float(explorer.mapper.pose[2] - true[2])))
         if true_heading:  # the probe: the next step predicts from the true heading
             explorer.mapper.filter.state[2] = true[2]
+        if held_heading:
+            if held is None and explorer.mapper.wall_heading.direction is not None:
+                held = err_heading[-1]
+            if held is not None:
+                explorer.mapper.filter.state[2] = wrap_angle(float(true[2]) + held)
         obs, _, terminated, truncated, info = env.step(action)
         done = terminated or truncated
     cpu = time.process_time() - start
@@ -146,7 +157,7 @@ def run(
 
 
 def _run_job(
-    job: tuple[str, int, float, str, CorrelativeConfig | None, dict[str, Any], str, bool],
+    job: tuple[str, int, float, str, CorrelativeConfig | None, dict[str, Any], str, bool, bool],
 ) -> dict[str, Any]:
     return run(*job)
 
@@ -194,6 +205,12 @@ def main() -> None:
         help="a probe: set the correlative matcher's heading to the true heading after every "
         "step (no explorer knows it)",
     )
+    parser.add_argument(
+        "--held-heading",
+        action="store_true",
+        help="a probe: from the first scan that shows walls, keep the correlative matcher's "
+        "heading error at what it was then (the heading set to the true one plus it)",
+    )
     parser.add_argument("--jobs", type=int, default=1, help="episodes run side by side")
     args = parser.parse_args()
     if args.jobs < 1:
@@ -210,11 +227,16 @@ def main() -> None:
         make_config(**env_overrides)  # checked before any run
     except (ConfigError, ValueError) as exc:
         parser.error(str(exc))
-    if args.true_heading and args.mapper == "scan_matching":
-        parser.error(
-            "--true-heading sets the correlative matcher's heading: use --mapper correlative "
-            "or graph"
-        )
+    if args.true_heading and args.held_heading:
+        parser.error("--true-heading and --held-heading are two probes: choose one")
+    for probe, given in (
+        ("--true-heading", args.true_heading),
+        ("--held-heading", args.held_heading),
+    ):
+        if given and args.mapper == "scan_matching":
+            parser.error(
+                f"{probe} sets the correlative matcher's heading: use --mapper correlative or graph"
+            )
     if matcher is not None and args.mapper == "scan_matching":
         parser.error(
             "--matcher and --filter set the correlative matcher's: use --mapper correlative "
@@ -230,6 +252,7 @@ def main() -> None:
             env_overrides,
             args.calibration,
             args.true_heading,
+            args.held_heading,
         )
         for world in args.worlds.split(",")
         for seed in args.seeds.split(",")

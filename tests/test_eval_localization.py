@@ -38,10 +38,26 @@ def test_bad_assignments_exit_naming_the_key(script, matcher, filters, named) ->
         script.matcher_config(matcher, filters)
 
 
-def test_true_heading_probe_needs_a_correlative_matcher(script, monkeypatch, capsys) -> None:
-    monkeypatch.setattr(
-        "sys.argv", ["eval_localization.py", "--true-heading", "--mapper", "scan_matching"]
-    )
+@pytest.mark.parametrize("probe", ["--true-heading", "--held-heading"])
+def test_heading_probes_need_a_correlative_matcher(script, monkeypatch, capsys, probe) -> None:
+    monkeypatch.setattr("sys.argv", ["eval_localization.py", probe, "--mapper", "scan_matching"])
     with pytest.raises(SystemExit):
         script.main()
-    assert "--true-heading sets the correlative matcher's heading" in capsys.readouterr().err
+    assert f"{probe} sets the correlative matcher's heading" in capsys.readouterr().err
+
+
+def test_the_two_heading_probes_are_refused_together(script, monkeypatch, capsys) -> None:
+    monkeypatch.setattr("sys.argv", ["eval_localization.py", "--true-heading", "--held-heading"])
+    with pytest.raises(SystemExit):
+        script.main()
+    assert "two probes: choose one" in capsys.readouterr().err
+
+
+def test_held_heading_probe_keeps_the_error_of_the_first_walls(script) -> None:
+    """A short run on a procedural layout: once walls were seen the heading's error stays
+    the one it had then, so its mean size is at most that of the first steps' errors."""
+    plain = script.run("gen:rooms:5:size=1.5", 5, 20.0, "correlative")
+    held = script.run("gen:rooms:5:size=1.5", 5, 20.0, "correlative", held_heading=True)
+    assert plain["heading_abs_mean"] > 0
+    assert held["heading_abs_mean"] != plain["heading_abs_mean"]
+    assert held["heading_abs_mean"] < math.radians(1.0)
