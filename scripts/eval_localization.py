@@ -35,7 +35,8 @@ distance and of the matching. ``--held-heading`` is the probe of what the headin
 *after the first walls* costs: from the first scan whose pieces of wall set the walls'
 direction (:class:`agents.wall_heading.WallHeading`, in any world), the matcher's heading
 is set after every step to the true heading plus the error its own heading had at that
-scan, so that error is kept all along and no other.
+scan, so that error is kept all along and no other; ``--held-heading SECONDS`` keeps it
+for that long after the first walls only, then lets the matcher's heading run free.
 ``--jobs N`` runs N episodes side by side (one process each); the runs and
 their figures do not depend on it. The last line sums up: the mean and least own-map F1,
 how many runs reach F1 >= 0.85, the mean and largest own position errors and the heading
@@ -104,12 +105,13 @@ def run(
     env_overrides: dict[str, Any] | None = None,
     calibration: str = "bench",
     true_heading: bool = False,
-    held_heading: bool = False,
+    held_heading: float | None = None,
 ) -> dict[str, Any]:
     """One episode; returns the figures (``env_overrides``: nested env config keys;
     ``calibration``: the explorer's ``odometry_calibration``, applied to ``matcher``'s
     filter too; ``true_heading``: the probe that sets the mapper's heading to the truth
-    after every step)."""
+    after every step; ``held_heading``: the probe that holds the heading's error at what it
+    was when the first walls were seen, for that many simulated seconds from then)."""
     steps = int(round(seconds / 0.1))
     env = _make_env(parse_world(world), seed, 1.0, steps, env_overrides or {})
     explorer: Any = make_explorer("value_iteration", env, odometry_calibration=calibration)
@@ -120,6 +122,8 @@ def run(
     u: Any = env.unwrapped
     err_odo, err_own, err_heading = [], [], []
     held: float | None = None  # the heading error the held-heading probe keeps
+    held_from = 0  # the step it was taken at
+    step = 0
     start = time.process_time()
     done = False
     while not done:
@@ -132,11 +136,12 @@ def run(
         err_heading.append(wrap_angle(float(explorer.mapper.pose[2] - true[2])))
         if true_heading:  # the probe: the next step predicts from the true heading
             explorer.mapper.filter.state[2] = true[2]
-        if held_heading:
+        if held_heading is not None:
             if held is None and explorer.mapper.wall_heading.direction is not None:
-                held = err_heading[-1]
-            if held is not None:
+                held, held_from = err_heading[-1], step
+            if held is not None and (step - held_from) * 0.1 <= held_heading:
                 explorer.mapper.filter.state[2] = wrap_angle(float(true[2]) + held)
+        step += 1
         obs, _, terminated, truncated, info = env.step(action)
         done = terminated or truncated
     cpu = time.process_time() - start
@@ -157,7 +162,9 @@ def run(
 
 
 def _run_job(
-    job: tuple[str, int, float, str, CorrelativeConfig | None, dict[str, Any], str, bool, bool],
+    job: tuple[
+        str, int, float, str, CorrelativeConfig | None, dict[str, Any], str, bool, float | None
+    ],
 ) -> dict[str, Any]:
     return run(*job)
 
@@ -207,9 +214,14 @@ def main() -> None:
     )
     parser.add_argument(
         "--held-heading",
-        action="store_true",
+        type=float,
+        nargs="?",
+        const=math.inf,
+        default=None,
+        metavar="SECONDS",
         help="a probe: from the first scan that shows walls, keep the correlative matcher's "
-        "heading error at what it was then (the heading set to the true one plus it)",
+        "heading error at what it was then (the heading set to the true one plus it), for "
+        "SECONDS (default: to the end)",
     )
     parser.add_argument("--jobs", type=int, default=1, help="episodes run side by side")
     args = parser.parse_args()
@@ -227,11 +239,13 @@ def main() -> None:
         make_config(**env_overrides)  # checked before any run
     except (ConfigError, ValueError) as exc:
         parser.error(str(exc))
-    if args.true_heading and args.held_heading:
+    if args.held_heading is not None and not args.held_heading >= 0:
+        parser.error(f"--held-heading takes seconds >= 0, got {args.held_heading}")
+    if args.true_heading and args.held_heading is not None:
         parser.error("--true-heading and --held-heading are two probes: choose one")
     for probe, given in (
         ("--true-heading", args.true_heading),
-        ("--held-heading", args.held_heading),
+        ("--held-heading", args.held_heading is not None),
     ):
         if given and args.mapper == "scan_matching":
             parser.error(

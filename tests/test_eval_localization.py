@@ -53,11 +53,19 @@ def test_the_two_heading_probes_are_refused_together(script, monkeypatch, capsys
     assert "two probes: choose one" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("seconds", ["-1", "nan"])
+def test_held_heading_refuses_impossible_seconds(script, monkeypatch, capsys, seconds) -> None:
+    monkeypatch.setattr("sys.argv", ["eval_localization.py", "--held-heading", seconds])
+    with pytest.raises(SystemExit):
+        script.main()
+    assert "--held-heading takes seconds >= 0" in capsys.readouterr().err
+
+
 def test_held_heading_probe_keeps_the_error_of_the_first_walls(script) -> None:
     """A short run on a procedural layout: once walls were seen the heading's error stays
     the one it had then, so its mean size is at most that of the first steps' errors."""
     plain = script.run("gen:rooms:5:size=1.5", 5, 20.0, "correlative")
-    held = script.run("gen:rooms:5:size=1.5", 5, 20.0, "correlative", held_heading=True)
+    held = script.run("gen:rooms:5:size=1.5", 5, 20.0, "correlative", held_heading=math.inf)
     assert plain["heading_abs_mean"] > 0
     assert held["heading_abs_mean"] != plain["heading_abs_mean"]
     assert held["heading_abs_mean"] < math.radians(1.0)
