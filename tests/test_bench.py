@@ -481,8 +481,9 @@ def test_sweep_starts_its_costliest_runs_first_and_reports_in_plan_order(tmp_pat
         "wall_follower",
         "value_iteration",
     ]
-    with pytest.raises(BenchSpecError, match="relative_cost must be a finite number > 0"):
-        bench.sweep.plan_sweep([f"{priced}@relative_cost=.nan"], ["tiny"], 1, 3.0)
+    for bad in (".nan", "cheap", "true", "-1"):  # named, whatever float() would say
+        with pytest.raises(BenchSpecError, match="relative_cost must be a finite number > 0"):
+            bench.sweep.plan_sweep([f"{priced}@relative_cost={bad}"], ["tiny"], 1, 3.0)
 
 
 def test_module_class_explorer_with_list_option_from_cli_and_spec_file(tmp_path: Path) -> None:

@@ -296,9 +296,13 @@ def validate_explorer(spec: ExplorerSpec, env_overrides: Mapping[str, Any] | Non
         action = np.asarray(explorer.act(obs), dtype=np.float64)
         if action.shape != (2,) or not np.all(np.isfinite(action)):
             raise ValueError(f"act() returned {action!r}, expected 2 finite wheel speeds")
-        cost = float(getattr(explorer, "relative_cost", 1.0))
-        if not (math.isfinite(cost) and cost > 0):
-            raise ValueError(f"relative_cost must be a finite number > 0, got {cost!r}")
+        given = getattr(explorer, "relative_cost", 1.0)
+        try:
+            cost = float(given)
+        except (TypeError, ValueError):
+            cost = math.nan
+        if isinstance(given, bool) or not (math.isfinite(cost) and cost > 0):
+            raise ValueError(f"relative_cost must be a finite number > 0, got {given!r}")
         return cost
     except BenchSpecError:
         raise
