@@ -66,6 +66,9 @@ from occgrid_env.config import ConfigError, build_dataclass, make_config, parse_
 from occgrid_env.metrics import MapAccuracy
 from occgrid_env.robot import wrap_angle
 
+#: Simulated seconds per env step (the robot's default control step, ``control_dt``).
+_STEP_S = 0.1
+
 
 def _scores(accuracy: MapAccuracy) -> str:
     """Occupied precision, recall, F1 and the wall p95 (cm) of one map."""
@@ -112,7 +115,7 @@ def run(
     filter too; ``true_heading``: the probe that sets the mapper's heading to the truth
     after every step; ``held_heading``: the probe that holds the heading's error at what it
     was when the first walls were seen, for that many simulated seconds from then)."""
-    steps = int(round(seconds / 0.1))
+    steps = int(round(seconds / _STEP_S))
     env = _make_env(parse_world(world), seed, 1.0, steps, env_overrides or {})
     explorer: Any = make_explorer("value_iteration", env, odometry_calibration=calibration)
     explorer.mapper_kind = mapper
@@ -139,7 +142,7 @@ def run(
         if held_heading is not None:
             if held is None and explorer.mapper.wall_heading.direction is not None:
                 held, held_from = err_heading[-1], step
-            if held is not None and (step - held_from) * 0.1 <= held_heading:
+            if held is not None and (step - held_from) * _STEP_S <= held_heading:
                 explorer.mapper.filter.state[2] = wrap_angle(float(true[2]) + held)
         step += 1
         obs, _, terminated, truncated, info = env.step(action)

@@ -63,9 +63,9 @@ def test_held_heading_refuses_impossible_seconds(script, monkeypatch, capsys, se
 
 def test_held_heading_probe_keeps_the_error_of_the_first_walls(script) -> None:
     """A short run on a procedural layout: once walls were seen the heading's error stays
-    the one it had then, so its mean size is at most that of the first steps' errors."""
+    the one it had then (a fraction of a degree this early; 0.2 deg on the machine this was
+    written on), where the heading left to itself drifts further (0.75 deg there)."""
     plain = script.run("gen:rooms:5:size=1.5", 5, 20.0, "correlative")
     held = script.run("gen:rooms:5:size=1.5", 5, 20.0, "correlative", held_heading=math.inf)
-    assert plain["heading_abs_mean"] > 0
-    assert held["heading_abs_mean"] != plain["heading_abs_mean"]
-    assert held["heading_abs_mean"] < math.radians(1.0)
+    assert held["heading_abs_mean"] < math.radians(0.5)
+    assert held["heading_abs_mean"] < plain["heading_abs_mean"]
