@@ -19,6 +19,7 @@ __all__ = [
     "bounding_box",
     "distance_map",
     "extract_path",
+    "far_from_walls_cost",
     "four_dilation",
     "in_line_of_sight",
     "lines_of_sight",
@@ -96,6 +97,23 @@ def obstacle_costs(
         ramp = (clearance - distance) / (clearance - inflation)
         extra = clearance_cost * np.clip(ramp, 0.0, 1.0)
     return blocked, extra
+
+
+def far_from_walls_cost(
+    occupied: np.ndarray, resolution: float, reach: float, cost: float
+) -> np.ndarray | None:
+    """An extra step cost on cells farther than ``reach`` from every obstacle cell.
+
+    Coastal navigation (Roy, Burgard, Fox and Thrun, ICRA 1999): a robot whose sensors
+    reach a few centimetres localises only near walls, so paths that keep a wall in reach
+    are worth a detour. ``reach`` is the distance within which the sensors still see a wall
+    (m, between cell centres), ``cost`` the extra cost of a step beyond it. ``None`` where
+    there is no obstacle (nothing to keep in reach).
+    """
+    if not np.any(occupied):
+        return None
+    distance = ndimage.distance_transform_edt(~occupied) * resolution
+    return np.where(distance > reach, cost, 0.0)
 
 
 class ObstacleCosts:

@@ -123,7 +123,7 @@ from agents.calibration import check_calibration
 from agents.cost_map import SOLVERS, CostRule, RepairedValues, solve
 from agents.kernels import descend, first_in_sight
 from agents.localization import MappingExplorer, check_mapper_kind
-from agents.planning import bounding_box, nearest_cell, small_patches
+from agents.planning import bounding_box, far_from_walls_cost, nearest_cell, small_patches
 from agents.revisit import check_revisit_settings
 from agents.steering import Wander, drive, free_travel, wrap_angle
 
@@ -159,6 +159,11 @@ class ValueIterationConfig:
         clearance: Cells closer than this to an occupied cell cost extra, rising linearly
             from 0 here to ``clearance_cost`` at ``inflation`` (keeps paths off walls).
         clearance_cost: The extra step cost at the inflation boundary.
+        coastal_cost: Extra step cost of cells farther than ``coastal_range`` from every
+            occupied cell (0: none): paths keep a wall within the sonars' reach where they
+            can, so the scan matching and the walls' heading keep the pose (coastal
+            navigation, :func:`agents.planning.far_from_walls_cost`). Not the paper's.
+        coastal_range: The distance within which a wall counts as in reach (m).
         min_goal_area: Unexplored patches smaller than this (m^2, 4-connected) are blocked,
             neither goals nor ways through: the holes a sparse scan leaves inside explored
             space, or the inside of an obstacle, are not worth a detour (0: none).
@@ -227,6 +232,8 @@ class ValueIterationConfig:
     inflation: float = 0.0
     clearance: float = 0.0
     clearance_cost: float = 0.0
+    coastal_cost: float = 0.0
+    coastal_range: float = 0.15
     min_goal_area: float = 0.0
     neighbourhood: float | None = 0.0
     line_of_sight: bool = False
@@ -263,6 +270,8 @@ class ValueIterationConfig:
             "inflation",
             "clearance",
             "clearance_cost",
+            "coastal_cost",
+            "coastal_range",
             "min_goal_area",
             "box_size",
         )
@@ -447,11 +456,17 @@ class ValueIterationExplorer(MappingExplorer):
                 cost[box] = p + cfg.eps
             blocked = None
             extra = None
-            if cfg.inflation > 0 or cfg.clearance > 0:
+            if cfg.inflation > 0 or cfg.clearance > 0 or cfg.coastal_cost > 0:
                 occupied = (explored & (p > 1.0 - cfg.delta)) | no_go
                 blocked, extra = self.obstacle_costs(
                     occupied, box, cfg.inflation, cfg.clearance, cfg.clearance_cost
                 )
+                if cfg.coastal_cost > 0:
+                    coastal = far_from_walls_cost(
+                        occupied, grid.resolution, cfg.coastal_range, cfg.coastal_cost
+                    )
+                    if coastal is not None:
+                        extra = coastal if extra is None else extra + coastal
             elif np.any(no_go):
                 blocked = no_go.copy()
             if cfg.min_goal_area > 0:

@@ -37,6 +37,9 @@ direction (:class:`agents.wall_heading.WallHeading`, in any world), the matcher'
 is set after every step to the true heading plus the error its own heading had at that
 scan, so that error is kept all along and no other; ``--held-heading SECONDS`` keeps it
 for that long after the first walls only, then lets the matcher's heading run free.
+``--explorer KEY=VALUE`` (repeatable, the value read as YAML) sets a field of the
+value-iteration explorer's :class:`agents.value_iteration.ValueIterationConfig` over its
+default preset, e.g. ``--explorer coastal_cost=0.2``.
 ``--jobs N`` runs N episodes side by side (one process each); the runs and
 their figures do not depend on it. The last line sums up: the mean and least own-map F1,
 how many runs reach F1 >= 0.85, the mean and largest own position errors and the heading
@@ -50,6 +53,7 @@ Usage:
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import statistics
 import time
@@ -62,6 +66,7 @@ from agents.bench.runs import _make_env, parse_world
 from agents.calibration import CALIBRATIONS
 from agents.localization import MAPPER_KINDS
 from agents.scan_matching import CorrelativeConfig
+from agents.value_iteration import PRESETS, ValueIterationConfig
 from occgrid_env.config import ConfigError, build_dataclass, make_config, parse_assignments
 from occgrid_env.metrics import MapAccuracy
 from occgrid_env.robot import wrap_angle
@@ -109,15 +114,21 @@ def run(
     calibration: str = "bench",
     true_heading: bool = False,
     held_heading: float | None = None,
+    explorer_settings: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """One episode; returns the figures (``env_overrides``: nested env config keys;
     ``calibration``: the explorer's ``odometry_calibration``, applied to ``matcher``'s
     filter too; ``true_heading``: the probe that sets the mapper's heading to the truth
     after every step; ``held_heading``: the probe that holds the heading's error at what it
-    was when the first walls were seen, for that many simulated seconds from then)."""
+    was when the first walls were seen, for that many simulated seconds from then;
+    ``explorer_settings``: value-iteration settings over the default preset)."""
     steps = int(round(seconds / _STEP_S))
     env = _make_env(parse_world(world), seed, 1.0, steps, env_overrides or {})
-    explorer: Any = make_explorer("value_iteration", env, odometry_calibration=calibration)
+    explorer: Any = make_explorer(
+        "value_iteration",
+        env,
+        **{**(explorer_settings or {}), "odometry_calibration": calibration},
+    )
     explorer.mapper_kind = mapper
     explorer.matcher_settings = matcher
     obs, info = env.reset(seed=seed)
@@ -164,9 +175,46 @@ def run(
     return result
 
 
+def explorer_config(assignments: list[str]) -> dict[str, Any]:
+    """``--explorer KEY=VALUE`` items as value-iteration settings, checked against
+    :class:`agents.value_iteration.ValueIterationConfig` (its default preset's values for
+    the rest).
+
+    Raises:
+        ConfigError: For an item that is not ``KEY=VALUE``, a dotted key, or a setting
+            this script's own options set (``--calibration``, ``--mapper``).
+        TypeError: For a key that is not a setting (the valid ones named).
+        ValueError: For a value the settings refuse.
+    """
+    settings = parse_assignments(assignments, "--explorer", "coastal_cost=0.2")
+    nested = sorted(key for key, value in settings.items() if isinstance(value, dict))
+    if nested:
+        raise ConfigError(f"--explorer takes plain setting names, got dotted {nested}")
+    fields = {f.name for f in dataclasses.fields(ValueIterationConfig)}
+    unknown = sorted(set(settings) - fields)
+    if unknown:
+        raise TypeError(
+            f"--explorer: unknown setting(s) {unknown}; valid: {', '.join(sorted(fields))}"
+        )
+    own = sorted(set(settings) & {"odometry_calibration", "mapper_kind"})
+    if own:
+        raise ConfigError(f"--explorer {own}: set them with --calibration and --mapper")
+    dataclasses.replace(PRESETS["default"], **settings)  # the settings' own checks
+    return settings
+
+
 def _run_job(
     job: tuple[
-        str, int, float, str, CorrelativeConfig | None, dict[str, Any], str, bool, float | None
+        str,
+        int,
+        float,
+        str,
+        CorrelativeConfig | None,
+        dict[str, Any],
+        str,
+        bool,
+        float | None,
+        dict[str, Any],
     ],
 ) -> dict[str, Any]:
     return run(*job)
@@ -226,6 +274,14 @@ def main() -> None:
         "heading error at what it was then (the heading set to the true one plus it), for "
         "SECONDS (default: to the end)",
     )
+    parser.add_argument(
+        "--explorer",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a ValueIterationConfig field over the default preset (repeatable), e.g. "
+        "coastal_cost=0.2",
+    )
     parser.add_argument("--jobs", type=int, default=1, help="episodes run side by side")
     args = parser.parse_args()
     if args.jobs < 1:
@@ -241,6 +297,10 @@ def main() -> None:
         env_overrides = parse_assignments(args.env, "--env", "odometry.travel_noise_std=0")
         make_config(**env_overrides)  # checked before any run
     except (ConfigError, ValueError) as exc:
+        parser.error(str(exc))
+    try:
+        explorer_settings = explorer_config(args.explorer)
+    except (ConfigError, TypeError, ValueError) as exc:
         parser.error(str(exc))
     if args.held_heading is not None and not args.held_heading >= 0:
         parser.error(f"--held-heading takes seconds >= 0, got {args.held_heading}")
@@ -270,6 +330,7 @@ def main() -> None:
             args.calibration,
             args.true_heading,
             args.held_heading,
+            explorer_settings,
         )
         for world in args.worlds.split(",")
         for seed in args.seeds.split(",")

@@ -7,6 +7,8 @@ import math
 import pytest
 from script_modules import load_script  # tests/ is on sys.path (pytest's prepend import mode)
 
+from occgrid_env.config import ConfigError
+
 
 @pytest.fixture(scope="module")
 def script():
@@ -69,3 +71,20 @@ def test_held_heading_probe_keeps_the_error_of_the_first_walls(script) -> None:
     held = script.run("gen:rooms:5:size=1.5", 5, 20.0, "correlative", held_heading=math.inf)
     assert held["heading_abs_mean"] < math.radians(0.5)
     assert held["heading_abs_mean"] < plain["heading_abs_mean"]
+
+
+def test_explorer_settings_are_checked_before_any_run(script) -> None:
+    assert script.explorer_config([]) == {}
+    assert script.explorer_config(["coastal_cost=0.2", "coastal_range=0.1"]) == {
+        "coastal_cost": 0.2,
+        "coastal_range": 0.1,
+    }
+    unknown = r"unknown setting\(s\) \['coastal'\]; valid: .*coastal_cost"
+    with pytest.raises(TypeError, match=unknown):
+        script.explorer_config(["coastal=0.2"])
+    with pytest.raises(ValueError, match="coastal_cost must be >= 0"):
+        script.explorer_config(["coastal_cost=-1"])
+    with pytest.raises(ConfigError, match="--calibration and --mapper"):
+        script.explorer_config(["odometry_calibration=none"])
+    with pytest.raises(ConfigError, match="KEY=VALUE"):
+        script.explorer_config(["coastal_cost"])

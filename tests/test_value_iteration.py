@@ -20,7 +20,7 @@ from agents.cost_map import (
     sweep_values,
 )
 from agents.localization import ScanMatchingMapper, compose, relative
-from agents.planning import lines_of_sight
+from agents.planning import far_from_walls_cost, lines_of_sight
 from agents.steering import (
     avoidance_turn,
     free_heading,
@@ -482,3 +482,40 @@ def test_the_cells_under_the_robot_are_no_goals_for_the_paper_preset() -> None:
         assert explorer.values is not None
         under = explorer.values[row - 1 : row + 2, col - 1 : col + 2]
         assert bool(np.any(under == 0.0)) == expect_goal
+
+
+def test_far_from_walls_cost_by_hand() -> None:
+    occupied = np.zeros((5, 9), dtype=bool)
+    occupied[:, 0] = True  # a wall along the left edge; cells 1 cm wide
+    extra = far_from_walls_cost(occupied, 0.01, 0.03, 0.2)
+    assert extra is not None
+    # Columns 1-3 are within 3 cm of the wall, 4-8 beyond; the wall itself costs nothing.
+    np.testing.assert_array_equal(extra[:, :4], 0.0)
+    np.testing.assert_array_equal(extra[:, 4:], 0.2)
+    assert far_from_walls_cost(np.zeros((4, 4), dtype=bool), 0.01, 0.03, 0.2) is None
+
+
+def test_coastal_cost_only_raises_v_and_is_checked() -> None:
+    """Extra step costs can only lengthen shortest paths: on the same map, V with the
+    coastal cost is at least V without it everywhere, and above it where the way to the
+    unexplored runs more than ``coastal_range`` from every wall."""
+    env = gym.make("OccGrid-Office-v0")
+    plain = make_explorer("value_iteration", env)
+    coastal = make_explorer("value_iteration", env, coastal_cost=0.2, coastal_range=0.02)
+    obs, _ = env.reset(seed=3)
+    plain.reset(3)
+    coastal.reset(3)
+    for _ in range(60):  # both see the same scans: plain drives
+        action = plain.act(obs)
+        coastal.act(obs)
+        obs, *_ = env.step(action)
+    np.testing.assert_array_equal(plain.own_map.log_odds, coastal.own_map.log_odds)
+    without, with_cost = plain.update_values(), coastal.update_values()
+    finite = np.isfinite(without)
+    np.testing.assert_array_equal(np.isfinite(with_cost), finite)
+    assert np.all(with_cost[finite] >= without[finite] - 1e-12)
+    assert np.any(with_cost[finite] > without[finite] + 0.1)
+    env.close()
+    for bad in (-0.1, math.nan):
+        with pytest.raises(ValueError, match="coastal_cost must be >= 0"):
+            make_explorer("value_iteration", gym.make("OccGrid-Tiny-v0"), coastal_cost=bad)
