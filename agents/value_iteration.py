@@ -456,19 +456,22 @@ class ValueIterationExplorer(MappingExplorer):
                 cost[box] = p + cfg.eps
             blocked = None
             extra = None
-            if cfg.inflation > 0 or cfg.clearance > 0 or cfg.coastal_cost > 0:
+            if cfg.inflation > 0 or cfg.clearance > 0:
                 occupied = (explored & (p > 1.0 - cfg.delta)) | no_go
                 blocked, extra = self.obstacle_costs(
                     occupied, box, cfg.inflation, cfg.clearance, cfg.clearance_cost
                 )
-                if cfg.coastal_cost > 0:
-                    coastal = far_from_walls_cost(
-                        occupied, grid.resolution, cfg.coastal_range, cfg.coastal_cost
-                    )
-                    if coastal is not None:
-                        extra = coastal if extra is None else extra + coastal
             elif np.any(no_go):
                 blocked = no_go.copy()
+            if cfg.coastal_cost > 0:
+                coastal = far_from_walls_cost(
+                    (explored & (p > 1.0 - cfg.delta)) | no_go,
+                    grid.resolution,
+                    cfg.coastal_range,
+                    cfg.coastal_cost,
+                )
+                if coastal is not None:
+                    extra = coastal if extra is None else extra + coastal
             if cfg.min_goal_area > 0:
                 # Small unexplored holes are neither goals nor ways through.
                 holes = small_patches(~explored, cfg.min_goal_area / grid.resolution**2)

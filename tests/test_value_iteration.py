@@ -519,3 +519,18 @@ def test_coastal_cost_only_raises_v_and_is_checked() -> None:
     for bad in (-0.1, math.nan):
         with pytest.raises(ValueError, match="coastal_cost must be >= 0"):
             make_explorer("value_iteration", gym.make("OccGrid-Tiny-v0"), coastal_cost=bad)
+
+
+def test_coastal_cost_keeps_the_no_go_marks_of_a_preset_without_inflation() -> None:
+    env = gym.make("OccGrid-Tiny-v0")
+    explorer = make_explorer("value_iteration", env, preset="paper", coastal_cost=0.2)
+    obs, _ = env.reset(seed=0)
+    explorer.reset(0)
+    explorer.act(obs)
+    x, y = float(explorer.pose[0]), float(explorer.pose[1])
+    explorer.mark_no_go(x, y, radius=0.02)
+    explorer.update_values()
+    row, col = explorer.belief.world_to_cell(x, y)
+    assert explorer.blocked[row, col]
+    assert math.isinf(explorer.values[row, col])
+    env.close()
