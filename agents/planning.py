@@ -112,7 +112,10 @@ def far_from_walls_cost(
     """
     if not np.any(occupied):
         return None
-    distance = ndimage.distance_transform_edt(~occupied) * resolution
+    # Only whether a cell is within ``reach`` matters: the bounded search gives those
+    # distances exactly (as the whole-grid transform would) and inf beyond.
+    cells = int(math.ceil(reach / resolution)) + 1
+    distance = near_distances(np.ascontiguousarray(occupied, dtype=bool), cells) * resolution
     return np.where(distance > reach, cost, 0.0)
 
 

@@ -456,8 +456,8 @@ class ValueIterationExplorer(MappingExplorer):
                 cost[box] = p + cfg.eps
             blocked = None
             extra = None
+            occupied = (explored & (p > 1.0 - cfg.delta)) | no_go
             if cfg.inflation > 0 or cfg.clearance > 0:
-                occupied = (explored & (p > 1.0 - cfg.delta)) | no_go
                 blocked, extra = self.obstacle_costs(
                     occupied, box, cfg.inflation, cfg.clearance, cfg.clearance_cost
                 )
@@ -465,10 +465,7 @@ class ValueIterationExplorer(MappingExplorer):
                 blocked = no_go.copy()
             if cfg.coastal_cost > 0:
                 coastal = far_from_walls_cost(
-                    (explored & (p > 1.0 - cfg.delta)) | no_go,
-                    grid.resolution,
-                    cfg.coastal_range,
-                    cfg.coastal_cost,
+                    occupied, grid.resolution, cfg.coastal_range, cfg.coastal_cost
                 )
                 if coastal is not None:
                     extra = coastal if extra is None else extra + coastal
