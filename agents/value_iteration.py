@@ -127,7 +127,7 @@ from agents.planning import bounding_box, far_from_walls_cost, nearest_cell, sma
 from agents.revisit import check_revisit_settings
 from agents.steering import Wander, drive, free_travel, wrap_angle
 
-__all__ = ["PRESETS", "ValueIterationConfig", "ValueIterationExplorer"]
+__all__ = ["PRESETS", "ValueIterationConfig", "ValueIterationExplorer", "preset_config"]
 
 _NEIGHBOURS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
 _ANGLES = {(dr, dc): math.atan2(dr, dc) for dr, dc in _NEIGHBOURS}  # row is y, column is x
@@ -334,6 +334,22 @@ PRESETS: dict[str, ValueIterationConfig] = {
 }
 
 
+def preset_config(preset: str = "default", **overrides: Any) -> ValueIterationConfig:
+    """A preset's settings with ``overrides`` in place of some of them.
+
+    Raises:
+        ValueError: For an unknown preset, or a value the settings refuse.
+        TypeError: For an override that is not a setting (the valid ones named).
+    """
+    if preset not in PRESETS:
+        raise ValueError(f"unknown preset {preset!r}; valid: {', '.join(PRESETS)}")
+    fields = {f.name for f in dataclasses.fields(ValueIterationConfig)}
+    unknown = sorted(set(overrides) - fields)
+    if unknown:
+        raise TypeError(f"unknown setting(s) {unknown}; valid: {', '.join(sorted(fields))}")
+    return dataclasses.replace(PRESETS[preset], **overrides)
+
+
 class ValueIterationExplorer(MappingExplorer):
     """The paper's value-iteration explorer.
 
@@ -358,14 +374,8 @@ class ValueIterationExplorer(MappingExplorer):
 
     def __init__(self, env: gym.Env[Any, Any], preset: str = "default", **overrides: Any) -> None:
         super().__init__(env)
-        if preset not in PRESETS:
-            raise ValueError(f"unknown preset {preset!r}; valid: {', '.join(PRESETS)}")
-        fields = {f.name for f in dataclasses.fields(ValueIterationConfig)}
-        unknown = sorted(set(overrides) - fields)
-        if unknown:
-            raise TypeError(f"unknown setting(s) {unknown}; valid: {', '.join(sorted(fields))}")
         self.preset = preset
-        self.config = dataclasses.replace(PRESETS[preset], **overrides)
+        self.config = preset_config(preset, **overrides)
         self.values: np.ndarray | None = None
         self.blocked: np.ndarray | None = None
         self.target: tuple[float, float] | None = None

@@ -53,7 +53,6 @@ Usage:
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import statistics
 import time
@@ -66,7 +65,7 @@ from agents.bench.runs import _make_env, parse_world
 from agents.calibration import CALIBRATIONS
 from agents.localization import MAPPER_KINDS
 from agents.scan_matching import CorrelativeConfig
-from agents.value_iteration import PRESETS, ValueIterationConfig
+from agents.value_iteration import preset_config
 from occgrid_env.config import ConfigError, build_dataclass, make_config, parse_assignments
 from occgrid_env.metrics import MapAccuracy
 from occgrid_env.robot import wrap_angle
@@ -190,16 +189,13 @@ def explorer_config(assignments: list[str]) -> dict[str, Any]:
     nested = sorted(key for key, value in settings.items() if isinstance(value, dict))
     if nested:
         raise ConfigError(f"--explorer takes plain setting names, got dotted {nested}")
-    fields = {f.name for f in dataclasses.fields(ValueIterationConfig)}
-    unknown = sorted(set(settings) - fields)
-    if unknown:
-        raise TypeError(
-            f"--explorer: unknown setting(s) {unknown}; valid: {', '.join(sorted(fields))}"
-        )
     own = sorted(set(settings) & {"odometry_calibration", "mapper_kind"})
     if own:
         raise ConfigError(f"--explorer {own}: set them with --calibration and --mapper")
-    dataclasses.replace(PRESETS["default"], **settings)  # the settings' own checks
+    try:
+        preset_config("default", **settings)  # the explorer's own checks
+    except (TypeError, ValueError) as exc:
+        raise type(exc)(f"--explorer: {exc}") from exc
     return settings
 
 
