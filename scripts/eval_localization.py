@@ -135,8 +135,7 @@ def run(
     u: Any = env.unwrapped
     err_odo, err_own, err_heading = [], [], []
     held: float | None = None  # the heading error the held-heading probe keeps
-    held_from = 0  # the step it was taken at
-    step = 0
+    held_from = 0  # the step it was taken at (steps counted by the errors recorded)
     start = time.process_time()
     done = False
     while not done:
@@ -151,10 +150,9 @@ def run(
             explorer.mapper.filter.state[2] = true[2]
         if held_heading is not None:
             if held is None and explorer.mapper.wall_heading.direction is not None:
-                held, held_from = err_heading[-1], step
-            if held is not None and (step - held_from) * _STEP_S <= held_heading:
+                held, held_from = err_heading[-1], len(err_heading)
+            if held is not None and (len(err_heading) - held_from) * _STEP_S <= held_heading:
                 explorer.mapper.filter.state[2] = wrap_angle(float(true[2]) + held)
-        step += 1
         obs, _, terminated, truncated, info = env.step(action)
         done = terminated or truncated
     cpu = time.process_time() - start
